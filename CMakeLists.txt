@@ -1,0 +1,34 @@
+cmake_minimum_required(VERSION 3.18...3.31)
+project(${SKBUILD_PROJECT_NAME} LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+
+set(PYBIND11_FINDPYTHON ON)
+find_package(Python REQUIRED COMPONENTS Interpreter Development.Module)
+find_package(pybind11 CONFIG REQUIRED)
+
+# Eigen: the system's if present, else the headers of the cmeel-eigen wheel that
+# the build environment installed from PyPI (under <purelib>/cmeel.prefix).
+execute_process(
+  COMMAND "${Python_EXECUTABLE}" -c "import sysconfig; print(sysconfig.get_paths()['purelib'])"
+  OUTPUT_VARIABLE UTUBE_PURELIB OUTPUT_STRIP_TRAILING_WHITESPACE)
+find_package(Eigen3 3.3 CONFIG REQUIRED NO_MODULE
+  HINTS "${UTUBE_PURELIB}/cmeel.prefix/share/eigen3/cmake"
+        "${UTUBE_PURELIB}/cmeel.prefix/lib/cmake/eigen3")
+
+option(UTUBE_NATIVE "Compile for the build machine's CPU (-march=native)" ON)
+
+pybind11_add_module(_core cpp/bindings.cpp)
+target_include_directories(_core PRIVATE cpp)
+target_link_libraries(_core PRIVATE Eigen3::Eigen)
+target_compile_options(_core PRIVATE -O3 -Wall -Wextra -fno-math-errno)
+if(UTUBE_NATIVE)
+  target_compile_options(_core PRIVATE -march=native)
+endif()
+target_compile_definitions(_core PRIVATE UTUBE_VERSION="${SKBUILD_PROJECT_VERSION}")
+
+install(TARGETS _core DESTINATION utube)

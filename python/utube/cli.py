@@ -1,0 +1,51 @@
+"""The `utube` command line. Each subcommand lives in its own module and registers
+itself through `add_parser(subparsers)`; errors a user can fix are one line on
+stderr and a non-zero exit, never a traceback."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from .scene import SceneError
+
+_SUBCOMMANDS = ("demo",)
+
+
+class CLIError(Exception):
+    """A user-facing error: printed as one line, exit status 2."""
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from . import __version__
+
+    p = argparse.ArgumentParser(prog="utube", description=__doc__.splitlines()[0])
+    p.add_argument("--version", action="version", version=f"utube {__version__}")
+    sub = p.add_subparsers(dest="command", required=True)
+    import importlib
+
+    for name in _SUBCOMMANDS:
+        importlib.import_module(f"utube.cmd_{name}").add_parser(sub)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    from .simulation import SimulationError
+
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except (CLIError, SceneError, FileNotFoundError, PermissionError, IsADirectoryError) as exc:
+        print(f"utube {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except SimulationError as exc:
+        print(f"utube {args.command}: simulation failed: {exc}", file=sys.stderr)
+        return 3
+    except KeyboardInterrupt:
+        print(f"utube {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,528 @@
+"""Scenes: frozen, validated descriptions of one simulation (SPEC 5).
+
+A Scene is a set of sections, each a frozen dataclass that checks its own fields;
+the Scene checks what involves several sections (grains fit the container, dt below
+the stability limit). Every error is a SceneError that names the field, its value
+and the allowed range, and is raised before any work starts.
+
+TOML layout: one table per section, keys = field names; unknown tables or keys are
+errors; a key left out takes its default; None ("not set") is written by omission.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import io
+import math
+import os
+import sys
+from dataclasses import dataclass, field, fields
+from typing import Any, Mapping
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+import tomli_w
+
+from . import physics
+
+__all__ = [
+    "SceneError",
+    "Container",
+    "Grains",
+    "Contact",
+    "Walls",
+    "Drive",
+    "Gravity",
+    "Integrator",
+    "Settle",
+    "Output",
+    "Scene",
+]
+
+
+class SceneError(ValueError):
+    """An invalid scene field: the message names the field and the allowed range."""
+
+
+def _fail(name: str, value: Any, allowed: str) -> None:
+    raise SceneError(f"{name} = {value!r} is invalid: {allowed}")
+
+
+def _number(section: str, obj: Any, name: str, *, lo=None, hi=None, lo_open=False,
+            hi_open=False, optional=False, integer=False) -> None:
+    value = getattr(obj, name)
+    full = f"{section}.{name}"
+    if value is None:
+        if optional:
+            return
+        _fail(full, value, "a number is required")
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        _fail(full, value, "must be a number")
+    if integer and (not float(value).is_integer()):
+        _fail(full, value, "must be a whole number")
+    if not math.isfinite(value):
+        _fail(full, value, "must be finite")
+    lo_txt = None if lo is None else (f"> {lo}" if lo_open else f">= {lo}")
+    hi_txt = None if hi is None else (f"< {hi}" if hi_open else f"<= {hi}")
+    rng = " and ".join(t for t in (lo_txt, hi_txt) if t)
+    if lo is not None and (value < lo or (lo_open and value == lo)):
+        _fail(full, value, f"must be {rng}")
+    if hi is not None and (value > hi or (hi_open and value == hi)):
+        _fail(full, value, f"must be {rng}")
+    if not integer and isinstance(value, int):
+        object.__setattr__(obj, name, float(value))
+    if integer:
+        object.__setattr__(obj, name, int(value))
+
+
+def _choice(section: str, obj: Any, name: str, choices: tuple[str, ...]) -> None:
+    value = getattr(obj, name)
+    if value not in choices:
+        _fail(f"{section}.{name}", value, "must be one of " + ", ".join(repr(c) for c in choices))
+
+
+def _flag(section: str, obj: Any, name: str) -> None:
+    if not isinstance(getattr(obj, name), bool):
+        _fail(f"{section}.{name}", getattr(obj, name), "must be true or false")
+
+
+class _Section:
+    """Shared behaviour of the section dataclasses."""
+
+    _name = ""
+
+    def replace(self, **changes):
+        return dataclasses.replace(self, **changes)
+
+    def to_dict(self) -> dict:
+        return {f.name: getattr(self, f.name) for f in fields(self)}
+
+
+@dataclass(frozen=True)
+class Container(_Section):
+    """The container, in units of d. ``kind = "utube"``: SPEC 2 geometry (L_x outer
+    width, L_y height, d_t arm width, h_b bottom-channel height, default d_t, lid
+    closing both arms at L_y). ``kind = "box"``: the closed rectangle [0,L_x]x[0,L_y]."""
+
+    kind: str = "utube"
+    L_x: float = 35.7
+    L_y: float = 120.5
+    d_t: float = 11.0
+    h_b: float | None = None
+    lid: bool = True
+    _name = "container"
+
+    def __post_init__(self):
+        s = self._name
+        _choice(s, self, "kind", ("utube", "box"))
+        _number(s, self, "L_x", lo=0, lo_open=True)
+        _number(s, self, "L_y", lo=0, lo_open=True)
+        _flag(s, self, "lid")
+        if self.kind == "utube":
+            _number(s, self, "d_t", lo=0, hi=self.L_x / 2, lo_open=True, hi_open=True)
+            _number(s, self, "h_b", lo=0, hi=self.L_y, lo_open=True, hi_open=True, optional=True)
+
+    @property
+    def bottom_height(self) -> float:
+        """h_b, defaulting to d_t (SPEC 2)."""
+        return self.d_t if self.h_b is None else self.h_b
+
+
+@dataclass(frozen=True)
+class Grains(_Section):
+    """Discs: ``n`` grains (None: as many as fill the container to ``fill_height``),
+    diameters ``diameter * (1 + polydispersity * U(-1, 1))``, areal density ``density``
+    (m = rho pi d^2 / 4), filled to ``fill_height`` (top of the grains; None: L_y/2),
+    with an initial height difference ``height_difference`` (Delta y_0, U-tube only)
+    between the arms. ``gap`` is the relative spacing of the fill lattice."""
+
+    n: int | None = None
+    fill_height: float | None = None
+    height_difference: float = 0.0
+    diameter: float = 1.0
+    polydispersity: float = 0.0
+    density: float = 1.27
+    gap: float = 1e-3
+    _name = "grains"
+
+    def __post_init__(self):
+        s = self._name
+        _number(s, self, "n", lo=1, optional=True, integer=True)
+        _number(s, self, "fill_height", lo=0, lo_open=True, optional=True)
+        _number(s, self, "height_difference")
+        _number(s, self, "diameter", lo=0, lo_open=True)
+        _number(s, self, "polydispersity", lo=0, hi=0.5)
+        _number(s, self, "density", lo=0, lo_open=True)
+        _number(s, self, "gap", lo=0, hi=0.5)
+
+    @property
+    def mass(self) -> float:
+        """Mass of a grain of the nominal diameter."""
+        return physics.grain_mass(self.density, self.diameter)
+
+    @property
+    def max_diameter(self) -> float:
+        return self.diameter * (1.0 + self.polydispersity)
+
+    @property
+    def min_diameter(self) -> float:
+        return self.diameter * (1.0 - self.polydispersity)
+
+
+@dataclass(frozen=True)
+class Contact(_Section):
+    """Grain-grain contact law (paper eq. 1): k_n in m0 g/d, gamma_n and gamma_s in
+    1/t0 (they multiply the reduced mass), Coulomb coefficient mu."""
+
+    k_n: float = 20000.0
+    gamma_n: float = 20.0
+    gamma_s: float = 20.0
+    mu: float = 0.5
+    _name = "contact"
+
+    def __post_init__(self):
+        s = self._name
+        _number(s, self, "k_n", lo=0, lo_open=True)
+        _number(s, self, "gamma_n", lo=0)
+        _number(s, self, "gamma_s", lo=0)
+        _number(s, self, "mu", lo=0)
+
+
+@dataclass(frozen=True)
+class Walls(_Section):
+    """Grain-wall collisions: ``rough`` (paper: outgoing direction at a uniform random
+    angle in [0, pi], speed e_w |v|) or ``specular`` (v_n -> -e_w v_n)."""
+
+    model: str = "rough"
+    e_w: float = 0.9
+    _name = "walls"
+
+    def __post_init__(self):
+        _choice(self._name, self, "model", ("rough", "specular"))
+        _number(self._name, self, "e_w", lo=0, hi=1)
+
+
+@dataclass(frozen=True)
+class Drive(_Section):
+    """Vertical shaking of the tube: acceleration A w^2 sin(w t) (A = amplitude in d,
+    w = omega in 1/t0), or ``waveform = "none"``."""
+
+    waveform: str = "sine"
+    amplitude: float = 6.83
+    omega: float = 0.49
+    _name = "drive"
+
+    def __post_init__(self):
+        _choice(self._name, self, "waveform", ("sine", "none"))
+        _number(self._name, self, "amplitude", lo=0)
+        _number(self._name, self, "omega", lo=0)
+
+    @property
+    def enabled(self) -> bool:
+        return self.waveform != "none" and self.amplitude > 0 and self.omega > 0
+
+    @property
+    def Gamma(self) -> float:
+        """Dimensionless peak acceleration A w^2 / g (with g = 1)."""
+        return self.amplitude * self.omega**2 if self.enabled else 0.0
+
+
+@dataclass(frozen=True)
+class Gravity(_Section):
+    """Gravity along -y, in units of g (1 = the unit; 0 switches it off)."""
+
+    g: float = 1.0
+    _name = "gravity"
+
+    def __post_init__(self):
+        _number(self._name, self, "g", lo=0)
+
+
+@dataclass(frozen=True)
+class Integrator(_Section):
+    """Velocity Verlet. Give ``dt`` (t0) or ``dt_over_tcol`` (a fraction of the true
+    binary collision time), not both. ``dashpot_velocity``: what the dashpot and
+    friction see, the half-step velocity (as LAMMPS) or the predicted full-step one.
+    ``skin``: neighbour-list skin (d). ``max_overlap``: a pair overlapping more than
+    this fraction of its contact distance stops the run as a blow-up."""
+
+    dt: float | None = 1e-4
+    dt_over_tcol: float | None = None
+    precision: str = "double"
+    dashpot_velocity: str = "half_step"
+    skin: float = 0.2
+    max_overlap: float = 0.5
+    _name = "integrator"
+
+    def __post_init__(self):
+        s = self._name
+        if self.dt_over_tcol is not None and self.dt is not None:
+            raise SceneError(
+                f"integrator.dt = {self.dt!r} and integrator.dt_over_tcol = {self.dt_over_tcol!r}: "
+                "give one of the two, not both"
+            )
+        if self.dt is None and self.dt_over_tcol is None:
+            raise SceneError("integrator.dt is not set: give integrator.dt or integrator.dt_over_tcol")
+        _number(s, self, "dt", lo=0, lo_open=True, optional=True)
+        _number(s, self, "dt_over_tcol", lo=0, hi=1, lo_open=True, optional=True)
+        _choice(s, self, "precision", ("double",))
+        _choice(s, self, "dashpot_velocity", ("half_step", "predicted"))
+        _number(s, self, "skin", lo=0, hi=2, lo_open=True)
+        _number(s, self, "max_overlap", lo=0, hi=1, lo_open=True, hi_open=True)
+
+
+@dataclass(frozen=True)
+class Settle(_Section):
+    """``Simulation.settle()``: run under plain gravity (no drive) until the kinetic
+    energy per grain is below ``ke_per_grain`` (m0 g d), checked every
+    ``check_interval`` (t0) but not before ``min_time``, for at most ``max_time``."""
+
+    ke_per_grain: float = 1e-5
+    check_interval: float = 0.5
+    min_time: float = 1.0
+    max_time: float = 200.0
+    _name = "settle"
+
+    def __post_init__(self):
+        s = self._name
+        _number(s, self, "ke_per_grain", lo=0, lo_open=True)
+        _number(s, self, "check_interval", lo=0, lo_open=True)
+        _number(s, self, "min_time", lo=0)
+        _number(s, self, "max_time", lo=0, lo_open=True)
+
+
+@dataclass(frozen=True)
+class Output(_Section):
+    """What ``utube run`` does: shake for ``duration`` (t0), sample Delta y every
+    ``sample_interval`` (t0), store positions and velocities every
+    ``snapshot_interval`` (t0; None: none)."""
+
+    duration: float = 100.0
+    sample_interval: float = 1.0
+    snapshot_interval: float | None = None
+    _name = "output"
+
+    def __post_init__(self):
+        s = self._name
+        _number(s, self, "duration", lo=0)
+        _number(s, self, "sample_interval", lo=0, lo_open=True)
+        _number(s, self, "snapshot_interval", lo=0, lo_open=True, optional=True)
+
+
+_SECTIONS: dict[str, type] = {
+    "container": Container,
+    "grains": Grains,
+    "contact": Contact,
+    "walls": Walls,
+    "drive": Drive,
+    "gravity": Gravity,
+    "integrator": Integrator,
+    "settle": Settle,
+    "output": Output,
+}
+_ALIASES = {("walls", "restitution"): "e_w"}
+
+
+def _field_names(cls) -> list[str]:
+    return [f.name for f in fields(cls)]
+
+
+def _section_from_mapping(name: str, data: Any):
+    cls = _SECTIONS[name]
+    if isinstance(data, cls):
+        return data
+    if not isinstance(data, Mapping):
+        raise SceneError(f"[{name}] must be a table of keys, got {type(data).__name__}")
+    known = _field_names(cls)
+    kwargs = {}
+    for key, value in data.items():
+        key = _ALIASES.get((name, key), key)
+        if key not in known:
+            raise SceneError(
+                f"{name}.{key}: unknown key; the keys of [{name}] are " + ", ".join(known)
+            )
+        kwargs[key] = value
+    return cls(**kwargs)
+
+
+@dataclass(frozen=True)
+class Scene:
+    """One simulation's full description. Sections: container, grains, contact,
+    walls, drive, gravity, integrator, settle, output."""
+
+    container: Container = field(default_factory=Container)
+    grains: Grains = field(default_factory=Grains)
+    contact: Contact = field(default_factory=Contact)
+    walls: Walls = field(default_factory=Walls)
+    drive: Drive = field(default_factory=Drive)
+    gravity: Gravity = field(default_factory=Gravity)
+    integrator: Integrator = field(default_factory=Integrator)
+    settle: Settle = field(default_factory=Settle)
+    output: Output = field(default_factory=Output)
+
+    def __post_init__(self):
+        for name, cls in _SECTIONS.items():
+            value = getattr(self, name)
+            if not isinstance(value, cls):
+                object.__setattr__(self, name, _section_from_mapping(name, value))
+        self._check_fit()
+        self._check_time_step()
+
+    # ---- cross-section checks -----------------------------------------------------
+    def _check_fit(self) -> None:
+        c, g = self.container, self.grains
+        d_max = g.max_diameter
+        if c.kind == "utube":
+            if c.d_t <= d_max:
+                _fail("container.d_t", c.d_t, f"must be > the largest grain diameter {d_max:g}")
+            if c.bottom_height <= d_max:
+                _fail("container.h_b", c.bottom_height,
+                      f"must be > the largest grain diameter {d_max:g} (h_b defaults to d_t)")
+        else:
+            if min(c.L_x, c.L_y) <= d_max:
+                _fail("container.L_x" if c.L_x <= d_max else "container.L_y",
+                      min(c.L_x, c.L_y), f"must be > the largest grain diameter {d_max:g}")
+        fill = self.fill_height
+        if g.fill_height is not None and not (d_max <= fill <= c.L_y):
+            _fail("grains.fill_height", fill, f"must be in [{d_max:g}, L_y = {c.L_y:g}]")
+        if c.kind == "utube" and g.n is None and fill <= c.bottom_height:
+            _fail("grains.fill_height", fill,
+                  f"must be > h_b = {c.bottom_height:g} so that the arms hold grains")
+        if c.kind != "utube" and g.height_difference != 0.0:
+            _fail("grains.height_difference", g.height_difference,
+                  "must be 0 unless container.kind = 'utube'")
+        if g.n is not None:
+            # Densest packing of discs is pi/(2 sqrt 3) = 0.9069 of the area.
+            area = self.container_area
+            cap = int(area * math.pi / (2 * math.sqrt(3)) / (math.pi * g.min_diameter**2 / 4))
+            if g.n > cap:
+                _fail("grains.n", g.n, f"must be <= {cap}, the most discs of diameter "
+                      f"{g.min_diameter:g} the container's area {area:g} can hold")
+
+    def _check_time_step(self) -> None:
+        limit = self.stability_limit
+        dt = self.dt
+        if dt >= limit:
+            which = "integrator.dt" if self.integrator.dt is not None else "integrator.dt_over_tcol"
+            value = self.integrator.dt if self.integrator.dt is not None else self.integrator.dt_over_tcol
+            raise SceneError(
+                f"{which} = {value!r} gives dt = {dt:.6g} t0, past the explicit stability limit "
+                f"{limit:.6g} t0 of k_n = {self.contact.k_n:g}, gamma_n = {self.contact.gamma_n:g}, "
+                f"gamma_s = {self.contact.gamma_s:g} for the lightest pair in a packed bed: "
+                f"must be < {limit:.6g} t0"
+            )
+
+    # ---- derived quantities --------------------------------------------------------
+    @property
+    def fill_height(self) -> float:
+        return self.container.L_y / 2 if self.grains.fill_height is None else self.grains.fill_height
+
+    @property
+    def container_area(self) -> float:
+        c = self.container
+        if c.kind == "utube":
+            h_b = c.bottom_height
+            return c.L_x * h_b + 2 * c.d_t * (c.L_y - h_b)
+        return c.L_x * c.L_y
+
+    @property
+    def min_reduced_mass(self) -> float:
+        m = physics.grain_mass(self.grains.density, self.grains.min_diameter)
+        return m / 2.0
+
+    @property
+    def reduced_mass(self) -> float:
+        """m_r of two grains of the nominal diameter."""
+        return self.grains.mass / 2.0
+
+    @property
+    def t_col(self) -> float:
+        """True binary collision time of two nominal grains (t0); raises if overdamped."""
+        return physics.contact_time(self.contact.k_n, self.contact.gamma_n, self.reduced_mass)
+
+    @property
+    def dt(self) -> float:
+        i = self.integrator
+        if i.dt is not None:
+            return i.dt
+        try:
+            return i.dt_over_tcol * self.t_col
+        except physics.OverdampedError as exc:
+            raise SceneError(f"integrator.dt_over_tcol cannot be used: {exc}; give integrator.dt") from None
+
+    @property
+    def stability_limit(self) -> float:
+        c = self.contact
+        return physics.stability_limit(c.k_n, c.gamma_n, c.gamma_s, self.min_reduced_mass,
+                                       self.integrator.dashpot_velocity)
+
+    # ---- editing and serialisation ----------------------------------------------------
+    def replace(self, **changes) -> "Scene":
+        """A new scene with changes. Keys are section names (a section object or a
+        mapping of its fields to change) or field names unique across sections
+        (``scene.replace(d_t=5.5, e_w=0.5)``)."""
+        sections = {name: getattr(self, name) for name in _SECTIONS}
+        per_section: dict[str, dict] = {}
+        for key, value in changes.items():
+            if key in _SECTIONS:
+                if isinstance(value, Mapping):
+                    per_section.setdefault(key, {}).update(value)
+                else:
+                    sections[key] = _section_from_mapping(key, value)
+                continue
+            owners = [n for n, cls in _SECTIONS.items() if key in _field_names(cls)]
+            owners += [s for (s, alias) in _ALIASES if alias == key]
+            if not owners:
+                raise SceneError(f"{key}: not a section or field of a Scene")
+            if len(owners) > 1:
+                raise SceneError(f"{key}: ambiguous, a field of " + " and ".join(owners)
+                                 + "; pass it as section={...}")
+            per_section.setdefault(owners[0], {})[_ALIASES.get((owners[0], key), key)] = value
+        for name, upd in per_section.items():
+            base = sections[name].to_dict()
+            for key in upd:
+                key = _ALIASES.get((name, key), key)
+                if key not in base:
+                    raise SceneError(f"{name}.{key}: unknown key; the keys of [{name}] are "
+                                     + ", ".join(base))
+            base.update({_ALIASES.get((name, k), k): v for k, v in upd.items()})
+            sections[name] = _SECTIONS[name](**base)
+        return Scene(**sections)
+
+    def to_dict(self) -> dict:
+        return {name: getattr(self, name).to_dict() for name in _SECTIONS}
+
+    @classmethod
+    def from_dict(cls, data: Mapping) -> "Scene":
+        if not isinstance(data, Mapping):
+            raise SceneError("a scene must be a table of sections")
+        for name in data:
+            if name not in _SECTIONS:
+                raise SceneError(f"[{name}]: unknown section; the sections are " + ", ".join(_SECTIONS))
+        return cls(**{name: _section_from_mapping(name, value) for name, value in data.items()})
+
+    def to_toml(self, path: str | os.PathLike | None = None) -> str:
+        """The scene as TOML text (unset fields omitted); also written to ``path``."""
+        data = {name: {k: v for k, v in sec.items() if v is not None}
+                for name, sec in self.to_dict().items()}
+        text = tomli_w.dumps(data)
+        if path is not None:
+            with open(path, "w", encoding="utf-8") as fh:
+                fh.write(text)
+        return text
+
+    @classmethod
+    def from_toml(cls, source: str | os.PathLike) -> "Scene":
+        """Read a scene from a TOML file path (or from TOML text containing a newline)."""
+        if isinstance(source, str) and ("\n" in source or "=" in source) and not os.path.exists(source):
+            text = source
+        else:
+            with open(source, "rb") as fh:
+                text = fh.read().decode("utf-8")
+        try:
+            data = tomllib.load(io.BytesIO(text.encode("utf-8")))
+        except tomllib.TOMLDecodeError as exc:
+            raise SceneError(f"not valid TOML: {exc}") from None
+        return cls.from_dict(data)

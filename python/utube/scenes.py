@@ -1,0 +1,87 @@
+"""Preset scenes with the paper's parameters (SPEC 4, paper Table 1 and captions).
+
+``paper("fig2a")``: N about 1700 grains (derived from the fill to L_y/2), L_x = 35.7,
+d_t = 11, rho = 1.27, k_n = 20000, gamma_n = gamma_s = 20, mu = 0.5, e_w = 0.9,
+A = 6.83, w = 0.49, dt = 1e-4, leveled start. ``"fig2b"``: the same with
+Delta y_0 = 20.86. ``"fig3"``, ``"fig4"``, ``"fig5"``: the base scene of each sweep
+(d_t, density and e_w at their fig-2 values); ``sweep_values(name)`` gives the values
+swept and ``paper_point(name, value)`` the scene of one point.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .scene import Container, Contact, Drive, Grains, Integrator, Output, Scene, Walls
+
+__all__ = ["paper", "demo", "sweep_values", "paper_point", "PRESETS"]
+
+PRESETS = ("fig2a", "fig2b", "fig3", "fig4", "fig5")
+
+# Outer width against arm width: the paper gives L_x = 23.1 at d_t = 5.5, 35.7 at
+# d_t = 11 (fig. 2) and 45.44 at d_t = 16.67 (Table 1); between them we interpolate
+# linearly (our choice, docs/model.md).
+_LX_POINTS = ((5.5, 23.1), (11.0, 35.7), (16.67, 45.44))
+
+
+def outer_width(d_t: float) -> float:
+    xs, ys = zip(*_LX_POINTS)
+    return float(np.interp(d_t, xs, ys, left=None, right=None)) if xs[0] <= d_t <= xs[-1] else \
+        float(2 * d_t + (ys[0] - 2 * xs[0]) if d_t < xs[0] else 2 * d_t + (ys[-1] - 2 * xs[-1]))
+
+
+def _base() -> Scene:
+    return Scene(
+        container=Container(kind="utube", L_x=35.7, L_y=120.5, d_t=11.0, lid=True),
+        grains=Grains(density=1.27, diameter=1.0),
+        contact=Contact(k_n=20000.0, gamma_n=20.0, gamma_s=20.0, mu=0.5),
+        walls=Walls(model="rough", e_w=0.9),
+        drive=Drive(waveform="sine", amplitude=6.83, omega=0.49),
+        integrator=Integrator(dt=1e-4),
+        output=Output(duration=30000.0, sample_interval=10.0),
+    )
+
+
+def paper(name: str) -> Scene:
+    """The paper's scene for a figure: fig2a, fig2b, fig3, fig4, fig5."""
+    if name not in PRESETS:
+        raise ValueError(f"unknown preset {name!r}; the presets are " + ", ".join(PRESETS))
+    base = _base()
+    if name == "fig2b":
+        return base.replace(grains={"height_difference": 20.86})
+    return base
+
+
+def sweep_values(name: str) -> tuple[str, np.ndarray]:
+    """(parameter, values) swept by a paper figure."""
+    if name == "fig3":
+        return "d_t", np.array([5.5, 7.0, 8.5, 10.0, 11.0, 12.5, 14.0, 15.5, 16.67])
+    if name == "fig4":
+        return "density", np.array([0.32, 0.5, 0.75, 1.0, 1.27, 1.6, 2.0, 2.5, 3.16])
+    if name == "fig5":
+        return "e_w", np.array([0.05, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0])
+    raise ValueError(f"{name!r} is not a sweep; the sweeps are fig3, fig4, fig5")
+
+
+def paper_point(name: str, value: float) -> Scene:
+    """The scene of one point of a sweep (fig3: d_t with L_x from the paper's widths,
+    N from the fill to L_y/2; fig4: grain density; fig5: e_w)."""
+    base = paper(name)
+    if name == "fig3":
+        return base.replace(container={"d_t": float(value), "L_x": outer_width(float(value))})
+    if name == "fig4":
+        return base.replace(grains={"density": float(value)})
+    if name == "fig5":
+        return base.replace(walls={"e_w": float(value)})
+    raise ValueError(f"{name!r} is not a sweep; the sweeps are fig3, fig4, fig5")
+
+
+def demo() -> Scene:
+    """A small U-tube for `utube demo`: a few hundred grains, the paper's contact law
+    and drive, arms of width 8 and height 40, filled to 20 and started unbalanced so
+    that the relaxation of Delta y shows within a short run."""
+    return _base().replace(
+        container={"L_x": 8 * 2 + 13.7, "L_y": 40.0, "d_t": 8.0, "h_b": 8.0},
+        grains={"fill_height": 22.0, "height_difference": 6.0},
+        output={"duration": 300.0, "sample_interval": 1.0},
+    )

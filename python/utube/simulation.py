@@ -1,0 +1,290 @@
+"""utube.Simulation: the facade over the C++ engine (SPEC 5)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import _core
+from .fill import arm_ranges, make_container, make_fill
+from .scene import Scene, SceneError
+from .series import TimeSeries
+
+SimulationError = _core.SimulationError
+
+_WALL_MODELS = {"rough": 0, "specular": 1}
+_DASHPOT = {"half_step": 0, "predicted": 1}
+
+
+@dataclass(frozen=True)
+class SettleResult:
+    time: float  # t0 spent settling
+    kinetic_energy_per_grain: float
+    converged: bool
+
+
+def _steps_for(duration: float, dt: float, name: str) -> int:
+    """Whole number of steps in `duration`; refuses intervals that are not multiples of dt."""
+    n = int(round(duration / dt))
+    if abs(n * dt - duration) > 1e-9 * max(duration, dt):
+        raise ValueError(f"{name} = {duration!r} is not a whole number of time steps dt = {dt!r}")
+    return n
+
+
+class Simulation:
+    """One simulation of a scene.
+
+    ``Simulation(scene, seed=0)`` fills the container (SPEC 2); ``positions=`` and
+    ``velocities=`` ((N, 2) arrays) place the grains instead, with ``diameters=``
+    (default: all ``grains.diameter``). The seed drives the fill's jitter and the
+    wall-collision random stream; the same scene and seed give the same bits.
+
+    ``positions`` and ``velocities`` are (N, 2) float64 views of the engine's memory
+    (no copy; row i is grain i for the whole run). Writing into them is allowed: the
+    next step notices the change and recomputes forces and neighbours.
+    """
+
+    def __init__(self, scene: Scene, seed: int = 0, positions=None, velocities=None,
+                 diameters=None):
+        if not isinstance(scene, Scene):
+            raise TypeError("scene must be a utube.Scene")
+        if not isinstance(seed, (int, np.integer)) or seed < 0 or seed >= 2**64:
+            raise ValueError(f"seed = {seed!r} is invalid: must be an integer in [0, 2^64)")
+        self.scene = scene
+        self.seed = int(seed)
+        rng = np.random.default_rng(self.seed)
+        if positions is None:
+            if velocities is not None or diameters is not None:
+                raise ValueError("velocities= and diameters= need positions=")
+            fill = make_fill(scene, rng)
+            pos, diam = fill.positions, fill.diameters
+        else:
+            pos = np.array(positions, dtype=np.float64)
+            if pos.ndim != 2 or pos.shape[1] != 2 or len(pos) == 0:
+                raise ValueError(f"positions must have shape (N, 2) with N >= 1, got {pos.shape}")
+            diam = (np.full(len(pos), scene.grains.diameter) if diameters is None
+                    else np.array(diameters, dtype=np.float64))
+            if diam.shape != (len(pos),) or not np.all(diam > 0):
+                raise ValueError("diameters must have shape (N,) and be > 0")
+        n = len(pos)
+        vel = np.zeros((n, 2)) if velocities is None else np.array(velocities, dtype=np.float64)
+        if vel.shape != (n, 2):
+            raise ValueError(f"velocities must have shape ({n}, 2), got {vel.shape}")
+        if not (np.all(np.isfinite(pos)) and np.all(np.isfinite(vel))):
+            raise ValueError("positions and velocities must be finite")
+        self._container = make_container(scene)
+        if positions is not None:
+            self._check_placement(pos, diam)
+        mass = np.pi * scene.grains.density * diam**2 / 4.0
+        self._engine = _core.Engine(self._container, self._params(), pos, vel, 0.5 * diam, mass)
+
+    def _params(self) -> dict:
+        s = self.scene
+        return dict(
+            k_n=s.contact.k_n, gamma_n=s.contact.gamma_n, gamma_s=s.contact.gamma_s,
+            mu=s.contact.mu, wall_model=_WALL_MODELS[s.walls.model], e_w=s.walls.e_w,
+            g=s.gravity.g, amplitude=s.drive.amplitude, omega=s.drive.omega,
+            drive=s.drive.enabled, dt=s.dt, skin=s.integrator.skin,
+            max_overlap=s.integrator.max_overlap, dashpot=_DASHPOT[s.integrator.dashpot_velocity],
+            seed=self.seed, arms=arm_ranges(s),
+        )
+
+    def _check_placement(self, pos, diam) -> None:
+        inside = self._container.inside(pos)
+        if not np.all(inside):
+            i = int(np.flatnonzero(~inside)[0])
+            raise ValueError(f"positions[{i}] = {pos[i].tolist()} lies outside the container")
+
+    # ---- state ---------------------------------------------------------------------
+    @property
+    def positions(self) -> np.ndarray:
+        return self._engine.positions
+
+    @property
+    def velocities(self) -> np.ndarray:
+        return self._engine.velocities
+
+    @property
+    def forces(self) -> np.ndarray:
+        """Contact forces of the last step (read-only view)."""
+        return self._engine.forces
+
+    @property
+    def diameters(self) -> np.ndarray:
+        return 2.0 * self._engine.radius
+
+    @property
+    def masses(self) -> np.ndarray:
+        return self._engine.mass
+
+    @property
+    def n_grains(self) -> int:
+        return self._engine.n
+
+    @property
+    def t(self) -> float:
+        """Time since the start of shaking (t0); settling ends at t = 0."""
+        return self._engine.t
+
+    @property
+    def step_count(self) -> int:
+        """Steps taken since the start, settling included."""
+        return self._engine.step_count
+
+    @property
+    def dt(self) -> float:
+        return self.scene.dt
+
+    @property
+    def container(self):
+        return self._container
+
+    # ---- stepping --------------------------------------------------------------------
+    def step(self, n: int = 1) -> None:
+        """Advance n time steps (native loop, GIL released)."""
+        if n < 0:
+            raise ValueError(f"n = {n} must be >= 0")
+        self._engine.step(int(n))
+
+    def settle(self, max_time: float | None = None, ke_per_grain: float | None = None) -> SettleResult:
+        """Let the grains come to rest under plain gravity (drive off), then set t = 0.
+
+        Stops when the kinetic energy per grain falls below ``ke_per_grain`` (default
+        ``scene.settle.ke_per_grain``) after at least ``settle.min_time``, or at
+        ``max_time``. Hard rough walls keep the grains pressed against them jiggling
+        at about |F| dt / m, so "at rest" is a floor, not zero.
+        """
+        cfg = self.scene.settle
+        max_time = cfg.max_time if max_time is None else max_time
+        tol = cfg.ke_per_grain if ke_per_grain is None else ke_per_grain
+        chunk = max(1, int(round(cfg.check_interval / self.dt)))
+        min_steps = int(round(cfg.min_time / self.dt))
+        max_steps = int(round(max_time / self.dt))
+        eng = self._engine
+        drive = eng.drive_enabled
+        eng.drive_enabled = False
+        done = 0
+        ke = eng.kinetic_energy() / self.n_grains
+        try:
+            while done < max_steps:
+                k = min(chunk, max_steps - done)
+                eng.step(k)
+                done += k
+                ke = eng.kinetic_energy() / self.n_grains
+                if done >= min_steps and ke < tol:
+                    break
+        finally:
+            eng.drive_enabled = drive
+        eng.set_time_origin_here()
+        return SettleResult(time=done * self.dt, kinetic_energy_per_grain=ke, converged=ke < tol)
+
+    def run(self, duration: float, sample_interval: float = 1.0, progress: bool = True,
+            out=None) -> TimeSeries:
+        """Shake for ``duration`` (t0), sampling every ``sample_interval`` (t0).
+
+        Returns the TimeSeries of the samples at t_start, t_start + sample_interval,
+        ..., t_start + duration. ``progress`` shows a tqdm bar on a terminal.
+        """
+        if not (duration >= 0):
+            raise ValueError(f"duration = {duration!r} must be >= 0")
+        if not (sample_interval > 0):
+            raise ValueError(f"sample_interval = {sample_interval!r} must be > 0")
+        if out is not None:
+            from .io import run_to_file
+
+            return run_to_file(self, duration, sample_interval, progress, out)
+        n_total = _steps_for(duration, self.dt, "duration")
+        n_sample = _steps_for(sample_interval, self.dt, "sample_interval")
+        rows = [self._sample()]
+        bar = _progress_bar(self, duration, progress)
+        done = 0
+        try:
+            while done < n_total:
+                k = min(n_sample, n_total - done)
+                self._engine.step(k)
+                done += k
+                rows.append(self._sample())
+                if bar is not None:
+                    bar.update(k * self.dt)
+                    bar.set_postfix(dy=f"{rows[-1][1]:.2f}", refresh=False)
+        finally:
+            if bar is not None:
+                bar.close()
+        return _rows_to_series(rows)
+
+    def _sample(self) -> tuple:
+        dy, nl, nr = self._engine.height_difference()
+        return (self.t, dy, nl, nr, self._engine.kinetic_energy())
+
+    # ---- observables ------------------------------------------------------------------
+    def height_difference(self) -> float:
+        """Delta y now: y_cm(left arm) - y_cm(right arm) (SPEC 3); NaN for a box."""
+        return self._engine.height_difference()[0]
+
+    def arm_counts(self) -> tuple[int, int]:
+        _, nl, nr = self._engine.height_difference()
+        return nl, nr
+
+    def kinetic_energy(self) -> float:
+        return self._engine.kinetic_energy()
+
+    def potential_energy(self) -> float:
+        return self._engine.potential_energy()
+
+    def contact_energy(self) -> float:
+        return self._engine.contact_energy()
+
+    def total_energy(self) -> float:
+        """Kinetic + gravitational + elastic contact energy (tube frame, plain gravity)."""
+        return self.kinetic_energy() + self.potential_energy() + self.contact_energy()
+
+    def max_overlap(self) -> float:
+        """Largest overlap now, as a fraction of the pair's contact distance."""
+        return self._engine.max_overlap()
+
+    def contacts(self) -> np.ndarray:
+        """(K, 2) pairs i < j of grains in contact now."""
+        return self._engine.contacts()
+
+    def fill_heights(self) -> tuple[float, float]:
+        """Surface height of the grains in each arm (U-tube): the mean over unit-wide
+        bins across the arm of the highest disc top in the bin."""
+        c = self.scene.container
+        if c.kind != "utube":
+            raise ValueError("fill_heights() needs a U-tube")
+        pos, rad = self.positions, 0.5 * self.diameters
+        out = []
+        for x0 in (0.0, c.L_x - c.d_t):
+            sel = (pos[:, 0] >= x0) & (pos[:, 0] <= x0 + c.d_t) & (pos[:, 1] >= c.bottom_height)
+            if not np.any(sel):
+                out.append(float("nan"))
+                continue
+            nbins = max(1, int(c.d_t))
+            b = np.clip(((pos[sel, 0] - x0) / c.d_t * nbins).astype(int), 0, nbins - 1)
+            top = pos[sel, 1] + rad[sel]
+            tops = np.full(nbins, -np.inf)
+            np.maximum.at(tops, b, top)
+            out.append(float(np.mean(tops[np.isfinite(tops)])))
+        return out[0], out[1]
+
+    def __repr__(self) -> str:
+        return (f"<utube.Simulation N={self.n_grains} t={self.t:.6g} "
+                f"container={self.scene.container.kind} seed={self.seed}>")
+
+
+def _rows_to_series(rows) -> TimeSeries:
+    a = list(zip(*rows))
+    return TimeSeries(t=np.array(a[0], dtype=float), dy=np.array(a[1], dtype=float),
+                      n_left=np.array(a[2], dtype=np.int64), n_right=np.array(a[3], dtype=np.int64),
+                      kinetic_energy=np.array(a[4], dtype=float))
+
+
+def _progress_bar(sim: Simulation, duration: float, progress: bool):
+    if not progress or duration <= 0:
+        return None
+    from tqdm.auto import tqdm
+
+    # disable=None: tqdm switches itself off when stderr is not a terminal.
+    return tqdm(total=duration, unit="t0", disable=None, desc="utube",
+                bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} t0 [{elapsed}<{remaining}{postfix}]")
