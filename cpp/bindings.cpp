@@ -186,6 +186,8 @@ PYBIND11_MODULE(_core, m) {
       .def("potential_energy", &Simulation::potential_energy)
       .def("contact_energy", &Simulation::contact_energy)
       .def("max_overlap", &Simulation::max_overlap)
+      .def("peak_overlap", &Simulation::peak_overlap)
+      .def("reset_peak_overlap", &Simulation::reset_peak_overlap)
       .def("height_difference", [](const Simulation& s) {
         const HeightDifference h = s.height_difference();
         return py::make_tuple(h.dy, h.n_left, h.n_right);

@@ -179,7 +179,11 @@ class Simulation {
     });
     return out;
   }
-  double max_overlap() const {  // largest (d_ij - r_ij) / d_ij
+  // Largest (d_ij - r_ij) / d_ij seen by the force loop since the last reset.
+  double peak_overlap() const { return 1.0 - std::sqrt(peak_ratio2_); }
+  void reset_peak_overlap() { peak_ratio2_ = 1.0; }
+
+  double max_overlap() const {  // largest (d_ij - r_ij) / d_ij now
     double m = 0.0;
     for_each_contact([&](std::size_t, std::size_t, double overlap, double d_ij) {
       m = std::fmax(m, overlap / d_ij);
@@ -282,7 +286,7 @@ class Simulation {
     const double* r = radius_.data();
     const double* m = mass_.data();
     const double over_lim = cfg_.max_overlap;
-    bool runaway = false;
+    double min_ratio2 = 1.0;  // smallest r_ij^2 / d_ij^2 over contacts: the peak overlap
     for (std::size_t i = 0; i < n_; ++i) {
       const double xi = x[i], yi = y[i], vxi = vx[i], vyi = vy[i], ri = r[i], mi = m[i];
       double fxi = 0.0, fyi = 0.0;
@@ -299,12 +303,13 @@ class Simulation {
         fyi += fy_ij;
         fx[j] -= fx_ij;
         fy[j] -= fy_ij;
-        runaway |= r2 < (1.0 - over_lim) * (1.0 - over_lim) * d_ij * d_ij;
+        min_ratio2 = std::fmin(min_ratio2, r2 / (d_ij * d_ij));
       }
       fx[i] += fxi;
       fy[i] += fyi;
     }
-    if (runaway) report_runaway();
+    peak_ratio2_ = std::fmin(peak_ratio2_, min_ratio2);
+    if (min_ratio2 < (1.0 - over_lim) * (1.0 - over_lim)) report_runaway();
   }
 
   [[noreturn]] void report_runaway() const {
@@ -370,6 +375,7 @@ class Simulation {
   std::vector<WallCandidate> wall_cand_;
   WallStats wall_stats_;
   std::uint64_t step_ = 0, step0_ = 0;
+  double peak_ratio2_ = 1.0;
   bool friction_ = true;
   bool dirty_ = true;
 };

@@ -243,6 +243,14 @@ class Simulation:
         """Largest overlap now, as a fraction of the pair's contact distance."""
         return self._engine.max_overlap()
 
+    def peak_overlap(self, reset: bool = False) -> float:
+        """Largest overlap (fraction of the contact distance) any pair reached in any
+        force evaluation since the last reset; ``reset=True`` starts a new window."""
+        value = self._engine.peak_overlap()
+        if reset:
+            self._engine.reset_peak_overlap()
+        return value
+
     def contacts(self) -> np.ndarray:
         """(K, 2) pairs i < j of grains in contact now."""
         return self._engine.contacts()
