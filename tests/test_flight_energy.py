@@ -1,0 +1,82 @@
+"""Free flight in the shaken frame, and energy conservation without dissipation."""
+
+import math
+
+import numpy as np
+import pytest
+
+import utube
+from conftest import box_scene
+
+A, W = 6.83, 0.49  # the paper's drive
+
+
+def flight_error(dt, T=2.0):
+    scene = box_scene(L=200.0, dt=dt, g=1.0, drive=True)
+    y0, v0 = 100.0, 3.0
+    sim = utube.Simulation(scene, positions=[[50.0, y0]], velocities=[[0.7, v0]])
+    n = int(round(T / dt))
+    sim.step(n)
+    t = sim.t
+    # y'' = -(g + A w^2 sin(w t)) with t = 0 at the start of shaking
+    y = y0 + v0 * t - 0.5 * t**2 + A * math.sin(W * t) - A * W * t
+    v = v0 - t + A * W * (math.cos(W * t) - 1.0)
+    x = 50.0 + 0.7 * t
+    p, u = sim.positions[0], sim.velocities[0]
+    assert p[0] == pytest.approx(x, abs=n * 2.2e-16 * 2 * x)  # round-off of n additions
+    return abs(p[1] - y), abs(u[1] - v)
+
+
+def test_free_flight_in_the_shaken_frame():
+    """One disc under gravity and the drive follows the analytic trajectory, with
+    velocity Verlet's O(dt^2) error."""
+    e1 = flight_error(1e-3)
+    e2 = flight_error(5e-4)
+    # Local error bound: the jerk A w^3 dt^2 / 12 per unit time, over T = 2.
+    assert e1[0] < A * W**3 * 1e-6 * 2.0
+    assert e1[0] / e2[0] == pytest.approx(4.0, rel=0.05)
+    assert e1[1] / e2[1] == pytest.approx(4.0, rel=0.05)
+    # At the paper's dt the trajectory is exact to 1e-8 d.
+    assert flight_error(1e-4)[0] < 1e-8
+
+
+def test_time_origin_and_drive_phase():
+    """t counts from the start of shaking: settle() ends at t = 0, and the phase of
+    g_eff follows sim.t, not the step counter."""
+    scene = box_scene(L=200.0, dt=1e-3, g=1.0, drive=True)
+    sim = utube.Simulation(scene, positions=[[50.0, 199.4]], velocities=[[0.0, 0.0]])
+    sim.step(100)
+    assert sim.t == pytest.approx(0.1)
+    sim.settle(max_time=0.5)
+    assert sim.t == 0.0 and sim.step_count > 100
+
+
+def gas_energy_drift(dt, T=20.0, seed=3, g=1.0):
+    """Relative change of total energy (kinetic + gravitational + contact) of a dilute
+    elastic gas in a box with gravity and elastic rough walls, over T."""
+    scene = box_scene(L=20.0, dt=dt, g=g, gamma_n=0.0, gamma_s=0.0, mu=0.0, e_w=1.0)
+    rng = np.random.default_rng(seed)
+    gx, gy = np.meshgrid(np.arange(2.0, 19.0, 2.0), np.arange(2.0, 19.0, 2.0))
+    pos = np.stack([gx.ravel(), gy.ravel()], axis=1)
+    vel = rng.normal(0.0, 2.0, size=pos.shape)
+    sim = utube.Simulation(scene, positions=pos, velocities=vel, seed=seed)
+    e0 = sim.total_energy()
+    sim.step(int(round(T / dt)))
+    return (sim.total_energy() - e0) / e0, sim._engine.wall_collisions
+
+
+def test_elastic_gas_energy_shrinks_with_dt():
+    """gamma = mu = 0, e_w = 1: what is left are Verlet's error in contacts (O(dt^2),
+    see test_contact) and the wall rule, which acts on the half-step velocity and puts
+    the grain back by up to |v| dt against gravity: O(dt) per wall hit. The drift over
+    a fixed time shrinks with dt, about linearly (the wall term dominates)."""
+    dts = [4e-4, 2e-4, 1e-4, 5e-5]
+    drifts = []
+    for dt in dts:
+        drift, hits = gas_energy_drift(dt)
+        assert hits > 300
+        drifts.append(abs(drift))
+    assert all(a > b for a, b in zip(drifts, drifts[1:]))
+    slope = np.polyfit(np.log(dts), np.log(drifts), 1)[0]
+    assert 0.8 < slope < 2.2
+    assert drifts[2] < 2e-3  # the paper's dt: 0.1 % over 20 t0 and ~650 wall hits
