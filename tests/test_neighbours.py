@@ -89,10 +89,13 @@ def test_contacts_equal_brute_force(poly, seed):
     cand = {tuple(p) for p in sim._engine.wall_candidates().tolist()}
     assert touching and touching <= cand
 
-    # Within the skin the list stays exact as grains move (no rebuild in between).
+    # As grains move the list stays exact: within the skin without a rebuild
+    # (monodisperse: nobody moves skin/2), or rebuilt when wall put-backs of the
+    # larger polydisperse discs move them further.
     builds = sim._engine.neighbour_builds
     sim.step(10)
-    assert sim._engine.neighbour_builds == builds
+    if poly == 0.0:
+        assert sim._engine.neighbour_builds == builds
     moved = sim.positions.copy()
     found = {tuple(p) for p in sim.contacts().tolist()}
     assert found == brute_contacts(moved, diam)

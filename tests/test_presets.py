@@ -1,0 +1,63 @@
+"""The paper's presets (SPEC 4): the fill, the settled state, Delta y before shaking."""
+
+import numpy as np
+import pytest
+
+import utube
+
+
+@pytest.fixture(scope="module")
+def fig2a():
+    sim = utube.Simulation(utube.scenes.paper("fig2a"), seed=0)
+    res = sim.settle()
+    return sim, res
+
+
+def test_fig2a_parameters():
+    s = utube.scenes.paper("fig2a")
+    assert (s.container.L_x, s.container.L_y, s.container.d_t) == (35.7, 120.5, 11.0)
+    assert (s.contact.k_n, s.contact.gamma_n, s.contact.gamma_s, s.contact.mu) == (20000, 20, 20, 0.5)
+    assert (s.walls.e_w, s.drive.amplitude, s.drive.omega, s.dt) == (0.9, 6.83, 0.49, 1e-4)
+    assert s.grains.mass == pytest.approx(0.997, abs=1e-3)
+    assert s.drive.Gamma == pytest.approx(1.64, abs=0.01)
+
+
+def test_fig2a_fill_and_settle(fig2a):
+    sim, res = fig2a
+    assert 1400 <= sim.n_grains <= 2000
+    assert res.converged
+    L_y = sim.scene.container.L_y
+    left, right = sim.fill_heights()
+    assert abs(left - L_y / 2) < 1.0 and abs(right - L_y / 2) < 1.0
+    assert abs(sim.height_difference()) < 0.5
+    assert sim.t == 0.0
+    assert sim.max_overlap() < 0.01  # k_n keeps static overlaps near 1 % (paper)
+    radius = 0.5 * sim.diameters
+    assert np.min(sim.container.clearance(sim.positions) - radius) > -1e-12
+
+
+def test_fig2b_starts_unbalanced():
+    sim = utube.Simulation(utube.scenes.paper("fig2b"), seed=0)
+    n_a = utube.Simulation(utube.scenes.paper("fig2a"), seed=0).n_grains
+    assert sim.n_grains == n_a  # the same grains, moved from one arm to the other
+    sim.settle()
+    assert sim.height_difference() == pytest.approx(20.86, abs=0.5)
+
+
+def test_presets_exist_and_differ_where_the_paper_says():
+    for name in utube.scenes.PRESETS:
+        assert isinstance(utube.scenes.paper(name), utube.Scene)
+    with pytest.raises(ValueError, match="unknown preset"):
+        utube.scenes.paper("fig9")
+    assert utube.scenes.paper_point("fig3", 5.5).container.L_x == pytest.approx(23.1)
+    assert utube.scenes.paper_point("fig3", 16.67).container.L_x == pytest.approx(45.44)
+    assert utube.scenes.paper_point("fig4", 3.16).grains.density == 3.16
+    assert utube.scenes.paper_point("fig5", 0.05).walls.e_w == 0.05
+
+
+def test_n_given_fills_both_arms_evenly():
+    scene = utube.scenes.paper("fig2a").replace(grains={"n": 1000})
+    sim = utube.Simulation(scene, seed=0)
+    assert sim.n_grains == 1000
+    nl, nr = sim.arm_counts()
+    assert abs(nl - nr) <= 12 and nl > 0
