@@ -11,14 +11,21 @@ set(PYBIND11_FINDPYTHON ON)
 find_package(Python REQUIRED COMPONENTS Interpreter Development.Module)
 find_package(pybind11 CONFIG REQUIRED)
 
-# Eigen: the system's if present, else the headers of the cmeel-eigen wheel that
-# the build environment installed from PyPI (under <purelib>/cmeel.prefix).
+# Eigen: the system's if present, else the headers of the cmeel-eigen wheel that the
+# build environment installed from PyPI, under <site-packages>/cmeel.prefix.
+set(UTUBE_EIGEN_HINTS "")
 execute_process(
-  COMMAND "${Python_EXECUTABLE}" -c "import sysconfig; print(sysconfig.get_paths()['purelib'])"
-  OUTPUT_VARIABLE UTUBE_PURELIB OUTPUT_STRIP_TRAILING_WHITESPACE)
-find_package(Eigen3 3.3 CONFIG REQUIRED NO_MODULE
-  HINTS "${UTUBE_PURELIB}/cmeel.prefix/share/eigen3/cmake"
-        "${UTUBE_PURELIB}/cmeel.prefix/lib/cmake/eigen3")
+  COMMAND "${Python_EXECUTABLE}" -c
+          "import os, cmeel; print(os.path.join(os.path.dirname(os.path.dirname(cmeel.__file__)), 'cmeel.prefix'))"
+  OUTPUT_VARIABLE UTUBE_CMEEL_PREFIX OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
+if(UTUBE_CMEEL_PREFIX)
+  list(APPEND UTUBE_EIGEN_HINTS "${UTUBE_CMEEL_PREFIX}")
+endif()
+foreach(prefix IN LISTS CMAKE_PREFIX_PATH)
+  list(APPEND UTUBE_EIGEN_HINTS "${prefix}/cmeel.prefix")
+endforeach()
+find_package(Eigen3 3.3 CONFIG REQUIRED NO_MODULE HINTS ${UTUBE_EIGEN_HINTS})
+message(STATUS "Eigen3 from ${Eigen3_DIR}")
 
 option(UTUBE_NATIVE "Compile for the build machine's CPU (-march=native)" ON)
 
