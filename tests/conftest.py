@@ -14,12 +14,13 @@ def pytest_addoption(parser):
 
 
 def pytest_collection_modifyitems(config, items):
+    """Long validation runs are deselected (not skipped) unless --validate is given."""
     if config.getoption("--validate"):
         return
-    skip = pytest.mark.skip(reason="long validation run: opt in with --validate")
-    for item in items:
-        if "validate" in item.keywords:
-            item.add_marker(skip)
+    long_runs = [item for item in items if "validate" in item.keywords]
+    if long_runs:
+        config.hook.pytest_deselected(items=long_runs)
+        items[:] = [item for item in items if "validate" not in item.keywords]
 
 
 def box_scene(L=10.0, dt=1e-4, g=0.0, k_n=20000.0, gamma_n=20.0, gamma_s=20.0, mu=0.5,
