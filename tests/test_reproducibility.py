@@ -49,3 +49,17 @@ def test_views_are_zero_copy_and_writes_are_seen():
     sim.step(1)
     assert sim.positions[0, 1] > before[1]
     assert not sim.forces.flags.writeable
+
+
+def test_step_releases_the_gil():
+    """While one thread is inside step(), Python code in another keeps running."""
+    import threading
+
+    sim = utube.Simulation(small_utube(), seed=0)
+    ticks = []
+    worker = threading.Thread(target=sim.step, args=(20000,))
+    worker.start()
+    while worker.is_alive():
+        ticks.append(sim.n_grains)  # any bytecode; needs the GIL
+    worker.join()
+    assert len(ticks) > 100
