@@ -58,11 +58,9 @@ def lattice_sites(scene: Scene) -> np.ndarray:
     x0 = r_clear
     ncol = int(np.floor((c.L_x - 2 * r_clear) / sx)) + 1
     nrow = int(np.floor((c.L_y - 2 * r_clear) / s)) + 2
-    cols = np.arange(ncol)
-    rows = np.arange(nrow)
-    xx = x0 + cols[:, None] * sx + 0 * rows[None, :]
-    yy = r_clear + rows[None, :] * s + 0.5 * s * (cols[:, None] % 2)
-    pts = np.stack([xx.ravel(), yy.ravel()], axis=1)
+    col, row = np.meshgrid(np.arange(ncol), np.arange(nrow), indexing="ij")
+    pts = np.stack([x0 + col.ravel() * sx,
+                    r_clear + row.ravel() * s + 0.5 * s * (col.ravel() % 2)], axis=1)
     keep = core.inside(pts) & (core.clearance(pts) >= r_clear)
     pts = pts[keep]
     order = np.lexsort((pts[:, 0], pts[:, 1]))

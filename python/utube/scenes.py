@@ -25,9 +25,14 @@ _LX_POINTS = ((5.5, 23.1), (11.0, 35.7), (16.67, 45.44))
 
 
 def outer_width(d_t: float) -> float:
+    """L_x for an arm width d_t: linear between the paper's three (d_t, L_x) points;
+    outside them the partition keeps the width it has at the nearest end."""
     xs, ys = zip(*_LX_POINTS)
-    return float(np.interp(d_t, xs, ys, left=None, right=None)) if xs[0] <= d_t <= xs[-1] else \
-        float(2 * d_t + (ys[0] - 2 * xs[0]) if d_t < xs[0] else 2 * d_t + (ys[-1] - 2 * xs[-1]))
+    if d_t < xs[0]:
+        return 2 * d_t + (ys[0] - 2 * xs[0])
+    if d_t > xs[-1]:
+        return 2 * d_t + (ys[-1] - 2 * xs[-1])
+    return float(np.interp(d_t, xs, ys))
 
 
 def _base() -> Scene:

@@ -75,7 +75,7 @@ class Simulation:
             raise ValueError("positions and velocities must be finite")
         self._container = make_container(scene)
         if positions is not None:
-            self._check_placement(pos, diam)
+            self._check_placement(pos)
         mass = np.pi * scene.grains.density * diam**2 / 4.0
         self._engine = _core.Engine(self._container, self._params(), pos, vel, 0.5 * diam, mass)
 
@@ -90,7 +90,7 @@ class Simulation:
             seed=self.seed, arms=arm_ranges(s),
         )
 
-    def _check_placement(self, pos, diam) -> None:
+    def _check_placement(self, pos) -> None:
         inside = self._container.inside(pos)
         if not np.all(inside):
             i = int(np.flatnonzero(~inside)[0])
