@@ -9,7 +9,7 @@ import sys
 
 from .scene import SceneError
 
-_SUBCOMMANDS = ("demo",)
+_SUBCOMMANDS = ("demo", "run")
 
 
 class CLIError(Exception):

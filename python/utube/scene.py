@@ -246,7 +246,11 @@ class Integrator(_Section):
     binary collision time), not both. ``dashpot_velocity``: what the dashpot and
     friction see, the half-step velocity (as LAMMPS) or the predicted full-step one.
     ``skin``: neighbour-list skin (d). ``max_overlap``: a pair overlapping more than
-    this fraction of its contact distance stops the run as a blow-up."""
+    this fraction of its contact distance stops the run as a blow-up (a healthy bed
+    at the paper's parameters peaks near 0.11 when it lands after each flight, see
+    docs/output.md). ``check_stability = false`` lets a dt past the explicit
+    stability limit through; it exists to provoke a blow-up on purpose (tests,
+    demonstrations of the failure handling) and gives garbage otherwise."""
 
     dt: float | None = 1e-4
     dt_over_tcol: float | None = None
@@ -254,6 +258,7 @@ class Integrator(_Section):
     dashpot_velocity: str = "half_step"
     skin: float = 0.2
     max_overlap: float = 0.5
+    check_stability: bool = True
     _name = "integrator"
 
     def __post_init__(self):
@@ -271,6 +276,7 @@ class Integrator(_Section):
         _choice(s, self, "dashpot_velocity", ("half_step", "predicted"))
         _number(s, self, "skin", lo=0, hi=2, lo_open=True)
         _number(s, self, "max_overlap", lo=0, hi=1, lo_open=True, hi_open=True)
+        _flag(s, self, "check_stability")
 
 
 @dataclass(frozen=True)
@@ -402,6 +408,8 @@ class Scene:
                       f"{g.min_diameter:g} the container's area {area:g} can hold")
 
     def _check_time_step(self) -> None:
+        if not self.integrator.check_stability:
+            return
         limit = self.stability_limit
         dt = self.dt
         if dt >= limit:

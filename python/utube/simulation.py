@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import numpy as np
 
 from . import _core
 from .fill import arm_ranges, make_container, make_fill
+from .progress import Chunker, Progress
 from .scene import Scene, SceneError
 from .series import TimeSeries
 
@@ -185,6 +187,8 @@ class Simulation:
 
         Returns the TimeSeries of the samples at t_start, t_start + sample_interval,
         ..., t_start + duration. ``progress`` shows a tqdm bar on a terminal.
+        ``out``: an HDF5 file to write the run to as it goes, with snapshots and
+        checkpoints (``utube.io.run_to_file``, docs/output.md).
         """
         if not (duration >= 0):
             raise ValueError(f"duration = {duration!r} must be >= 0")
@@ -196,22 +200,43 @@ class Simulation:
             return run_to_file(self, duration, sample_interval, progress, out)
         n_total = _steps_for(duration, self.dt, "duration")
         n_sample = _steps_for(sample_interval, self.dt, "sample_interval")
+        t_start = self.t
         rows = [self._sample()]
-        bar = _progress_bar(self, duration, progress)
-        done = 0
+        bar = Progress(duration, progress)
+        chunker = Chunker()
+        done = since_sample = 0
         try:
             while done < n_total:
-                k = min(n_sample, n_total - done)
+                k = chunker.next(min(n_sample - since_sample, n_total - done))
+                wall = time.perf_counter()
                 self._engine.step(k)
+                chunker.record(k, time.perf_counter() - wall)
                 done += k
-                rows.append(self._sample())
-                if bar is not None:
-                    bar.update(k * self.dt)
-                    bar.set_postfix(dy=f"{rows[-1][1]:.2f}", refresh=False)
+                since_sample += k
+                if since_sample == n_sample or done == n_total:
+                    rows.append(self._sample())
+                    since_sample = 0
+                bar.update(self.t - t_start, k, rows[-1][1])
         finally:
-            if bar is not None:
-                bar.close()
+            bar.close()
         return _rows_to_series(rows)
+
+    # ---- checkpoints ------------------------------------------------------------------
+    def save_checkpoint(self, path) -> None:
+        """Write the full dynamical state to ``path`` (HDF5, written to a temporary
+        file and renamed, so ``path`` always holds a whole checkpoint).
+        ``Simulation.load_checkpoint(path)`` continues bit-identically."""
+        from .io import save_checkpoint
+
+        save_checkpoint(self, path)
+
+    @classmethod
+    def load_checkpoint(cls, path) -> "Simulation":
+        """The Simulation saved by ``save_checkpoint(path)`` (or the checkpoint that
+        ``utube run`` keeps beside its output, ``run.h5.ckpt``)."""
+        from .io import load_checkpoint
+
+        return load_checkpoint(path)
 
     def _sample(self) -> tuple:
         dy, nl, nr = self._engine.height_difference()
@@ -286,13 +311,3 @@ def _rows_to_series(rows) -> TimeSeries:
     return TimeSeries(t=np.array(a[0], dtype=float), dy=np.array(a[1], dtype=float),
                       n_left=np.array(a[2], dtype=np.int64), n_right=np.array(a[3], dtype=np.int64),
                       kinetic_energy=np.array(a[4], dtype=float))
-
-
-def _progress_bar(sim: Simulation, duration: float, progress: bool):
-    if not progress or duration <= 0:
-        return None
-    from tqdm.auto import tqdm
-
-    # disable=None: tqdm switches itself off when stderr is not a terminal.
-    return tqdm(total=duration, unit="t0", disable=None, desc="utube",
-                bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} t0 [{elapsed}<{remaining}{postfix}]")
