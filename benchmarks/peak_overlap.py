@@ -5,7 +5,7 @@
 
 Settles the preset, then shakes it period by period and prints, for each drive
 period, the largest overlap (fraction of the pair's contact distance) that any pair
-reached in any force evaluation, and when in the period the bed was at rest.
+reached in any force evaluation.
 """
 
 from __future__ import annotations

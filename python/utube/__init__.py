@@ -10,7 +10,7 @@ Units: grain diameter d, gravity g and mass m0 are 1; t0 = sqrt(d/g).
 """
 
 from ._core import __version__
-from . import physics, scenes
+from . import io, physics, scenes
 from .physics import (
     OverdampedError,
     contact_time,
@@ -58,6 +58,7 @@ __all__ = [
     "restitution_paper",
     "stability_limit",
     "OverdampedError",
+    "io",
     "physics",
     "scenes",
 ]

@@ -191,7 +191,8 @@ def _check_writable(path: str, overwrite: bool) -> None:
         raise RunFileError(f"output {path} is a directory")
     parent = os.path.dirname(os.path.abspath(path))
     if not os.path.isdir(parent):
-        raise RunFileError(f"cannot write {path}: directory {parent} does not exist")
+        what = "is not a directory" if os.path.exists(parent) else "does not exist"
+        raise RunFileError(f"cannot write {path}: {parent} {what}")
     if os.path.exists(path) and not overwrite:
         raise RunFileError(f"{path} already exists; a run is never overwritten by accident: "
                            "resume it (utube run --resume) or pass --overwrite / overwrite=True")
@@ -499,8 +500,8 @@ def _h5_reason(exc: BaseException) -> str:
         return "it is open in another process (is a run still writing it?)"
     if "signature" in low:
         return "not an HDF5 file"
-    if isinstance(exc, OSError) and exc.strerror:
-        return exc.strerror
+    if isinstance(exc, OSError) and exc.errno:
+        return os.strerror(exc.errno)  # h5py's own text is a paragraph of HDF5 internals
     return text
 
 
@@ -837,7 +838,10 @@ def load_checkpoint(path):
 
 
 # ---- reading ---------------------------------------------------------------------------
-def _open_read(path) -> h5py.File:
+def _open_read(path, live: bool = False) -> h5py.File:
+    """Open a utube file to read. ``live``: a file that a running run holds
+    locked is opened without the lock, to watch it; what it shows is the state
+    of its last flush, possibly with a row in flight (see ``_rows_held``)."""
     path = os.fspath(path)
     if not os.path.exists(path):
         raise FileNotFoundError(f"{path} does not exist")
@@ -846,6 +850,11 @@ def _open_read(path) -> h5py.File:
     try:
         return h5py.File(path, "r")
     except OSError as exc:
+        if live and "lock" in str(exc).lower():
+            try:
+                return h5py.File(path, "r", locking=False)
+            except OSError as exc2:
+                exc = exc2
         raise RunFileError(f"cannot read {path}: {_h5_reason(exc)}") from None
 
 
@@ -871,19 +880,26 @@ def _read_parameters(f: h5py.File, path: str) -> tuple[Scene, int]:
 
 
 def _rows_held(datasets) -> int:
-    """Rows present in all of ``datasets``; after a kill, rows a flush did not
-    finish are cut off (their steps read as the fill value -1)."""
+    """Rows present in all of ``datasets`` (the first two: step and time). A run
+    killed inside a flush can leave the last row in some datasets and not in
+    others, or a row that reads as the fill value (step -1, time NaN, counts -1):
+    such trailing rows are cut off."""
     n = min(d.shape[0] for d in datasets)
     if n == 0:
         return 0
-    steps = datasets[0][:n]
-    good = np.flatnonzero(steps >= 0)
-    return 0 if len(good) == 0 else int(good[-1]) + 1
+    ok = (datasets[0][:n] >= 0) & np.isfinite(datasets[1][:n])
+    for d in datasets[2:]:
+        if np.issubdtype(d.dtype, np.integer):
+            a = d[:n]
+            ok &= (a >= 0).reshape(n, -1).all(axis=1)
+    bad = np.flatnonzero(~ok)
+    return n if len(bad) == 0 else int(bad[0])
 
 
 def read_series(path) -> TimeSeries:
-    """The Delta y time series of a run file (as far as it was written)."""
-    with _open_read(path) as f:
+    """The Delta y time series of a run file, as far as it was written (also of
+    a run still going: then as of its last flush)."""
+    with _open_read(path, live=True) as f:
         _require(f, os.fspath(path), RUN_FORMAT)
         if "observables" not in f:
             return TimeSeries.empty()
@@ -895,7 +911,7 @@ def read_series(path) -> TimeSeries:
 
 def read_snapshots(path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(t (S,), positions (S, N, 2), velocities (S, N, 2)) of a run file."""
-    with _open_read(path) as f:
+    with _open_read(path, live=True) as f:
         _require(f, os.fspath(path), RUN_FORMAT)
         if "particles/all" not in f:
             return np.zeros(0), np.zeros((0, 0, 2)), np.zeros((0, 0, 2))
@@ -908,7 +924,7 @@ def read_snapshots(path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 def read_scene(path) -> tuple[Scene, int]:
     """(scene, seed) of a run file or a checkpoint."""
-    with _open_read(path) as f:
+    with _open_read(path, live=True) as f:
         fmt = f.attrs.get("utube_format")
         if fmt not in (RUN_FORMAT, CHECKPOINT_FORMAT) or "parameters" not in f:
             raise RunFileError(f"{path} is not a utube run file or checkpoint")
@@ -918,6 +934,6 @@ def read_scene(path) -> tuple[Scene, int]:
 def read_status(path) -> str:
     """The status of a run file: created, settling, running (or killed while
     running), interrupted, failed, complete."""
-    with _open_read(path) as f:
+    with _open_read(path, live=True) as f:
         _require(f, os.fspath(path), RUN_FORMAT)
         return str(f.attrs["utube_status"])
