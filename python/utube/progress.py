@@ -67,7 +67,7 @@ class Progress:
             return
         if steps > 0 and wall > 0:
             rate = steps / wall
-            self._rate = rate if math.isnan(self._rate) else 0.7 * self._rate + 0.3 * rate
+            self._rate = rate if math.isnan(self._rate) else 0.9 * self._rate + 0.1 * rate
         self.bar.set_postfix_str(f"{self._rate:.3g} steps/s, dy = {dy:+.2f} d", refresh=False)
         self.bar.update(min(done, self.bar.total) - self.bar.n)
 
