@@ -81,6 +81,19 @@ def test_checkpoint_before_the_first_step(tmp_path):
     assert _state(a) == _state(b)
 
 
+def test_checkpoint_after_writing_into_the_views(settled, tmp_path):
+    """A write through sim.positions makes the next step start afresh; the
+    checkpoint must carry that fresh start, not the forces of before the write."""
+    a = _fresh_copy(settled, tmp_path)
+    a.run(0.5, progress=False)
+    a.velocities[:, 1] += 0.25
+    a.save_checkpoint(tmp_path / "edited.ckpt")
+    b = utube.Simulation.load_checkpoint(tmp_path / "edited.ckpt")
+    a.step(5000)
+    b.step(5000)
+    assert _state(a) == _state(b)
+
+
 def test_checkpoint_carries_scene_seed_and_version(settled, tmp_path):
     scene, sim = settled
     path = tmp_path / "c.ckpt"

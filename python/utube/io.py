@@ -779,14 +779,14 @@ def save_checkpoint(sim, path, *, _run: RunFile | None = None) -> None:
     """Write the full dynamical state of ``sim`` to ``path`` atomically (see
     ``Simulation.save_checkpoint``)."""
     eng = sim._engine
-    # Before the first step the engine has neither forces nor a neighbour list: it
-    # computes both when it first steps, and so will the loaded copy.
-    fresh = eng.neighbour_builds == 0
+    # A zero-step call does what the next step would do first when the state is new
+    # or was written to through the NumPy views: compute the forces and build the
+    # neighbour list from the current state. Afterwards forces and reference
+    # positions are those the next step will use, which is what must be saved.
+    eng.step(0)
     state = {"position": np.array(sim.positions), "velocity": np.array(sim.velocities),
+             "force": np.array(eng.forces), "reference_position": np.array(eng.reference_positions),
              "diameter": np.array(sim.diameters), "mass": np.array(sim.masses)}
-    if not fresh:
-        state["force"] = np.array(eng.forces)
-        state["reference_position"] = np.array(eng.reference_positions)
 
     def write(f):
         f.attrs["utube_format"] = CHECKPOINT_FORMAT
@@ -797,7 +797,6 @@ def save_checkpoint(sim, path, *, _run: RunFile | None = None) -> None:
         st.attrs["step_origin"] = np.uint64(eng.step_origin)
         st.attrs["time"] = sim.t
         st.attrs["drive_enabled"] = bool(eng.drive_enabled)
-        st.attrs["forces_valid"] = not fresh
         for name, a in state.items():
             st.create_dataset(name, data=a, chunks=a.shape, fletcher32=True)
         if _run is not None:
@@ -825,14 +824,13 @@ def load_checkpoint(path):
         st = f["state"]
         a = {name: st[name][()] for name in st}
         step, step0 = int(st.attrs["step"]), int(st.attrs["step_origin"])
-        drive, valid = bool(st.attrs["drive_enabled"]), bool(st.attrs["forces_valid"])
+        drive = bool(st.attrs["drive_enabled"])
     sim = Simulation(scene, seed=seed, positions=a["position"], velocities=a["velocity"],
                      diameters=a["diameter"])
     if not np.array_equal(sim.masses, a["mass"]):
         raise RunFileError(f"{path}: the masses do not follow from the scene's grains.density")
-    if valid:
-        sim._engine.restore(a["position"], a["velocity"], a["force"], a["reference_position"],
-                            step, step0)
+    sim._engine.restore(a["position"], a["velocity"], a["force"], a["reference_position"],
+                        step, step0)
     sim._engine.drive_enabled = drive
     return sim
 
