@@ -234,3 +234,16 @@ def test_not_a_run_file(tmp_path):
             io.resume(path, progress=False)
     with pytest.raises(FileNotFoundError):
         io.read_series(tmp_path / "missing.h5")
+
+
+def test_scene_with_dt_over_tcol_survives_the_files(tmp_path):
+    """to_toml leaves the unset dt out; the run file's and the checkpoint's scene
+    must still read back as the same scene."""
+    scene = small_scene(integrator={"dt": None, "dt_over_tcol": 0.01})
+    assert utube.Scene.from_toml(scene.to_toml()) == scene
+    sim = utube.Simulation(scene, seed=1)
+    out = tmp_path / "run.h5"
+    sim.run(10 * scene.dt, sample_interval=5 * scene.dt, progress=False, out=out)
+    assert io.read_scene(out) == (scene, 1)
+    assert utube.Simulation.load_checkpoint(out).scene == scene
+

@@ -120,7 +120,11 @@ def _new(args) -> int:
         print(f"utube run: {args.scene}: N = {sim.n_grains} grains, dt = {scene.dt:g} t0; "
               f"shaking {duration:g} t0 ({grid.end - grid.start} steps) -> {args.output}", flush=True)
         wall = time.perf_counter()
-        res = rf.settle(sim)
+        try:
+            res = rf.settle(sim)
+        except _simulation_error() as exc:
+            raise _simulation_error()(f"{exc} (while settling; {args.output} holds the failed "
+                                      "state under /failure)") from None
         print(f"settled in {res.time:g} t0 (kinetic energy per grain "
               f"{res.kinetic_energy_per_grain:.2g}{'' if res.converged else ', not converged'})",
               flush=True)
@@ -145,6 +149,7 @@ def _resume(args, caught) -> int:
     scene = _load_scene(args.scene) if args.scene is not None else None
     if not os.path.exists(path):
         raise CLIError(f"run file {path} does not exist")
+    _announce_resume(path)
     wall = time.perf_counter()
     try:
         sim, series = io.resume(path, args.duration, not args.no_progress, scene=scene,
@@ -157,6 +162,19 @@ def _resume(args, caught) -> int:
         raise CLIError(str(exc)) from None
     _summary(sim, path, wall, None)
     return 0
+
+
+def _announce_resume(path: str) -> None:
+    import h5py
+
+    from . import io
+
+    try:
+        with h5py.File(io.checkpoint_path(path), "r") as f:
+            t = float(f["state"].attrs["time"])
+    except (OSError, KeyError):
+        return  # resume itself says what is wrong with the checkpoint
+    print(f"utube run: resuming {path} from its checkpoint at t = {t:.6g} t0", flush=True)
 
 
 def _simulation_error():

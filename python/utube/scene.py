@@ -350,6 +350,11 @@ def _section_from_mapping(name: str, data: Any):
                 f"{name}.{key}: unknown key; the keys of [{name}] are " + ", ".join(known)
             )
         kwargs[key] = value
+    if cls is Integrator and kwargs.get("dt_over_tcol") is not None and "dt" not in kwargs:
+        # dt and dt_over_tcol are alternatives: a table that gives only the fraction of
+        # t_col leaves dt unset. to_toml writes such a scene that way, so without this
+        # it could not be read back.
+        kwargs["dt"] = None
     return cls(**kwargs)
 
 
