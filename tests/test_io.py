@@ -193,6 +193,19 @@ def test_resume_extends_a_finished_run(settled, tmp_path):
     assert _bits(sim.positions) == _bits(io.read_snapshots(whole)[1][-1])
 
 
+def test_resume_checks_everything_before_touching_the_file(settled, tmp_path):
+    out = tmp_path / "run.h5"
+    io.run_to_file(_fresh_copy(settled, tmp_path), 1.0, 0.1, False, out)
+    before = out.read_bytes()
+    with pytest.raises(ValueError, match="duration = 1.00005 is not a whole number"):
+        io.resume(out, duration=1.00005, progress=False)
+    with pytest.raises(io.RunFileError, match="ends before the checkpoint"):
+        io.resume(out, duration=0.5, progress=False)
+    with pytest.raises(io.RunFileError, match="another scene: walls.e_w"):
+        io.resume(out, duration=2.0, progress=False, scene=settled[0].replace(e_w=0.5))
+    assert out.read_bytes() == before
+
+
 def test_blow_up_is_caught_and_the_file_keeps_what_came_before(tmp_path):
     sim = utube.Simulation(blow_up_scene(), seed=0)
     sim.settle()

@@ -296,8 +296,7 @@ class RunFile:
         self._last_flush = time.monotonic()
         self._last_sample_step = -1
         self._last_snapshot_step = -1
-        self.grid: Grid | None = None
-
+    
     # ---- opening ----
     @classmethod
     def create(cls, path, overwrite: bool = False, flush_interval: float = FLUSH_INTERVAL) -> "RunFile":
@@ -399,7 +398,6 @@ class RunFile:
             g = _time_dependent(obs, name, (), dtype, unit, 1024, share=first)
             if first is None:
                 first = g
-        self.grid = grid
         self._segment(sim)
         self.set_status("running")
 
@@ -536,10 +534,11 @@ class _StopOnSignal:
             signal.signal(sig, old)
 
 
-def _shake(sim, rf: RunFile, grid: Grid, *, progress: bool, t_start: float,
-           checkpoint_steps: int | None, checkpoint_wall: float) -> list[tuple]:
+def _shake(sim, rf: RunFile, grid: Grid, stop: _StopOnSignal, *, progress: bool,
+           t_start: float, checkpoint_steps: int | None, checkpoint_wall: float) -> list[tuple]:
     """Advance ``sim`` to ``grid.end``, writing samples, snapshots and checkpoints
-    into ``rf``. Returns the rows sampled."""
+    into ``rf``; stop early, with a checkpoint, when ``stop`` caught a signal.
+    Returns the rows sampled."""
     eng = sim._engine
     step = sim.step_count
     rows = []
@@ -552,49 +551,49 @@ def _shake(sim, rf: RunFile, grid: Grid, *, progress: bool, t_start: float,
 
     ckpt_step = next_ckpt(step)
     last_ckpt = time.monotonic()
-    duration = (grid.end - grid.start) * sim.dt
-    bar = Progress(duration, progress, initial=sim.t - t_start)
+    bar = Progress((grid.end - grid.start) * sim.dt, progress, initial=sim.t - t_start)
     chunker = Chunker()
-    SimulationError = _simulation_error()
-    with _StopOnSignal() as stop:
-        try:
-            while step < grid.end and stop.signum is None:
-                target = min(next_sample, next_snap, grid.end,
-                             ckpt_step if ckpt_step is not None else grid.end)
-                k = chunker.next(target - step)
-                wall = time.perf_counter()
-                eng.step(k)
-                chunker.record(k, time.perf_counter() - wall)
-                step = sim.step_count
-                if step == next_sample:
-                    rows.append(rf.add_sample(sim))
-                    next_sample = grid.next_sample(step)
-                if step == next_snap and step < grid.end:
-                    rf.add_snapshot(sim)
-                    next_snap = grid.next_snapshot(step)
-                if step < grid.end:
-                    if ckpt_step == step or (checkpoint_steps is None and
-                                             time.monotonic() - last_ckpt >= checkpoint_wall):
-                        rf.checkpoint(sim)
-                        last_ckpt = time.monotonic()
-                        ckpt_step = next_ckpt(step)
-                    rf.maybe_flush()
-                bar.update(sim.t - t_start, k, rows[-1][2] if rows else math.nan)
-        except SimulationError as exc:
-            bar.close()
-            rf.record_failure(sim, exc)
-            raise
-        finally:
-            bar.close()
-        if stop.signum is not None:
-            rf.checkpoint(sim)
-            rf.set_status("interrupted")
-            raise RunInterrupted(rf.path, sim.t, step, stop.signum)
-    # The final state is always kept, whatever the snapshot interval.
-    if rf._last_snapshot_step != step:
-        rf.add_snapshot(sim)
-    rf.checkpoint(sim)
-    rf.set_status("complete")
+    try:
+        while step < grid.end and stop.signum is None:
+            target = min(next_sample, next_snap, grid.end,
+                         ckpt_step if ckpt_step is not None else grid.end)
+            k = chunker.next(target - step)
+            wall = time.perf_counter()
+            eng.step(k)
+            chunker.record(k, time.perf_counter() - wall)
+            step = sim.step_count
+            if step == next_sample:
+                rows.append(rf.add_sample(sim))
+                next_sample = grid.next_sample(step)
+            if step == next_snap and step < grid.end:
+                rf.add_snapshot(sim)
+                next_snap = grid.next_snapshot(step)
+            if step < grid.end:
+                if ckpt_step == step or (checkpoint_steps is None and
+                                         time.monotonic() - last_ckpt >= checkpoint_wall):
+                    rf.checkpoint(sim)
+                    last_ckpt = time.monotonic()
+                    ckpt_step = next_ckpt(step)
+                rf.maybe_flush()
+            bar.update(sim.t - t_start, k, rows[-1][2] if rows else math.nan)
+    except _simulation_error() as exc:
+        bar.close()
+        rf.record_failure(sim, exc)
+        raise
+    finally:
+        bar.close()
+    if step == grid.end:
+        # The final state is always kept, whatever the snapshot interval.
+        if rf._last_snapshot_step != step:
+            rf.add_snapshot(sim)
+        rf.checkpoint(sim)
+        rf.set_status("complete")
+    else:
+        rf.checkpoint(sim)
+        rf.set_status("interrupted")
+    if stop.signum is not None:
+        # Also when the signal came during the last chunk: the caller asked to stop.
+        raise RunInterrupted(rf.path, sim.t, step, stop.signum)
     return rows
 
 
@@ -635,13 +634,14 @@ def run_to_file(sim, duration: float, sample_interval: float = 1.0, progress: bo
     ckpt_steps = None if checkpoint_every is None else whole_steps(checkpoint_every, sim.dt, "checkpoint_every")
     rf = out if isinstance(out, RunFile) else RunFile.create(out, overwrite, flush_interval)
     if rf.started:
+        rf.close()
         raise RunFileError(f"{rf.path} already holds a run; continue it with resume()")
-    with rf:
+    with _StopOnSignal() as stop, rf:
         rf.start(sim, grid, sample_interval, snapshot_interval, duration)
         first = rf.add_sample(sim)
         rf.add_snapshot(sim)
         rf.checkpoint(sim)
-        rows = [first] + _shake(sim, rf, grid, progress=progress, t_start=sim.t,
+        rows = [first] + _shake(sim, rf, grid, stop, progress=progress, t_start=sim.t,
                                 checkpoint_steps=ckpt_steps, checkpoint_wall=checkpoint_wall)
     return _rows_series(rows)
 
@@ -660,47 +660,22 @@ def _scene_difference(a: Scene, b: Scene) -> str | None:
     return None
 
 
-def resume(path, duration: float | None = None, progress: bool = True, *,
-           scene: Scene | None = None, seed: int | None = None,
-           checkpoint_every: float | None = None, checkpoint_wall: float = CHECKPOINT_WALL,
-           flush_interval: float = FLUSH_INTERVAL):
-    """Continue the run in ``path`` from its checkpoint (``path + ".ckpt"``) to a
-    total shaking time ``duration`` (t0 from the run's start; default the one it
-    was started with; a longer one extends a finished run). Rows and snapshots
-    written after the checkpoint are dropped and redone, so the file ends up as if
-    the run had never stopped. ``scene``/``seed``, when given, must be the run's.
-    Returns ``(sim, series)``: the simulation at the end and the whole time series.
-    """
-    rf, sim = open_for_resume(path, scene=scene, seed=seed, flush_interval=flush_interval)
-    with rf:
-        run = rf.h5["parameters/run"]
-        start_step = int(run.attrs["start_step"])
-        t_start = float(run.attrs["start_time"])
-        if duration is None:
-            duration = float(run.attrs["duration"])
-        snap = float(run.attrs["snapshot_interval"])
-        grid = plan(sim.scene, start_step, duration, float(run.attrs["sample_interval"]),
-                    None if math.isnan(snap) else snap)
-        if grid.end < sim.step_count:
-            raise RunFileError(f"duration = {duration!r} ends before the checkpoint of {rf.path} "
-                               f"at t = {sim.t - t_start:.6g} t0")
-        ckpt_steps = None if checkpoint_every is None else whole_steps(checkpoint_every, sim.dt, "checkpoint_every")
-        if grid.end == sim.step_count and str(rf.h5.attrs["utube_status"]) == "complete":
-            return sim, read_series(rf.path)  # nothing left to do
-        rf.grid = grid
-        rf._set_end(grid, duration)
-        rf._segment(sim)
-        rf.set_status("running")
-        _shake(sim, rf, grid, progress=progress, t_start=t_start,
-               checkpoint_steps=ckpt_steps, checkpoint_wall=checkpoint_wall)
-    return sim, read_series(rf.path)
+@dataclass(frozen=True)
+class _Resumable:
+    """What the checks of a run file and its checkpoint found (nothing changed yet)."""
+
+    sim: object
+    status: str
+    grid: Grid
+    duration: float
+    t_start: float
+    rows: int
+    last_sample: int
+    snapshots: int
+    last_snapshot: int
 
 
-def open_for_resume(path, scene: Scene | None = None, seed: int | None = None,
-                    flush_interval: float = FLUSH_INTERVAL):
-    """Check that ``path`` is a resumable run (of ``scene``/``seed`` if given),
-    load its checkpoint and cut the file back to it. Returns ``(RunFile, sim)``."""
-    path = os.fspath(path)
+def _check_resumable(path: str, duration, scene, seed) -> _Resumable:
     with _open_read(path) as f:
         _require(f, path, RUN_FORMAT)
         status = str(f.attrs["utube_status"])
@@ -714,6 +689,7 @@ def open_for_resume(path, scene: Scene | None = None, seed: int | None = None,
         file_scene, file_seed = _read_parameters(f, path)
         version, revision = (str(f["parameters"].attrs["utube_version"]),
                              str(f["parameters"].attrs["git_revision"]))
+        run = dict(f["parameters/run"].attrs)
     if scene is not None:
         diff = _scene_difference(file_scene, scene)
         if diff is not None:
@@ -727,40 +703,66 @@ def open_for_resume(path, scene: Scene | None = None, seed: int | None = None,
         _require(c, ckpt, CHECKPOINT_FORMAT)
         if str(c.attrs.get("run_id", "")) != run_id:
             raise RunFileError(f"{ckpt} is not the checkpoint of {path} (another run's)")
-        rows = int(c.attrs["series_rows"])
-        last_sample = int(c.attrs["last_sample_step"])
-        snaps = int(c.attrs["snapshot_rows"])
-        last_snap = int(c.attrs["last_snapshot_step"])
+        counts = [int(c.attrs[k]) for k in ("series_rows", "last_sample_step", "snapshot_rows",
+                                             "last_snapshot_step")]
+    sim = load_checkpoint(ckpt)
+    if _scene_difference(file_scene, sim.scene) is not None or sim.seed != file_seed:
+        raise RunFileError(f"{ckpt} does not hold the scene and seed of {path}")
+    if duration is None:
+        duration = float(run["duration"])
+    snap = float(run["snapshot_interval"])
+    grid = plan(sim.scene, int(run["start_step"]), duration, float(run["sample_interval"]),
+                None if math.isnan(snap) else snap)
+    t_start = float(run["start_time"])
+    if grid.end < sim.step_count:
+        raise RunFileError(f"duration = {duration:g} ends before the checkpoint of {path} "
+                           f"at t = {sim.t - t_start:.6g} t0")
     if version != __version__ or revision != git_revision():
         warnings.warn(f"{path} was started by utube {version} (git {revision}), this is "
                       f"{__version__} (git {git_revision()}): the continuation is bit-identical "
-                      "only if the engine did not change", RuntimeWarning, stacklevel=2)
-    sim = load_checkpoint(ckpt)
-    diff = _scene_difference(file_scene, sim.scene)
-    if diff is not None or sim.seed != file_seed:
-        raise RunFileError(f"{ckpt} does not hold the scene and seed of {path}")
+                      "only if the engine did not change", RuntimeWarning, stacklevel=3)
+    return _Resumable(sim, status, grid, float(duration), t_start, *counts)
+
+
+def resume(path, duration: float | None = None, progress: bool = True, *,
+           scene: Scene | None = None, seed: int | None = None,
+           checkpoint_every: float | None = None, checkpoint_wall: float = CHECKPOINT_WALL,
+           flush_interval: float = FLUSH_INTERVAL):
+    """Continue the run in ``path`` from its checkpoint (``path + ".ckpt"``) to a
+    total shaking time ``duration`` (t0 from the run's start; default the one it
+    was started with; a longer one extends a finished run). Rows and snapshots
+    written after the checkpoint are dropped and redone, so the file ends up as if
+    the run had never stopped. ``scene``/``seed``, when given, must be the run's.
+    Everything is checked before the file is touched. Returns ``(sim, series)``:
+    the simulation at the end and the whole time series.
+    """
+    path = os.fspath(path)
+    r = _check_resumable(path, duration, scene, seed)
+    ckpt_steps = None if checkpoint_every is None else whole_steps(checkpoint_every, r.sim.dt,
+                                                                   "checkpoint_every")
+    if r.grid.end == r.sim.step_count and r.status == "complete":
+        return r.sim, read_series(path)  # nothing left to do
     try:
         h5 = h5py.File(path, "a")
     except OSError as exc:
         raise RunFileError(f"cannot open {path} for writing: {_h5_reason(exc)}") from None
     rf = RunFile(path, h5, flush_interval)
-    try:
-        _truncate(rf, path, rows, last_sample, snaps, last_snap)
-    except BaseException:
-        h5.close()
-        raise
-    rf._last_sample_step, rf._last_snapshot_step = last_sample, last_snap
-    # Temporary files of a checkpoint write that a kill interrupted.
-    for stale in glob.glob(os.path.join(os.path.dirname(os.path.abspath(ckpt)),
-                                        "." + glob.escape(os.path.basename(ckpt)) + ".*.tmp")):
-        os.unlink(stale)
-    return rf, sim
+    with _StopOnSignal() as stop, rf:
+        _truncate(rf, path, r)
+        _remove_stale_temporaries(rf.checkpoint_path)
+        rf._set_end(r.grid, r.duration)
+        rf._segment(r.sim)
+        rf.set_status("running")
+        _shake(r.sim, rf, r.grid, stop, progress=progress, t_start=r.t_start,
+               checkpoint_steps=ckpt_steps, checkpoint_wall=checkpoint_wall)
+    return r.sim, read_series(path)
 
 
-def _truncate(rf: RunFile, path: str, rows: int, last_sample: int, snaps: int, last_snap: int) -> None:
+def _truncate(rf: RunFile, path: str, r: _Resumable) -> None:
+    """Cut the series and snapshots back to the rows the checkpoint counted."""
     f = rf.h5
-    groups = [(f["observables"], [n for n, *_ in _SERIES], rows, last_sample),
-              (f["particles/all"], ["position", "velocity"], snaps, last_snap)]
+    groups = [(f["observables"], [n for n, *_ in _SERIES], r.rows, r.last_sample),
+              (f["particles/all"], ["position", "velocity"], r.snapshots, r.last_snapshot)]
     for parent, names, n, last_step in groups:
         datasets = [parent[names[0]]["step"], parent[names[0]]["time"]] + [parent[x]["value"] for x in names]
         held = min(d.shape[0] for d in datasets)
@@ -772,6 +774,15 @@ def _truncate(rf: RunFile, path: str, rows: int, last_sample: int, snaps: int, l
     if "failure" in f:
         del f["failure"]
     f.flush()
+    rf._last_sample_step, rf._last_snapshot_step = r.last_sample, r.last_snapshot
+
+
+def _remove_stale_temporaries(ckpt: str) -> None:
+    """Temporary files of a checkpoint write that a kill interrupted (the run file
+    is open for writing here, so no other run can be writing them)."""
+    pattern = "." + glob.escape(os.path.basename(ckpt)) + ".*.tmp"
+    for stale in glob.glob(os.path.join(os.path.dirname(os.path.abspath(ckpt)), pattern)):
+        os.unlink(stale)
 
 
 # ---- checkpoints -----------------------------------------------------------------------
