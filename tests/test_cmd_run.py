@@ -17,8 +17,8 @@ from utube.cli import main
 
 from io_scenes import blow_up_scene, small_scene
 
-# Long enough (a few seconds of wall time) to be stopped in the middle; checkpoints
-# every 40 t0, so that a run stopped at t > 50 has rows after its last checkpoint.
+# Long enough (a few seconds of wall time) to be stopped in the middle, with
+# checkpoints every 40 t0 in between.
 DURATION = "150"
 CKPT_EVERY = "40"
 
@@ -77,6 +77,32 @@ def _wait_until(proc, cond, what, timeout=60.0) -> None:
         time.sleep(0.01)
 
 
+def _freeze(proc) -> None:
+    """SIGSTOP the run and wait until it is stopped, so that what it left on disk
+    can be looked at without a race."""
+    proc.send_signal(signal.SIGSTOP)
+    pid, status = os.waitpid(proc.pid, os.WUNTRACED)
+    if not os.WIFSTOPPED(status):
+        pytest.fail(f"the run ended (wait status {status}) before it could be stopped")
+
+
+def _kill_with_rows_after_its_checkpoint(proc, out, timeout=60.0) -> None:
+    """SIGKILL the run at a moment when its file holds rows written after its last
+    checkpoint (past the one at t = 40), the case a resume must cut back."""
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        _freeze(proc)
+        ckpt, flushed = _checkpoint_time(out), _flushed_time(out)
+        if ckpt >= 40.0 and flushed > ckpt:
+            proc.kill()
+            proc.wait()
+            return
+        proc.send_signal(signal.SIGCONT)
+        time.sleep(0.02)
+    proc.kill()
+    pytest.fail("timed out waiting for rows after a checkpoint")
+
+
 def _assert_same_run(path, reference) -> None:
     a, b = io.read_series(reference), io.read_series(path)
     assert len(a) == len(b) == int(float(DURATION) / 0.5) + 1
@@ -95,10 +121,8 @@ def _assert_same_run(path, reference) -> None:
 def test_sigkill_then_resume_equals_an_uninterrupted_run(scene_file, reference, tmp_path):
     out = tmp_path / "killed.h5"
     proc = _start(scene_file, out)
-    _wait_until(proc, lambda: _checkpoint_time(out) >= 40.0, "the checkpoint at t = 40")
-    _wait_until(proc, lambda: _flushed_time(out) > 50.0, "rows past t = 50")
-    proc.kill()
-    proc.wait()
+    _wait_until(proc, lambda: _checkpoint_time(out) >= 0.0, "the first checkpoint")
+    _kill_with_rows_after_its_checkpoint(proc, out)
     assert proc.returncode == -signal.SIGKILL
 
     # The killed file opens as it is and holds a consistent, monotone series.
