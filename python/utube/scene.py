@@ -247,7 +247,7 @@ class Integrator(_Section):
     friction see, the half-step velocity (as LAMMPS) or the predicted full-step one.
     ``skin``: neighbour-list skin (d). ``max_overlap``: a pair overlapping more than
     this fraction of its contact distance stops the run as a blow-up (a healthy bed
-    at the paper's parameters peaks near 0.11 when it lands after each flight, see
+    at the paper's parameters peaks near 0.07 when it lands after each flight, see
     docs/output.md). ``check_stability = false`` lets a dt past the explicit
     stability limit through; it exists to provoke a blow-up on purpose (tests,
     demonstrations of the failure handling) and gives garbage otherwise."""

@@ -10,7 +10,7 @@ import numpy as np
 from . import _core
 from .fill import arm_ranges, make_container, make_fill
 from .progress import Chunker, Progress
-from .scene import Scene, SceneError
+from .scene import Scene
 from .series import TimeSeries
 
 SimulationError = _core.SimulationError
