@@ -21,9 +21,10 @@ def small_scene(**changes) -> utube.Scene:
 
 
 def blow_up_scene() -> utube.Scene:
-    """dt = 0.02 t0, 200 times the paper's and far past the stability limit of
-    k_n = 20000, let through on purpose: the grains that touch explode within a
-    few steps. Settling is one step, so the blow-up happens while shaking."""
-    return small_scene(integrator={"dt": 0.02, "check_stability": False},
-                       settle={"max_time": 0.02, "min_time": 0.0},
-                       output={"sample_interval": 0.02, "duration": 4.0})
+    """dt = 0.008 t0, 80 times the paper's and 1.5 times the stability limit of a
+    bed with k_n = 20000, let through on purpose: the packed grains' fastest mode
+    explodes within a few steps. Settling is one step, so the blow-up happens while
+    shaking, after a few samples."""
+    return small_scene(integrator={"dt": 0.008, "check_stability": False},
+                       settle={"max_time": 0.008, "min_time": 0.0},
+                       output={"sample_interval": 0.008, "duration": 4.0})

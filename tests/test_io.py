@@ -211,7 +211,7 @@ def test_blow_up_is_caught_and_the_file_keeps_what_came_before(tmp_path):
     sim.settle()
     out = tmp_path / "bad.h5"
     with pytest.raises(utube.SimulationError, match=r"runaway overlap at step \d+ \(t = .*grains \d+ and \d+"):
-        sim.run(4.0, sample_interval=0.02, progress=False, out=out)
+        sim.run(4.0, sample_interval=0.008, progress=False, out=out)
     series = io.read_series(out)
     assert len(series) >= 2 and np.all(np.diff(series.t) > 0)
     assert np.all(np.isfinite(series.dy))
@@ -227,11 +227,11 @@ def test_blow_up_is_caught_and_the_file_keeps_what_came_before(tmp_path):
 
 
 def test_stability_check_can_only_be_bypassed_on_purpose():
-    with pytest.raises(utube.SceneError, match="integrator.dt = 0.02 .*stability limit"):
-        small_scene(integrator={"dt": 0.02})
+    with pytest.raises(utube.SceneError, match="integrator.dt = 0.008 .*stability limit"):
+        small_scene(integrator={"dt": 0.008})
     with pytest.raises(utube.SceneError, match="integrator.check_stability"):
         small_scene(integrator={"check_stability": "no"})
-    assert blow_up_scene().dt == 0.02
+    assert blow_up_scene().dt == 0.008
 
 
 def test_not_a_run_file(tmp_path):

@@ -1,8 +1,9 @@
 """Initial states: discs on a triangular lattice, filling the container from the bottom.
 
 The lattice has vertical columns (spacing sqrt(3)/2 s, every other column raised by
-s/2, s = d_max (1 + gap)), anchored a gap away from the lower-left corner; a site is
-kept when its disc lies inside the container and clear of every wall. In an arm of
+s/2, s = d_max (1 + gap)), symmetric about the container's vertical centre line and a
+gap above the floor; a site is kept when its disc lies inside the container and clear
+of every wall. The mirror symmetry gives both arms of a U-tube the same sites. In an arm of
 width 11 d this packs 12 columns, close to the crystal a monodisperse 2D bed settles
 into, so settling moves grains by little more than the gap.
 
@@ -55,20 +56,31 @@ def lattice_sites(scene: Scene) -> np.ndarray:
     s = d * (1.0 + g.gap)
     r_clear = 0.5 * s
     sx = s * np.sqrt(3.0) / 2.0
-    x0 = r_clear
-    ncol = int(np.floor((c.L_x - 2 * r_clear) / sx)) + 1
-    nrow = int(np.floor((c.L_y - 2 * r_clear) / s)) + 2
-    col, row = np.meshgrid(np.arange(ncol), np.arange(nrow), indexing="ij")
-    pts = np.stack([x0 + col.ravel() * sx,
-                    r_clear + row.ravel() * s + 0.5 * s * (col.ravel() % 2)], axis=1)
-    keep = core.inside(pts) & (core.clearance(pts) >= r_clear)
-    pts = pts[keep]
+    # Columns placed symmetrically about the container's centre line, either with a
+    # column on it or with the line between two columns (whichever fits more discs),
+    # every other column counted outwards raised by s/2: the lattice is its own mirror
+    # image, so the two arms of a U-tube get the same sites and a leveled fill is level.
+    rows = np.arange(int(np.floor((c.L_y - 2 * r_clear) / s)) + 2)
+    best = None
+    for offsets in _symmetric_columns((c.L_x / 2 - r_clear) / sx):
+        off, row = (a.ravel() for a in np.meshgrid(offsets, rows, indexing="ij"))
+        raised = np.floor(np.abs(off)) % 2  # 0, 1, 0, ... outwards: mirror-equal
+        pts = np.stack([c.L_x / 2 + off * sx, r_clear + (row + 0.5 * raised) * s], axis=1)
+        pts = pts[core.inside(pts) & (core.clearance(pts) >= r_clear)]
+        if best is None or len(pts) > len(best):
+            best = pts
+    pts = best
     order = np.lexsort((pts[:, 0], pts[:, 1]))
     return pts[order]
 
 
-def _height_difference(y_left: np.ndarray, y_right: np.ndarray) -> float:
-    return float(y_left.mean() - y_right.mean())
+def _symmetric_columns(half: float):
+    """Column offsets from the centre line (in column spacings) reaching at most
+    `half` out: a column on the line, or the line between two columns."""
+    n = int(np.floor(half))
+    yield np.arange(-n, n + 1, dtype=float)
+    m = int(np.floor(half - 0.5))
+    yield np.arange(-m - 1, m + 1) + 0.5
 
 
 def make_fill(scene: Scene, rng: np.random.Generator) -> Fill:
