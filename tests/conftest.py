@@ -85,3 +85,13 @@ class Pair:
                 return before, (v_n2, v_s2), t_out - t_in
             r, v_n, v_s = r2, v_n2, v_s2
         raise AssertionError("the discs did not separate")
+
+
+@pytest.fixture(scope="session")
+def tiny_scene():
+    """A 72-grain U-tube with the paper's contact law and drive: settles in ~1 s (the
+    analysis tests run whole jobs, settling included, many times)."""
+    return utube.scenes.paper("fig2a").replace(
+        container={"L_x": 12.0, "L_y": 16.0, "d_t": 4.0, "h_b": 3.0},
+        grains={"fill_height": 9.0},
+    )

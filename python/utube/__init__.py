@@ -11,6 +11,7 @@ Units: grain diameter d, gravity g and mass m0 are 1; t0 = sqrt(d/g).
 
 from ._core import __version__
 from . import io, physics, scenes
+from .fits import FitError, FitResult, fit_decay, fit_growth, fit_relaxation
 from .physics import (
     OverdampedError,
     contact_time,
@@ -61,4 +62,9 @@ __all__ = [
     "io",
     "physics",
     "scenes",
+    "fit_growth",
+    "fit_decay",
+    "fit_relaxation",
+    "FitError",
+    "FitResult",
 ]
