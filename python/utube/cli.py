@@ -9,7 +9,7 @@ import sys
 
 from .scene import SceneError
 
-_SUBCOMMANDS = ("demo", "run")
+_SUBCOMMANDS = ("demo", "run", "figure", "sweep")
 
 
 class CLIError(Exception):
