@@ -1,0 +1,143 @@
+"""The sweep runner: a pool (and Dask) give the same bits as a serial loop; sweep files."""
+
+import csv
+import textwrap
+
+import h5py
+import numpy as np
+import pytest
+
+from utube import cli
+from utube.scene import SceneError
+from utube.sweep import (Job, ensemble, load_spec, read_results, run_jobs, saturation,
+                         write_results)
+
+
+def _jobs(scene):
+    return [Job(scene, seed=s, duration=3.0, sample_interval=0.5, tags=(("seed", s),))
+            for s in (0, 1)]
+
+
+def _same(a, b):
+    assert len(a) == len(b)
+    for x, y in zip(a, b):
+        assert x.job == y.job
+        for name in ("t", "dy", "n_left", "n_right", "kinetic_energy"):
+            assert np.array_equal(x.series[name], y.series[name]), name
+        assert x.saturation == y.saturation
+        assert x.settle_time == y.settle_time
+
+
+def test_pool_matches_serial(tiny_scene):
+    jobs = _jobs(tiny_scene)
+    serial = run_jobs(jobs, workers=1)
+    pooled = run_jobs(jobs, workers=2)
+    _same(serial, pooled)
+    # the seeds differ, so the runs do: the comparison above is not vacuous
+    assert not np.array_equal(serial[0].series.dy, serial[1].series.dy)
+    assert len(serial[0].series) == 7 and serial[0].series.t[-1] == pytest.approx(3.0)
+
+
+def test_dask_matches_serial(tiny_scene):
+    from dask.distributed import Client
+
+    jobs = _jobs(tiny_scene)
+    with Client(processes=False, n_workers=1, threads_per_worker=2, dashboard_address=None) as c:
+        via_dask = run_jobs(jobs, scheduler=c)
+    _same(run_jobs(jobs, workers=1), via_dask)
+
+
+def test_saturation_and_ensemble():
+    from utube.series import TimeSeries
+
+    t = np.arange(0.0, 101.0)
+    z = np.zeros(t.size, dtype=np.int64)
+    dy = np.where(t >= 80, -4.0, 0.0) + 0.01 * np.sin(t)
+    s = saturation(TimeSeries(t=t, dy=dy, n_left=z, n_right=z, kinetic_energy=0.0 * t), 0.2)
+    assert s.t_from == 80.0 and s.n == 21
+    assert s.value == pytest.approx(np.mean(dy[80:]))
+    assert s.magnitude == pytest.approx(-s.value)
+
+    class R:
+        def __init__(self, v, e):
+            self.saturation = type("S", (), {"value": v, "stderr": e})()
+
+    e = ensemble([R(-4.0, 0.1), R(6.0, 0.1), R(5.0, 0.1)])
+    assert e.mean == pytest.approx(5.0)
+    assert e.stderr == pytest.approx(np.std([4, 6, 5], ddof=1) / np.sqrt(3))
+    assert e.values == (-4.0, 6.0, 5.0)
+    assert ensemble([R(-4.0, 0.3)]).stderr == 0.3
+
+
+def test_job_validation(tiny_scene):
+    with pytest.raises(ValueError, match="Job.duration"):
+        Job(tiny_scene, seed=0, duration=0.0)
+    with pytest.raises(ValueError, match="Job.window"):
+        Job(tiny_scene, seed=0, duration=1.0, sample_interval=0.5, window=1.5)
+    with pytest.raises(ValueError, match="workers"):
+        run_jobs(_jobs(tiny_scene), workers=0)
+
+
+def test_sweep_command(tiny_scene, tmp_path, capsys):
+    tiny_scene.to_toml(tmp_path / "tiny.toml")
+    (tmp_path / "sw.toml").write_text(textwrap.dedent("""
+        base = "tiny.toml"
+        parameter = "walls.e_w"
+        values = [0.5, 0.9]
+        seeds = 1
+        duration = 2.0
+        sample_interval = 0.5
+        output = "out"
+        workers = 1
+    """))
+    assert cli.main(["sweep", str(tmp_path / "sw.toml"), "--no-progress"]) == 0
+    out = tmp_path / "out"
+    with open(out / "summary.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    assert [float(r["walls.e_w"]) for r in rows] == [0.5, 0.9]
+    runs = read_results(out / "series.h5")
+    assert [r["value"] for r in runs] == [0.5, 0.9]
+    assert runs[1]["scene"].walls.e_w == 0.9 and runs[0]["scene"].walls.e_w == 0.5
+    for row, run in zip(rows, runs):
+        assert float(row["dy_sat_mean_abs"]) == pytest.approx(abs(run["dy_sat"]))
+        tail = run["series"].dy[run["series"].t >= run["window_from"]]
+        assert run["dy_sat"] == pytest.approx(np.mean(tail))
+    with h5py.File(out / "series.h5") as f:
+        assert "walls.e_w" == f.attrs["parameter"]
+        assert "values = [0.5, 0.9]" in f.attrs["sweep"]
+    assert "|Delta y_sat|" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("body, match", [
+    ('base = "fig2a"\nparameter = "d_t"\nvalues = [3.0]\nspeed = 2', "unknown key 'speed'"),
+    ('base = "nosuch"\nparameter = "d_t"\nvalues = [3.0]', "base = 'nosuch'"),
+    ('base = "fig2a"\nparameter = "d_t"\nvalues = []', "values"),
+    ('base = "fig2a"\nparameter = "d_t"\nvalues = [20.0]', "d_t = 20.0.*container.d_t"),
+    ('base = "fig2a"\nparameter = "e_w"\nvalues = [0.5]\nseeds = 0', "seeds = 0"),
+    ('base = "fig2a"\nparameter = "e_w"\nvalues = [0.5]\nduration = -1', "duration = -1"),
+    ('base = "fig2a"\nparameter = "e_w"\nvalues = [0.5]\nouter_width = "paper"', "outer_width"),
+    ('parameter = "e_w"\nvalues = [0.5]', "base is missing"),
+])
+def test_sweep_file_errors(tmp_path, body, match):
+    p = tmp_path / "bad.toml"
+    p.write_text(body)
+    with pytest.raises(SceneError, match=match):
+        load_spec(p)
+
+
+def test_sweep_file_paper_outer_width(tmp_path):
+    p = tmp_path / "w.toml"
+    p.write_text('base = "fig3"\nparameter = "d_t"\nvalues = [5.5, 16.67]\nouter_width = "paper"\n'
+                 'seeds = [3, 4]\nduration = 10.0')
+    spec = load_spec(p)
+    assert [spec.scene_for(v).container.L_x for v in spec.values] == pytest.approx([23.1, 45.44])
+    assert [j.seed for j in spec.jobs()] == [3, 4, 3, 4]
+    assert spec.output == str(tmp_path / "w-results")
+
+
+def test_sweep_cli_error_is_one_line(tmp_path, capsys):
+    p = tmp_path / "bad.toml"
+    p.write_text('base = "fig2a"\nparameter = "e_w"\nvalues = [2.0]')
+    assert cli.main(["sweep", str(p)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "walls.e_w = 2.0" in err
