@@ -211,9 +211,13 @@ def _write_comparison(path, rows):
 
 
 def _pm(v, e, unit=""):
+    """value ± error [unit]; without a finite error, the value and a note saying so."""
     from .fits import _pm as pm
 
-    return pm(v, e) + (f" {unit}" if unit else "") if np.isfinite(e) else f"{v:.3g}{' ' + unit if unit else ''} (one run, no error)"
+    suffix = f" {unit}" if unit else ""
+    if not np.isfinite(e):
+        return f"{v:.3g}{suffix} (no error estimate)"
+    return pm(v, e) + suffix
 
 
 def _annotate(fig, p: Plan):
