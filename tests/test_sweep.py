@@ -9,8 +9,7 @@ import pytest
 
 from utube import cli
 from utube.scene import SceneError
-from utube.sweep import (Job, ensemble, load_spec, read_results, run_jobs, saturation,
-                         write_results)
+from utube.sweep import Job, ensemble, load_spec, read_results, run_jobs, saturation
 
 
 def _jobs(scene):
