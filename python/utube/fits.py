@@ -266,8 +266,11 @@ def _fit(model: str, t, dy, p0, *, sigma=None, max_tau_over_span: float = 1.0,
     if not abs(amplitude) > 2.0 * amp_err:
         what = {"growth": "no growth", "decay": "no decay",
                 "relaxation": "no relaxation"}[model]
+        hint = ("; the paper's decay form ties Delta y(0) to 2 Delta y_sat, so it cannot follow "
+                "a decay to a plateau far from half the start: fit_relaxation frees the start"
+                if model == "decay" else "")
         raise FitError(f"{model} fit: {what}: the change of Delta y, {amplitude:.4g} ± "
-                       f"{amp_err:.2g} d, is within 2 standard errors of zero")
+                       f"{amp_err:.2g} d, is within 2 standard errors of zero{hint}")
 
     if tau <= 1.01 * lower[itau] or not (tau_err < tau):
         raise FitError(f"{model} fit: tau is not resolved: tau = {tau:.4g} ± {tau_err:.2g} t0 "
