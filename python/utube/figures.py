@@ -357,6 +357,7 @@ def _fig2_comparison(groups, fits, p: Plan):
     rows.append(("(b) general relaxation fit Delta y_sat", "~ 11 d (same as (a))", fit_txt(rb)))
     rows.append(("(a) tau_1", "~ 1e4 t0 (d/tau_1 ~ 1e-4)", fit_txt(ga, "tau", "t0")))
     rows.append(("(b) tau_2 (paper form)", "~ 1e3 t0 (d/tau_2 ~ 1e-3)", fit_txt(db, "tau", "t0")))
+    rows.append(("(b) tau (general relaxation fit)", "~ 1e3 t0", fit_txt(rb, "tau", "t0")))
     for name, res, paper in (("d/tau_1", ga, "~ 1e-4 / t0"), ("d/tau_2", db, "~ 1e-3 / t0")):
         if isinstance(res, str) or res is None:
             rows.append((name, paper, "no fit"))
