@@ -84,3 +84,14 @@ def test_figure_cli_errors(capsys):
     assert "--values" in capsys.readouterr().err
     assert cli.main(["figure", "2", "--duration", "-3"]) == 2
     assert "duration" in capsys.readouterr().err
+
+
+def test_figure_dry_run_counts_the_paper_protocol(capsys):
+    assert cli.main(["figure", "3", "--preset", "paper", "--dry-run"]) == 0
+    out = capsys.readouterr().out
+    rows = [line.split() for line in out.splitlines() if line.strip()[:1].isdigit()]
+    assert [float(r[0]) for r in rows] == [5.5, 7.0, 8.5, 10.0, 11.0, 12.5, 14.0, 15.5, 16.67]
+    assert all(r[2] == "10" and r[3] == "30000" for r in rows)
+    n = [int(r[1]) for r in rows]
+    assert n == sorted(n) and 500 < n[0] < n[-1] < 4000  # wider arms hold more grains
+    assert "core-hours" in out

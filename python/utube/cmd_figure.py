@@ -25,6 +25,8 @@ def add_parser(sub) -> None:
                    help="local worker processes (default: one per core)")
     p.add_argument("--scheduler", default=None,
                    help="a Dask scheduler address (tcp://host:port) to run on instead")
+    p.add_argument("--dry-run", action="store_true",
+                   help="print the runs and their cost in particle-steps, run nothing")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
 
@@ -49,6 +51,9 @@ def run(args) -> int:
     if args.workers is not None and args.workers < 1:
         raise CLIError(f"--workers = {args.workers} is invalid: must be >= 1")
     print(f"utube figure {args.number}: {p.describe()}")
+    if args.dry_run:
+        _print_cost(p)
+        return 0
     start = time.perf_counter()
     res = figures.make(args.number, args.preset, args.outdir, duration=args.duration,
                        runs=args.runs, workers=args.workers, scheduler=args.scheduler,
@@ -57,3 +62,21 @@ def run(args) -> int:
     print(res.table())
     print(f"{len(res.results)} run(s) in {wall:.1f} s; wrote " + ", ".join(sorted(res.paths.values())))
     return 0
+
+
+def _print_cost(p) -> None:
+    import numpy as np
+
+    from .figures import jobs_for
+    from .fill import make_fill
+
+    total = 0.0
+    print(f"{p.parameter:>18} {'N':>6} {'runs':>5} {'t0 each':>9} {'particle-steps':>15}")
+    for v in p.values:
+        job = [j for j in jobs_for(p) if j.tag_dict[p.parameter] == v][0]
+        n = len(make_fill(job.scene, np.random.default_rng(0)).positions)
+        cost = n * p.runs * (job.duration + job.scene.settle.max_time) / job.scene.dt
+        total += cost
+        print(f"{v:18g} {n:6d} {p.runs:5d} {job.duration:9g} {cost:15.3g}")
+    print(f"total {total:.3g} particle-steps (settling counted at its maximum, "
+          f"settle.max_time): {total / 4e7 / 3600:.3g} core-hours at 4e7 particle-steps/s")
