@@ -54,6 +54,9 @@ def test_figure2_quick_cli(tmp_path, monkeypatch, capsys):
         assert r["status"] in ("ok", "refused")
         if r["status"] == "ok":
             assert f"{key[0]}/fit_{key[1]}" in data
+            for col in ("dy_sat", "dy_sat_err", "tau", "tau_err", "reduced_chi2", "r2",
+                        "inefficiency"):
+                float(r[col])
     with open(tmp_path / "fig2_summary.csv") as fh:
         rows = list(csv.DictReader(fh))
     assert [float(r["height_difference"]) for r in rows] == [0.0, 20.86]

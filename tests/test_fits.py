@@ -82,7 +82,8 @@ def test_correlated_noise_errors_are_inflated_and_honest():
 
 def test_statistical_inefficiency_white_and_correlated():
     rng = np.random.default_rng(0)
-    assert statistical_inefficiency(rng.normal(size=5000)) < 1.2
+    g = statistical_inefficiency(rng.normal(size=5000))
+    assert type(g) is float and g < 1.2
     x = np.convolve(rng.normal(size=6000), np.ones(10) / 10, mode="valid")
     # A 10-point moving average has rho_k = 1 - k/10, so g = 1 + 2 * 4.5 = 10; the
     # estimator's relative scatter at this length is about 15 %.

@@ -170,7 +170,7 @@ def statistical_inefficiency(x) -> float:
         tau_int += acf[m]
         if m >= 5.0 * tau_int:
             break
-    return max(1.0, 2.0 * tau_int)
+    return max(1.0, float(2.0 * tau_int))
 
 
 def _noise_from_differences(dy: np.ndarray) -> float:
