@@ -62,6 +62,17 @@ def test_figure2_quick_cli(tmp_path, monkeypatch, capsys):
     assert [float(r["height_difference"]) for r in rows] == [0.0, 20.86]
     assert float(rows[1]["dy_sat_mean_abs"]) == pytest.approx(abs(b.saturation.value))
 
+    # drawn again from its stored runs, the figure has the same data
+    again = tmp_path / "again"
+    assert cli.main(["figure", "2", "--replot", str(tmp_path / "fig2_series.h5"), "-o", str(again),
+                     "--no-progress"]) == 0
+    redrawn = figures.read_lines(again / "fig2_data.csv")
+    assert set(redrawn) == set(data)
+    for name in data:
+        for u, v in zip(redrawn[name], data[name]):
+            np.testing.assert_array_equal(u, v)
+    assert (again / "fig2_comparison.csv").read_text() == (tmp_path / "fig2_comparison.csv").read_text()
+
 
 def test_plans():
     p = figures.plan(3, "paper")

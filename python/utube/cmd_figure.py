@@ -25,6 +25,8 @@ def add_parser(sub) -> None:
                    help="local worker processes (default: one per core)")
     p.add_argument("--scheduler", default=None,
                    help="a Dask scheduler address (tcp://host:port) to run on instead")
+    p.add_argument("--replot", default=None, metavar="FIGN_SERIES_H5",
+                   help="draw the figure again from the runs of an earlier figN_series.h5")
     p.add_argument("--dry-run", action="store_true",
                    help="print the runs and their cost in particle-steps, run nothing")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -50,15 +52,26 @@ def run(args) -> int:
         raise CLIError("--values applies to figures 3, 4 and 5")
     if args.workers is not None and args.workers < 1:
         raise CLIError(f"--workers = {args.workers} is invalid: must be >= 1")
-    print(f"utube figure {args.number}: {p.describe()}")
+    if args.replot is None:
+        print(f"utube figure {args.number}: {p.describe()}")
     if args.dry_run:
         _print_cost(p)
         return 0
+    if args.replot is not None:
+        import os
+
+        if not os.path.exists(args.replot):
+            raise CLIError(f"--replot {args.replot}: no such file")
+        if any(x is not None for x in (args.duration, args.runs, values)):
+            raise CLIError("--replot draws the stored runs: --duration, --runs and --values "
+                           "do not apply")
     start = time.perf_counter()
     res = figures.make(args.number, args.preset, args.outdir, duration=args.duration,
                        runs=args.runs, workers=args.workers, scheduler=args.scheduler,
-                       progress=not args.no_progress, values=values)
+                       progress=not args.no_progress, values=values, replot=args.replot)
     wall = time.perf_counter() - start
+    if args.replot is not None:
+        print(f"utube figure {args.number}: replotted {args.replot}: {res.plan.describe()}")
     print(res.table())
     print(f"{len(res.results)} run(s) in {wall:.1f} s; wrote " + ", ".join(sorted(res.paths.values())))
     return 0

@@ -261,13 +261,14 @@ def _aligned_mean(results, flip: bool):
 
 def figure2(preset: str = "quick", outdir: str = ".", duration: float | None = None,
             runs: int | None = None, workers: int | None = None, scheduler=None,
-            progress: bool = False) -> FigureResult:
+            progress: bool = False, replot=None) -> FigureResult:
     """Paper fig. 2: Delta y(t) from (a) a leveled start and (b) Delta y_0 = 20.86 d,
     with the growth fit on (a) and the paper's decay fit (and the general relaxation
     fit) on (b). With several runs per start the fits use the mean of the runs, each
-    turned so that its late-time Delta y is positive for (a)."""
-    p = plan(2, preset, duration, runs)
-    results = run_jobs(jobs_for(p), workers=workers, scheduler=scheduler, progress=progress)
+    turned so that its late-time Delta y is positive for (a). ``replot``: the
+    ``fig2_series.h5`` of an earlier run of this figure, drawn again without running."""
+    p, results = _plan_and_results(2, preset, duration, runs, None, workers, scheduler, progress,
+                                   replot)
     groups = dict(group_by_value(results, p.parameter))
     fig = _new_figure((11, 4.6))
     axes = fig.subplots(1, 2, sharey=False)
@@ -379,10 +380,35 @@ def _fig2_comparison(groups, fits, p: Plan):
 
 
 # ---- figs. 3-5 ------------------------------------------------------------------------------
-def _sweep_figure(figure: int, preset, outdir, duration, runs, workers, scheduler, progress,
-                  values=None) -> FigureResult:
+def _plan_and_results(figure, preset, duration, runs, values, workers, scheduler, progress,
+                      replot):
+    if replot is None:
+        p = plan(figure, preset, duration, runs, values)
+        return p, run_jobs(jobs_for(p), workers=workers, scheduler=scheduler, progress=progress)
+    from .sweep import load_results
+
+    results = load_results(replot)
+    if not results:
+        raise ValueError(f"{replot} holds no runs")
     p = plan(figure, preset, duration, runs, values)
-    results = run_jobs(jobs_for(p), workers=workers, scheduler=scheduler, progress=progress)
+    key = p.parameter
+    if any(key not in r.job.tag_dict for r in results):
+        raise ValueError(f"{replot} is not the output of figure {figure} (its runs have no "
+                         f"{key!r} tag)")
+    durations = {r.job.duration for r in results}
+    if len(durations) != 1:
+        raise ValueError(f"{replot} mixes run durations {sorted(durations)}")
+    groups = group_by_value(results, key)
+    p = Plan(figure=figure, preset=preset, parameter=key, values=tuple(v for v, _ in groups),
+             runs=max(len(rs) for _, rs in groups), duration=durations.pop(),
+             sample_interval=results[0].job.sample_interval, window=results[0].job.window)
+    return p, results
+
+
+def _sweep_figure(figure: int, preset, outdir, duration, runs, workers, scheduler, progress,
+                  values=None, replot=None) -> FigureResult:
+    p, results = _plan_and_results(figure, preset, duration, runs, values, workers, scheduler,
+                                   progress, replot)
     groups = group_by_value(results, p.parameter)
     x = np.array([v for v, _ in groups])
     ens = [ensemble(rs) for _, rs in groups]
@@ -453,26 +479,30 @@ def _sweep_comparison(figure, x, mean, err, p: Plan):
 
 
 def figure3(preset="quick", outdir=".", duration=None, runs=None, workers=None, scheduler=None,
-            progress=False, values=None) -> FigureResult:
+            progress=False, values=None, replot=None) -> FigureResult:
     """Paper fig. 3: |Delta y_sat| against the tube width d_t (L_x from the paper's
     widths, N for a fill to L_y/2; ``utube.scenes.paper_point``)."""
-    return _sweep_figure(3, preset, outdir, duration, runs, workers, scheduler, progress, values)
+    return _sweep_figure(3, preset, outdir, duration, runs, workers, scheduler, progress, values,
+                         replot)
 
 
 def figure4(preset="quick", outdir=".", duration=None, runs=None, workers=None, scheduler=None,
-            progress=False, values=None) -> FigureResult:
+            progress=False, values=None, replot=None) -> FigureResult:
     """Paper fig. 4: |Delta y_sat| against the grain density, d_t = 11."""
-    return _sweep_figure(4, preset, outdir, duration, runs, workers, scheduler, progress, values)
+    return _sweep_figure(4, preset, outdir, duration, runs, workers, scheduler, progress, values,
+                         replot)
 
 
 def figure5(preset="quick", outdir=".", duration=None, runs=None, workers=None, scheduler=None,
-            progress=False, values=None) -> FigureResult:
+            progress=False, values=None, replot=None) -> FigureResult:
     """Paper fig. 5: |Delta y_sat| against the grain-wall restitution e_w."""
-    return _sweep_figure(5, preset, outdir, duration, runs, workers, scheduler, progress, values)
+    return _sweep_figure(5, preset, outdir, duration, runs, workers, scheduler, progress, values,
+                         replot)
 
 
 def make(figure: int, preset: str = "quick", outdir: str = ".", **kw) -> FigureResult:
-    """``figureN(preset, outdir, **kw)`` for N = figure."""
+    """``figureN(preset, outdir, **kw)`` for N = figure. ``replot=`` an earlier
+    ``figN_series.h5`` draws the figure again from its runs instead of running."""
     fn = {2: figure2, 3: figure3, 4: figure4, 5: figure5}.get(figure)
     if fn is None:
         raise ValueError(f"figure = {figure!r} is invalid: must be one of 2, 3, 4, 5")

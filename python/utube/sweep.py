@@ -34,7 +34,7 @@ from .scene import Scene
 from .series import TimeSeries
 
 __all__ = ["Job", "JobResult", "Saturation", "Ensemble", "saturation", "ensemble", "run_job",
-           "run_jobs", "write_results", "DEFAULT_WINDOW"]
+           "run_jobs", "write_results", "read_results", "load_results", "DEFAULT_WINDOW"]
 
 DEFAULT_WINDOW = 0.2
 
@@ -321,6 +321,24 @@ def write_results(results: Sequence[JobResult], directory: str | os.PathLike, pa
                 "tags": repr(r.job.tags),
             })
     return paths
+
+
+def load_results(path: str | os.PathLike) -> list[JobResult]:
+    """The runs of a ``series.h5`` as JobResults (their jobs rebuilt from the stored
+    scene, seed, duration, sampling, window and tags), e.g. to re-plot a figure."""
+    import ast
+
+    out = []
+    for rec in read_results(path):
+        job = Job(rec["scene"], seed=int(rec["seed"]), duration=float(rec["duration"]),
+                  sample_interval=float(rec["sample_interval"]), window=float(rec["window"]),
+                  tags=ast.literal_eval(rec["tags"]))
+        out.append(JobResult(job=job, series=rec["series"],
+                             saturation=saturation(rec["series"], job.window),
+                             n_grains=int(rec["n_grains"]), settle_time=float(rec["settle_time"]),
+                             settle_converged=bool(rec["settle_converged"]),
+                             wall_time=float(rec["wall_time"])))
+    return out
 
 
 def read_results(path: str | os.PathLike) -> list[dict]:
