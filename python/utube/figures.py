@@ -433,6 +433,10 @@ def _sweep_figure(figure: int, preset, outdir, duration, runs, workers, schedule
             va="bottom", fontsize="x-small", color="0.3")
     ax.legend(loc="best", fontsize="x-small")
     comparison = _sweep_comparison(figure, x, mean, err, p)
+    dy0 = np.array([abs(float(r.series.dy[0])) for r in results])
+    k = int(np.argmax(dy0))
+    comparison.insert(-1, ("|Delta y| at t = 0 (leveled start, after settling)", "0",
+                           f"up to {dy0[k]:.2f} d (at {p.parameter} = {rx[k]:g})"))
     paths = _finish(fig, p, outdir, f"fig{figure}", lines, comparison, results)
     return FigureResult(plan=p, figure=fig, paths=paths, lines=lines, comparison=comparison,
                         results=results)

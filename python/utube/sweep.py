@@ -250,8 +250,8 @@ def _tick(bar) -> None:
 SUMMARY_COLUMNS = ("value", "runs", "dy_sat_mean_abs", "dy_sat_stderr", "dy_sat_std",
                    "dy_sat_signed", "n_grains", "duration", "window_from")
 RUNS_COLUMNS = ("run", "value", "seed", "n_grains", "duration", "dy_sat", "dy_sat_stderr",
-                "window_from", "window_to", "dy_final", "settle_time", "settle_converged",
-                "wall_time")
+                "window_from", "window_to", "dy_initial", "dy_final", "settle_time",
+                "settle_converged", "wall_time")
 
 
 def group_by_value(results: Sequence[JobResult], parameter: str) -> list[tuple[float, list[JobResult]]]:
@@ -296,7 +296,8 @@ def write_results(results: Sequence[JobResult], directory: str | os.PathLike, pa
             s = r.saturation
             w.writerow([k, repr(float(r.job.tag_dict[parameter])), r.job.seed, r.n_grains,
                         repr(r.job.duration), repr(s.value), repr(s.stderr), repr(s.t_from),
-                        repr(s.t_to), repr(float(r.series.dy[-1])), repr(r.settle_time),
+                        repr(s.t_to), repr(float(r.series.dy[0])), repr(float(r.series.dy[-1])),
+                        repr(r.settle_time),
                         int(r.settle_converged), f"{r.wall_time:.3f}"])
     with h5py.File(paths["series"], "w") as f:
         f.attrs["utube_version"] = __version__
