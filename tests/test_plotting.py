@@ -1,5 +1,7 @@
 """Plots: the tube coloured by speed or arm, Delta y with fits, sweeps, animations."""
 
+import re
+
 import numpy as np
 import pytest
 from PIL import Image
@@ -81,3 +83,25 @@ def test_animate_mp4_needs_ffmpeg(frames, tmp_path):
     else:
         with pytest.raises(RuntimeError, match="ffmpeg"):
             plotting.animate(sim.scene, pos, tmp_path / "run.mp4")
+
+
+def test_run_file_fit_and_animation(tiny_scene, tmp_path):
+    """The run-file paths: a fit straight from run.h5 (utube.io.read_series) and an
+    animation of its snapshots (utube.io.read_scene, utube.io.read_snapshots)."""
+    scene = tiny_scene.replace(grains={"height_difference": 1.5}, output={"snapshot_interval": 1.0})
+    sim = utube.Simulation(scene, seed=0)
+    sim.settle()
+    path = tmp_path / "run.h5"
+    series = sim.run(12.0, sample_interval=0.5, progress=False, out=str(path))
+    np.testing.assert_array_equal(utube.io.read_series(path).dy, series.dy)
+    for fit in (utube.fit_relaxation, utube.fit_growth):
+        try:
+            from_file = fit(str(path))
+        except utube.FitError as exc:
+            with pytest.raises(utube.FitError, match=re.escape(str(exc))):
+                fit(series)
+        else:
+            assert from_file.values == fit(series).values
+    out = plotting.animate_run(path, tmp_path / "run.gif", fps=5, dpi=40)
+    with Image.open(out) as im:
+        assert im.n_frames == len(utube.io.read_snapshots(path)[0]) >= 12
