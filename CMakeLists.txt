@@ -28,13 +28,24 @@ find_package(Eigen3 3.3 CONFIG REQUIRED NO_MODULE HINTS ${UTUBE_EIGEN_HINTS})
 message(STATUS "Eigen3 from ${Eigen3_DIR}")
 
 option(UTUBE_NATIVE "Compile for the build machine's CPU (-march=native)" ON)
+option(UTUBE_OPENMP "Threads in the time loop (Simulation(..., threads=))" ON)
 
 pybind11_add_module(_core cpp/bindings.cpp)
 target_include_directories(_core PRIVATE cpp)
 target_link_libraries(_core PRIVATE Eigen3::Eigen)
-target_compile_options(_core PRIVATE -O3 -Wall -Wextra -fno-math-errno)
+# -ffp-contract=off: no implicit fused multiply-adds, so an expression rounds the same
+# in the vector kernels and in plain C++ (see cpp/simd.hpp).
+target_compile_options(_core PRIVATE -O3 -Wall -Wextra -fno-math-errno -ffp-contract=off)
 if(UTUBE_NATIVE)
   target_compile_options(_core PRIVATE -march=native)
+endif()
+if(UTUBE_OPENMP)
+  find_package(OpenMP COMPONENTS CXX)
+endif()
+if(OpenMP_CXX_FOUND)
+  target_link_libraries(_core PRIVATE OpenMP::OpenMP_CXX)
+else()
+  target_compile_options(_core PRIVATE -Wno-unknown-pragmas)
 endif()
 target_compile_definitions(_core PRIVATE UTUBE_VERSION="${SKBUILD_PROJECT_VERSION}")
 

@@ -107,7 +107,7 @@ PYBIND11_MODULE(_core, m) {
       .def(py::init([](const Container& c, py::dict p, py::array_t<double, py::array::forcecast> pos,
                        py::array_t<double, py::array::forcecast> vel,
                        py::array_t<double, py::array::forcecast> radius,
-                       py::array_t<double, py::array::forcecast> mass) {
+                       py::array_t<double, py::array::forcecast> mass, int threads) {
              Config cfg;
              cfg.contact.k_n = p["k_n"].cast<double>();
              cfg.contact.gamma_n = p["gamma_n"].cast<double>();
@@ -123,6 +123,8 @@ PYBIND11_MODULE(_core, m) {
              cfg.skin = p["skin"].cast<double>();
              cfg.max_overlap = p["max_overlap"].cast<double>();
              cfg.dashpot = DashpotVelocity(p["dashpot"].cast<int>());
+             cfg.precision = p.contains("precision") ? Precision(p["precision"].cast<int>())
+                                                     : Precision::Double;
              cfg.seed = p["seed"].cast<std::uint64_t>();
              if (p.contains("arms") && !p["arms"].is_none()) {
                auto a = p["arms"].cast<std::vector<double>>();
@@ -130,10 +132,17 @@ PYBIND11_MODULE(_core, m) {
              }
              const std::vector<double> r = to_vector(radius);
              return new Simulation(c, cfg, flatten_xy(pos, r.size(), "positions"),
-                                   flatten_xy(vel, r.size(), "velocities"), r, to_vector(mass));
+                                   flatten_xy(vel, r.size(), "velocities"), r, to_vector(mass),
+                                   threads);
            }),
            py::arg("container"), py::arg("params"), py::arg("positions"), py::arg("velocities"),
-           py::arg("radius"), py::arg("mass"))
+           py::arg("radius"), py::arg("mass"), py::arg("threads") = 1)
+      .def_property("threads", &Simulation::threads, &Simulation::set_threads,
+                    "OpenMP threads of step(); any number gives the same bits")
+      .def_property_readonly("monodisperse", &Simulation::monodisperse)
+      .def_property_readonly("friction", &Simulation::friction)
+      .def("memory_bytes", &Simulation::memory_bytes,
+           "bytes held by the engine: state, neighbour list, buffers")
       .def("step", &Simulation::step, py::arg("n") = 1, py::call_guard<py::gil_scoped_release>())
       .def_property_readonly("n", &Simulation::n)
       .def_property_readonly("t", &Simulation::time)
@@ -203,16 +212,24 @@ PYBIND11_MODULE(_core, m) {
         py::array_t<std::uint32_t> out({py::ssize_t(c.size()), py::ssize_t(2)});
         auto o = out.mutable_unchecked<2>();
         for (std::size_t k = 0; k < c.size(); ++k) {
-          o(k, 0) = c[k].grain;
-          o(k, 1) = c[k].wall;
+          o(k, 0) = c.grain[k];
+          o(k, 1) = c.wall[k];
         }
         return out;
       })
       .def_property_readonly("neighbour_builds", [](const Simulation& s) { return s.neighbours().builds; })
-      .def_property_readonly("neighbour_pairs", [](const Simulation& s) { return s.neighbours().nbr.size(); })
+      .def_property_readonly("neighbour_pairs", [](const Simulation& s) { return s.neighbours().pairs; })
+      .def_property_readonly("neighbour_slots", [](const Simulation& s) { return s.neighbours().out_j.size(); })
       .def_property_readonly("wall_collisions", [](const Simulation& s) { return s.wall_stats().collisions; })
       .def_property_readonly("wall_put_backs", [](const Simulation& s) { return s.wall_stats().put_backs; });
 
+  m.attr("openmp") = openmp_available();
+  m.attr("avx512") = bool(UTUBE_AVX512);
+  m.def("cos_sin_pi", [](double u) {
+        double c, s;
+        cos_sin_pi(u, c, s);
+        return py::make_tuple(c, s);
+      }, py::arg("u"), "(cos(pi u), sin(pi u)) as the rough walls compute it (for tests).");
   m.def("philox_uniform", &Philox4x32::uniform, py::arg("seed"), py::arg("step"), py::arg("grain"),
         py::arg("wall"), "The wall-collision random stream (exposed for tests).");
 }

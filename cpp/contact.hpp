@@ -10,7 +10,7 @@
 // relative motion is x'' = -(k_n/m_r) x - gamma_n x', so the true collision time and
 // restitution use k_n/m_r (see python/utube/physics.py).
 #pragma once
-#include <cmath>
+#include "simd.hpp"
 
 namespace utube {
 
@@ -21,30 +21,40 @@ struct ContactParams {
   double mu = 0.5;
 };
 
-// Force on i from j for a pair known to overlap (r2 < d_ij^2).
-// dx, dy = r_i - r_j; dvx, dvy = v_i - v_j. Friction is a template switch so that a
+// Force on i from j for W pairs at once, in the precision of the pack R (simd::VD
+// or simd::VF). dx, dy = r_i - r_j; dvx, dvy = v_i - v_j; gn_mr = gamma_n m_r and
+// gs_mr = gamma_s m_r of each pair. Lanes outside `touch` (pairs not in contact)
+// get exactly zero, whatever their inputs. Friction is a template switch so that a
 // scene without it pays nothing per pair.
-template <bool Friction>
-inline void contact_force(const ContactParams& p, double dx, double dy, double dvx, double dvy,
-                          double r2, double d_ij, double m_r, double& fx, double& fy) {
-  const double r = std::sqrt(r2);
-  const double inv_r = 1.0 / r;
-  const double nx = dx * inv_r, ny = dy * inv_r;
-  const double v_n = dvx * nx + dvy * ny;
-  const double f_n = p.k_n * (d_ij - r) - p.gamma_n * m_r * v_n;
-  fx = f_n * nx;
-  fy = f_n * ny;
+//
+// Written branch-free so that every lane runs the same instructions, and with one
+// inverse square root (for 1/r_ij). In 2D the tangential velocity is
+// v_s = v_t t with t = (-n_y, n_x) and v_t = v_ij . t, so |v_s| = |v_t| and
+// s = sign(v_t) t: the friction term of eq. 1 is exactly
+//   -min(gamma_s m_r |v_t|, mu |F_n|) sign(v_t) t = -clamp(gamma_s m_r v_t, -mu|F_n|, mu|F_n|) t,
+// which needs neither |v_s| nor a division, and is zero when v_s = 0.
+template <class R, bool Friction>
+inline void contact_force(R k_n, R mu, R dx, R dy, R dvx, R dvy, R d_ij, R gn_mr, R gs_mr,
+                          simd::Mask touch, R& fx, R& fy) {
+  using simd::fmadd;
+  using simd::fnmadd;
+  const R zero = simd::Real<R>::splat(0.0);
+  const R r2 = fmadd(dx, dx, dy * dy);
+  const R inv_r = simd::inv_sqrt(r2);
+  const R r = r2 * inv_r;
+  const R nx = dx * inv_r, ny = dy * inv_r;
+  const R v_n = fmadd(dvx, nx, dvy * ny);
+  const R f_n = fnmadd(gn_mr, v_n, k_n * (d_ij - r));
+  R gx = f_n * nx, gy = f_n * ny;
   if constexpr (Friction) {
-    const double vsx = dvx - v_n * nx, vsy = dvy - v_n * ny;
-    const double v_s2 = vsx * vsx + vsy * vsy;
-    if (v_s2 > 0.0) {
-      const double v_s = std::sqrt(v_s2);
-      const double f_t = std::fmin(p.gamma_s * m_r * v_s, p.mu * std::fabs(f_n));
-      const double scale = f_t / v_s;
-      fx -= scale * vsx;
-      fy -= scale * vsy;
-    }
+    const R v_t = fnmadd(dvx, ny, dvy * nx);  // v_ij . t
+    const R cap = mu * simd::abs(f_n);
+    const R f_t = simd::max(simd::min(gs_mr * v_t, cap), zero - cap);
+    gx = fmadd(f_t, ny, gx);  // - f_t t
+    gy = fnmadd(f_t, nx, gy);
   }
+  fx = simd::select(touch, gx, zero);
+  fy = simd::select(touch, gy, zero);
 }
 
 }  // namespace utube

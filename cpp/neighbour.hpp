@@ -1,80 +1,176 @@
-// Neighbour search: a Verlet half list with a skin, built from a cell grid.
+// Neighbour search: a Verlet half list with a skin, built from a cell grid, laid out
+// for the W-lane pair loop.
 //
 // Pairs (i, j) with r_ij < (d_i + d_j)/2 + skin are listed once, under the lower
 // index i. The list stays valid until some grain has moved more than skin/2 from
 // where it was at the build (then no unlisted pair can have come into contact).
+//
+// Layout. Grains are taken in blocks of W consecutive indices (grain i is lane
+// i % W of block i / W; grains keep their indices: the list, not the arrays, carries
+// the locality, and the fill order already puts neighbours at nearby indices).
+//   out:  block b owns slot rows out_start[b] .. out_start[b+1]-1; entry
+//         row * W + lane is the s-th partner j > i of that lane's grain, or -1.
+//         A pair's force is stored at the same entry (the j-side pair buffer).
+//   in:   the transpose: entry row * W + lane of block b's in rows is the out entry
+//         of a pair (k, i) with k < i, i that lane's grain, or -1.
+// So the force on i is the sum over its out row entries, minus the stored forces of
+// its in entries, each in a fixed order: the sums do not depend on how blocks are
+// shared between threads.
+//
 // Builds are a pure function of the reference positions: the same positions give the
 // same list in the same order, which is what makes checkpoint restarts bit-identical.
+// The build may be called from inside an OpenMP parallel region by every thread of
+// the team (its loops are orphaned work-sharing constructs), or from serial code.
 #pragma once
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <vector>
 
+#include "simd.hpp"
+
 namespace utube {
 
 class NeighbourList {
  public:
-  std::vector<std::uint32_t> start;  // n + 1 offsets into nbr
-  std::vector<std::uint32_t> nbr;    // j > i for every entry under i
-  std::vector<double> ref;           // reference positions [x..., y...] of the last build
+  static constexpr int W = simd::W;
+  std::size_t n = 0, n_blocks = 0, pairs = 0;
+  std::vector<std::uint32_t> out_start, in_start;  // n_blocks + 1 row offsets
+  std::vector<std::int32_t> out_j, in_entry;       // rows * W entries, -1 = empty
+  std::vector<double> ref;  // reference positions [x..., y...] of the last build
   std::uint64_t builds = 0;
 
   // Grid covering [lo, hi] with cells no smaller than the largest cutoff.
-  void build(const double* x, const double* y, const double* radius, std::size_t n,
+  void build(const double* x, const double* y, const double* radius, std::size_t n_grains,
              double skin, double lo_x, double lo_y, double hi_x, double hi_y) {
-    double r_max = 0.0;
-    for (std::size_t i = 0; i < n; ++i) r_max = std::max(r_max, radius[i]);
-    const double cell = 2.0 * r_max + skin;
-    nx_ = std::max<long>(1, long((hi_x - lo_x) / cell));
-    ny_ = std::max<long>(1, long((hi_y - lo_y) / cell));
-    lo_x_ = lo_x;
-    lo_y_ = lo_y;
-    inv_cx_ = double(nx_) / (hi_x - lo_x);
-    inv_cy_ = double(ny_) / (hi_y - lo_y);
-
-    // Counting sort of grains into cells (stable: grains of a cell in index order).
-    cell_of_.resize(n);
-    cell_start_.assign(std::size_t(nx_ * ny_) + 1, 0);
-    for (std::size_t i = 0; i < n; ++i) {
-      cell_of_[i] = cell_index(x[i], y[i]);
-      ++cell_start_[cell_of_[i] + 1];
-    }
-    for (std::size_t c = 0; c < std::size_t(nx_ * ny_); ++c) cell_start_[c + 1] += cell_start_[c];
-    sorted_.resize(n);
-    fill_.assign(cell_start_.begin(), cell_start_.end() - 1);
-    for (std::size_t i = 0; i < n; ++i) sorted_[fill_[cell_of_[i]]++] = std::uint32_t(i);
-
-    start.assign(n + 1, 0);
-    nbr.clear();
-    for (std::size_t i = 0; i < n; ++i) {
-      const long ci = long(cell_of_[i]);
-      const long cx = ci % nx_, cy = ci / nx_;
-      for (long oy = -1; oy <= 1; ++oy) {
-        const long yy = cy + oy;
-        if (yy < 0 || yy >= ny_) continue;
-        for (long ox = -1; ox <= 1; ++ox) {
-          const long xx = cx + ox;
-          if (xx < 0 || xx >= nx_) continue;
-          const std::size_t c = std::size_t(yy * nx_ + xx);
-          for (std::uint32_t k = cell_start_[c]; k < cell_start_[c + 1]; ++k) {
-            const std::uint32_t j = sorted_[k];
-            if (j <= i) continue;
-            const double dx = x[i] - x[j], dy = y[i] - y[j];
-            const double cut = radius[i] + radius[j] + skin;
-            if (dx * dx + dy * dy < cut * cut) nbr.push_back(j);
-          }
-        }
+#pragma omp single
+    {
+      n = n_grains;
+      n_blocks = (n + W - 1) / W;
+      double r_max = 0.0;
+      for (std::size_t i = 0; i < n; ++i) r_max = std::max(r_max, radius[i]);
+      const double cell = 2.0 * r_max + skin;
+      nx_ = std::max<long>(1, long((hi_x - lo_x) / cell));
+      ny_ = std::max<long>(1, long((hi_y - lo_y) / cell));
+      lo_x_ = lo_x;
+      lo_y_ = lo_y;
+      inv_cx_ = double(nx_) / (hi_x - lo_x);
+      inv_cy_ = double(ny_) / (hi_y - lo_y);
+      // Counting sort of grains into cells (stable: grains of a cell in index order).
+      cell_of_.resize(n);
+      cell_start_.assign(std::size_t(nx_ * ny_) + 1, 0);
+      for (std::size_t i = 0; i < n; ++i) {
+        cell_of_[i] = cell_index(x[i], y[i]);
+        ++cell_start_[cell_of_[i] + 1];
       }
-      start[i + 1] = std::uint32_t(nbr.size());
+      for (std::size_t c = 0; c < std::size_t(nx_ * ny_); ++c) cell_start_[c + 1] += cell_start_[c];
+      sorted_.resize(n);
+      fill_.assign(cell_start_.begin(), cell_start_.end() - 1);
+      for (std::size_t i = 0; i < n; ++i) sorted_[fill_[cell_of_[i]]++] = std::uint32_t(i);
+      count_.assign(n, 0);
+      out_start.assign(n_blocks + 1, 0);
     }
-    ref.resize(2 * n);
-    std::copy(x, x + n, ref.begin());
-    std::copy(y, y + n, ref.begin() + n);
-    ++builds;
+    // Partners of each grain, counted, then written in the same scan order.
+#pragma omp for schedule(static)
+    for (std::size_t i = 0; i < n; ++i)
+      count_[i] = std::uint32_t(scan(i, x, y, radius, skin, [](std::uint32_t, std::size_t) {}));
+#pragma omp single
+    {
+      for (std::size_t b = 0; b < n_blocks; ++b) {
+        std::uint32_t rows = 0;
+        for (std::size_t i = b * W; i < std::min(n, (b + 1) * W); ++i) rows = std::max(rows, count_[i]);
+        out_start[b + 1] = out_start[b] + rows;
+      }
+      out_j.assign(std::size_t(out_start[n_blocks]) * W, -1);
+    }
+#pragma omp for schedule(static)
+    for (std::size_t i = 0; i < n; ++i) {
+      std::int32_t* row0 = out_j.data() + std::size_t(out_start[i / W]) * W + i % W;
+      scan(i, x, y, radius, skin,
+           [&](std::uint32_t j, std::size_t s) { row0[s * W] = std::int32_t(j); });
+    }
+#pragma omp single
+    {
+      build_transpose();
+      ref.resize(2 * n);
+      std::copy(x, x + n, ref.begin());
+      std::copy(y, y + n, ref.begin() + std::ptrdiff_t(n));
+      ++builds;
+    }
+  }
+
+  // Calls f(i, j) for every listed pair, in list order.
+  template <class F>
+  void for_each_pair(F&& f) const {
+    for (std::size_t b = 0; b < n_blocks; ++b)
+      for (std::uint32_t row = out_start[b]; row < out_start[b + 1]; ++row)
+        for (int lane = 0; lane < W; ++lane) {
+          const std::int32_t j = out_j[std::size_t(row) * W + std::size_t(lane)];
+          if (j >= 0) f(b * W + std::size_t(lane), std::size_t(j));
+        }
+  }
+
+  std::size_t memory_bytes() const {
+    return 4 * (out_start.capacity() + in_start.capacity() + out_j.capacity() +
+                in_entry.capacity() + cell_of_.capacity() + cell_start_.capacity() +
+                sorted_.capacity() + fill_.capacity() + count_.capacity() +
+                in_count_.capacity()) +
+           8 * ref.capacity();
   }
 
  private:
+  // Visits the partners j > i of grain i within the cutoff, in a fixed order (cells
+  // row by row, grains of a cell by index); returns how many.
+  template <class F>
+  std::size_t scan(std::size_t i, const double* x, const double* y, const double* radius,
+                   double skin, F&& f) const {
+    const long ci = long(cell_of_[i]);
+    const long cx = ci % nx_, cy = ci / nx_;
+    std::size_t s = 0;
+    for (long oy = -1; oy <= 1; ++oy) {
+      const long yy = cy + oy;
+      if (yy < 0 || yy >= ny_) continue;
+      for (long ox = -1; ox <= 1; ++ox) {
+        const long xx = cx + ox;
+        if (xx < 0 || xx >= nx_) continue;
+        const std::size_t c = std::size_t(yy * nx_ + xx);
+        for (std::uint32_t k = cell_start_[c]; k < cell_start_[c + 1]; ++k) {
+          const std::uint32_t j = sorted_[k];
+          if (j <= i) continue;
+          const double dx = x[i] - x[j], dy = y[i] - y[j];
+          const double cut = radius[i] + radius[j] + skin;
+          if (dx * dx + dy * dy < cut * cut) f(j, s++);
+        }
+      }
+    }
+    return s;
+  }
+
+  // The in rows: out entries grouped by their partner j, each group in entry order.
+  void build_transpose() {
+    in_count_.assign(n, 0);
+    pairs = 0;
+    for (const std::int32_t j : out_j)
+      if (j >= 0) {
+        ++in_count_[std::size_t(j)];
+        ++pairs;
+      }
+    in_start.assign(n_blocks + 1, 0);
+    for (std::size_t b = 0; b < n_blocks; ++b) {
+      std::uint32_t rows = 0;
+      for (std::size_t i = b * W; i < std::min(n, (b + 1) * W); ++i) rows = std::max(rows, in_count_[i]);
+      in_start[b + 1] = in_start[b] + rows;
+    }
+    in_entry.assign(std::size_t(in_start[n_blocks]) * W, -1);
+    std::fill(in_count_.begin(), in_count_.end(), 0);
+    for (std::size_t e = 0; e < out_j.size(); ++e) {
+      const std::int32_t j = out_j[e];
+      if (j < 0) continue;
+      const std::size_t row = in_start[std::size_t(j) / W] + in_count_[std::size_t(j)]++;
+      in_entry[row * W + std::size_t(j) % W] = std::int32_t(e);
+    }
+  }
+
   std::uint32_t cell_index(double px, double py) const {
     // Clamp: a grain outside the grid (only in a run that is going bad) still gets a
     // cell, so the build never reads out of bounds; the run's checks report it.
@@ -88,7 +184,7 @@ class NeighbourList {
 
   long nx_ = 1, ny_ = 1;
   double lo_x_ = 0, lo_y_ = 0, inv_cx_ = 1, inv_cy_ = 1;
-  std::vector<std::uint32_t> cell_of_, cell_start_, sorted_, fill_;
+  std::vector<std::uint32_t> cell_of_, cell_start_, sorted_, fill_, count_, in_count_;
 };
 
 }  // namespace utube

@@ -5,23 +5,35 @@
 // (8, 8N) and the inner loops read unit-stride x and y streams. Grain i is row i for
 // the whole run: the engine never reorders its arrays.
 //
-// One step (kick-drift-kick, the LAMMPS form):
+// One step (kick-drift-kick, the LAMMPS form; integrator.hpp has the kernels):
 //   v += dt/2 a(t);  r += dt v;  wall collisions;  rebuild the list if needed;
 //   a(t+dt) from r(t+dt) and the velocity the dashpot sees;  v += dt/2 a(t+dt).
 // The dashpot and friction see either the half-step velocity v(t+dt/2) ("half_step",
 // as LAMMPS) or the prediction v(t+dt/2) + dt/2 a(t) ("predicted", second-order
-// accurate for the damping terms). The choice is a template switch, as is friction.
+// accurate for the damping terms). That choice, friction, one grain size and the
+// pair precision are template switches (integrator.hpp, Kernel).
+//
+// Threads (OpenMP) share the blocks of the pair pass and of the update; every force
+// is summed in an order fixed by the neighbour list, so any number of threads gives
+// the bits of one.
 #pragma once
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <exception>
 #include <sstream>
 #include <stdexcept>
 #include <string>
 #include <vector>
 
+#if defined(_OPENMP)
+#include <omp.h>
+#endif
+
 #include "contact.hpp"
 #include "drive.hpp"
+#include "integrator.hpp"
 #include "neighbour.hpp"
 #include "walls.hpp"
 
@@ -33,6 +45,11 @@ struct SimulationError : std::runtime_error {
 };
 
 enum class DashpotVelocity : int { HalfStep = 0, Predicted = 1 };
+
+// Double: all pair arithmetic in double. Mixed: positions, velocities, forces and
+// their sums in double; each pair's force computed in float from the differences of
+// double positions and velocities, so precision does not degrade far from the origin.
+enum class Precision : int { Double = 0, Mixed = 1 };
 
 struct Arms {  // the two arms of a U-tube, for Delta y (SPEC 3)
   bool defined = false;
@@ -48,6 +65,7 @@ struct Config {
   double skin = 0.2;      // d
   double max_overlap = 0.5;  // runaway limit, as a fraction of d_ij
   DashpotVelocity dashpot = DashpotVelocity::HalfStep;
+  Precision precision = Precision::Double;
   std::uint64_t seed = 0;
 };
 
@@ -56,14 +74,25 @@ struct HeightDifference {
   std::uint64_t n_left, n_right;
 };
 
+inline bool openmp_available() {
+#if defined(_OPENMP)
+  return true;
+#else
+  return false;
+#endif
+}
+
 class Simulation {
  public:
   Simulation(Container container, Config cfg, const std::vector<double>& pos,
              const std::vector<double>& vel, const std::vector<double>& radius,
-             const std::vector<double>& mass)
+             const std::vector<double>& mass, int threads = 1)
       : c_(std::move(container)), cfg_(cfg), n_(radius.size()) {
     if (pos.size() != 2 * n_ || vel.size() != 2 * n_ || mass.size() != n_)
       throw std::invalid_argument("positions, velocities, radii and masses disagree in length");
+    if (n_ >= std::size_t(1) << 31)
+      throw std::invalid_argument("at most 2^31 - 1 grains (the list holds 32-bit indices)");
+    set_threads(threads);
     pos_ = pos;
     vel_ = vel;
     radius_ = radius;
@@ -73,6 +102,9 @@ class Simulation {
     force_.assign(2 * n_, 0.0);
     pred_.assign(2 * n_, 0.0);
     friction_ = cfg_.contact.mu > 0.0 && cfg_.contact.gamma_s > 0.0;
+    mono_ = n_ > 0;
+    for (std::size_t i = 0; i < n_; ++i)
+      mono_ = mono_ && radius_[i] == radius_[0] && mass_[i] == mass_[0];
   }
 
   // ---- state -------------------------------------------------------------------
@@ -85,8 +117,18 @@ class Simulation {
   const Container& container() const { return c_; }
   const Config& config() const { return cfg_; }
   const NeighbourList& neighbours() const { return nl_; }
-  const std::vector<WallCandidate>& wall_candidates() const { return wall_cand_; }
+  const WallCandidates& wall_candidates() const { return wall_cand_; }
   const WallStats& wall_stats() const { return wall_stats_; }
+  bool monodisperse() const { return mono_; }
+  bool friction() const { return friction_; }
+
+  int threads() const { return threads_; }
+  void set_threads(int t) {
+    if (t < 1) throw std::invalid_argument("threads must be >= 1");
+    if (t > 1 && !openmp_available())
+      throw std::invalid_argument("this build of utube has no OpenMP: threads must be 1");
+    threads_ = t;
+  }
 
   std::uint64_t step_count() const { return step_; }
   std::uint64_t step_origin() const { return step0_; }
@@ -119,14 +161,16 @@ class Simulation {
     if (dirty_) {
       check_finite();
       rebuild_from(pos_.data(), pos_.data() + n_);
-      compute_forces_dispatch(vel_.data(), vel_.data() + n_);
+      // The dashpot sees the current (full-step) velocities here.
+      with_kernel([&](auto k) { forces_only<decltype(k)>(); });
       dirty_ = false;
     }
-    const bool pred = cfg_.dashpot == DashpotVelocity::Predicted;
-    if (friction_) {
-      pred ? run<true, true>(n_steps) : run<true, false>(n_steps);
-    } else {
-      pred ? run<false, true>(n_steps) : run<false, false>(n_steps);
+    if (n_steps > 0) {
+      const bool rough = cfg_.walls.model == WallModel::Rough;
+      with_kernel([&](auto k) {
+        rough ? run<decltype(k), WallModel::Rough>(n_steps)
+              : run<decltype(k), WallModel::Specular>(n_steps);
+      });
     }
     remember_state();
   }
@@ -170,13 +214,20 @@ class Simulation {
     const double dy = (nl && nr) ? sl / double(nl) - sr / double(nr) : NAN;
     return {dy, nl, nr};
   }
-  // Overlapping pairs (i < j) from the neighbour list at the current positions.
+  // Overlapping pairs (i < j) from the neighbour list at the current positions,
+  // sorted by i, then j.
   std::vector<std::uint32_t> contacts() const {
-    std::vector<std::uint32_t> out;
+    std::vector<std::uint64_t> keys;
     for_each_contact([&](std::size_t i, std::size_t j, double, double) {
-      out.push_back(std::uint32_t(i));
-      out.push_back(std::uint32_t(j));
+      keys.push_back((std::uint64_t(i) << 32) | std::uint64_t(j));
     });
+    std::sort(keys.begin(), keys.end());
+    std::vector<std::uint32_t> out;
+    out.reserve(2 * keys.size());
+    for (const std::uint64_t k : keys) {
+      out.push_back(std::uint32_t(k >> 32));
+      out.push_back(std::uint32_t(k));
+    }
     return out;
   }
   // Largest (d_ij - r_ij) / d_ij seen by the force loop since the last reset.
@@ -191,125 +242,268 @@ class Simulation {
     return m;
   }
 
+  // Bytes held by the engine (state, neighbour list, buffers), for benchmarks.
+  std::size_t memory_bytes() const {
+    std::size_t doubles = pos_.capacity() + vel_.capacity() + force_.capacity() +
+                          pred_.capacity() + radius_.capacity() + mass_.capacity() +
+                          inv_mass_.capacity() + pair_fx_.capacity() + pair_fy_.capacity() +
+                          last_pos_.capacity() + last_vel_.capacity();
+    return 8 * doubles + nl_.memory_bytes() + wall_cand_.memory_bytes();
+  }
+
  private:
   template <class F>
   void for_each_contact(F&& f) const {
     const double* x = pos_.data();
     const double* y = pos_.data() + n_;
-    if (nl_.start.size() != n_ + 1) return;
-    for (std::size_t i = 0; i < n_; ++i) {
-      for (std::uint32_t k = nl_.start[i]; k < nl_.start[i + 1]; ++k) {
-        const std::uint32_t j = nl_.nbr[k];
-        const double dx = x[i] - x[j], dy = y[i] - y[j];
-        const double d_ij = radius_[i] + radius_[j];
-        const double r2 = dx * dx + dy * dy;
-        if (r2 < d_ij * d_ij) f(i, j, d_ij - std::sqrt(r2), d_ij);
+    if (nl_.n != n_) return;
+    nl_.for_each_pair([&](std::size_t i, std::size_t j) {
+      const double dx = x[i] - x[j], dy = y[i] - y[j];
+      const double d_ij = radius_[i] + radius_[j];
+      const double r2 = dx * dx + dy * dy;
+      if (r2 < d_ij * d_ij) f(i, j, d_ij - std::sqrt(r2), d_ij);
+    });
+  }
+
+  // Calls f(Kernel<friction, predicted, mono, mixed>{}) for this scene's switches.
+  template <bool... Bs, class F>
+  static void pick(F&& f) {
+    f(Kernel<Bs...>{});
+  }
+  template <bool... Bs, class F, class... Rest>
+  static void pick(F&& f, bool b, Rest... rest) {
+    if (b)
+      pick<Bs..., true>(f, rest...);
+    else
+      pick<Bs..., false>(f, rest...);
+  }
+  template <class F>
+  void with_kernel(F&& f) const {
+    pick(f, friction_, cfg_.dashpot == DashpotVelocity::Predicted, mono_,
+         cfg_.precision == Precision::Mixed);
+  }
+
+  Arrays arrays() {
+    return {n_,
+            pos_.data(),
+            pos_.data() + n_,
+            vel_.data(),
+            vel_.data() + n_,
+            force_.data(),
+            force_.data() + n_,
+            pred_.data(),
+            pred_.data() + n_,
+            radius_.data(),
+            mass_.data(),
+            inv_mass_.data(),
+            nl_.ref.data(),
+            nl_.ref.data() + n_,
+            pair_fx_.data(),
+            pair_fy_.data()};
+  }
+
+  PairCoeffs pair_coeffs() const {
+    const ContactParams& p = cfg_.contact;
+    PairCoeffs c{p.k_n, p.gamma_n, p.gamma_s, p.mu, 0, 0, 0, 0, 0};
+    if (mono_) {
+      const double m = mass_[0];
+      const double m_r = m * m / (m + m);
+      c.d = 2.0 * radius_[0];
+      c.d2 = c.d * c.d;
+      c.inv_d2 = 1.0 / c.d2;
+      c.gn_mr = p.gamma_n * m_r;
+      c.gs_mr = p.gamma_s * m_r;
+    }
+    return c;
+  }
+
+  StepCoeffs step_coeffs() const {
+    return {cfg_.dt, 0.5 * cfg_.dt, cfg_.drive.g_eff(time()), 0.25 * cfg_.skin * cfg_.skin};
+  }
+
+  // The dashpot's velocity arrays in the time loop.
+  template <class K>
+  const double* dashpot_v(std::size_t axis) const {
+    const std::vector<double>& v = K::Predicted ? pred_ : vel_;
+    return v.data() + axis * n_;
+  }
+
+  template <class K>
+  void forces_only() {
+    const Arrays a = arrays();
+    const PairCoeffs pc = pair_coeffs();
+    const StepCoeffs sc = step_coeffs();
+    simd::VD mr = simd::broadcast(1.0);
+    simd::Mask bad = 0;
+    for (std::size_t b = 0; b < nl_.n_blocks; ++b) {
+      simd::VD ax, ay;
+      pair_block<K>(a, nl_, pc, vel_.data(), vel_.data() + n_, b, ax, ay, mr);
+      finish_block<K, Phase::ForcesOnly>(a, nl_, sc, b, ax, ay, bad);
+    }
+    after_forces(simd::reduce_min(mr));
+  }
+
+  template <class K, WallModel M>
+  void run(std::uint64_t n_steps) {
+    if (threads_ > 1)
+      run_threads<K, M>(n_steps);
+    else
+      run_serial<K, M>(n_steps);
+  }
+
+  // One thread: each block's pair pass is followed at once by its update, while its
+  // grains are in cache. That is safe because a block's in pairs (k, i) all have
+  // k < i, so their forces were stored by this or earlier blocks, and its out
+  // partners j > i have not moved yet.
+  template <class K, WallModel M>
+  void run_serial(std::uint64_t n_steps) {
+    Arrays a = arrays();
+    const PairCoeffs pc = pair_coeffs();
+    const double* dvx = dashpot_v<K>(0);
+    const double* dvy = dashpot_v<K>(1);
+    simd::Mask bad = 0;
+    StepCoeffs sc = step_coeffs();
+    for (std::size_t b = 0; b < nl_.n_blocks; ++b)
+      finish_block<K, Phase::Entry>(a, nl_, sc, b, simd::broadcast(0.0), simd::broadcast(0.0), bad);
+    for (std::uint64_t s = 0; s < n_steps; ++s) {
+      ++step_;
+      walls<K, M>(bad);
+      if (bad) {
+        check_finite();
+        rebuild_from(a.x, a.y);
+        a = arrays();
       }
+      sc = step_coeffs();
+      bad = 0;
+      simd::VD mr = simd::broadcast(1.0);
+      const bool last = s + 1 == n_steps;
+      for (std::size_t b = 0; b < nl_.n_blocks; ++b) {
+        simd::VD ax, ay;
+        pair_block<K>(a, nl_, pc, dvx, dvy, b, ax, ay, mr);
+        if (last)
+          finish_block<K, Phase::Final>(a, nl_, sc, b, ax, ay, bad);
+        else
+          finish_block<K, Phase::Drift>(a, nl_, sc, b, ax, ay, bad);
+      }
+      after_forces(simd::reduce_min(mr));
     }
   }
 
-  template <bool Friction, bool Predicted>
-  void run(std::uint64_t n_steps) {
-    const double dt = cfg_.dt, h = 0.5 * dt;
-    const double lim2 = 0.25 * cfg_.skin * cfg_.skin;
+  // Several threads: the pair pass over all blocks (each block's out sum kept in
+  // the force array), then the update over all blocks; the same arithmetic as
+  // run_serial in the same order, so the same bits.
+  template <class K, WallModel M>
+  void run_threads(std::uint64_t n_steps) {
+    Arrays a = arrays();
+    const PairCoeffs pc = pair_coeffs();
+    const double* dvx = dashpot_v<K>(0);
+    const double* dvy = dashpot_v<K>(1);
+    int bad = 0;
+    double min_ratio = 1.0;
+    StepCoeffs sc = step_coeffs();
+    std::exception_ptr error;
+    const long n_blocks_entry = long(nl_.n_blocks);
+#pragma omp parallel num_threads(threads_)
+    {
+#pragma omp for schedule(static) reduction(| : bad)
+      for (long b = 0; b < n_blocks_entry; ++b) {
+        simd::Mask m = 0;
+        finish_block<K, Phase::Entry>(a, nl_, sc, std::size_t(b), simd::broadcast(0.0),
+                                       simd::broadcast(0.0), m);
+        bad |= m;
+      }
+      for (std::uint64_t s = 0; s < n_steps; ++s) {
+#pragma omp single
+        {
+          ++step_;
+          simd::Mask m = simd::Mask(bad);
+          walls<K, M>(m);
+          bad = m;
+          if (bad) {
+            try {
+              check_finite();
+            } catch (...) {
+              error = std::current_exception();
+            }
+          }
+        }
+        if (error) break;
+        if (bad) {
+          rebuild_from(a.x, a.y);
+#pragma omp single
+          a = arrays();
+        }
+#pragma omp single
+        {
+          sc = step_coeffs();
+          bad = 0;
+          min_ratio = 1.0;
+        }
+        const long n_blocks = long(nl_.n_blocks);
+#pragma omp for schedule(static) reduction(min : min_ratio)
+        for (long b = 0; b < n_blocks; ++b) {
+          simd::VD ax, ay, mr = simd::broadcast(1.0);
+          pair_block<K>(a, nl_, pc, dvx, dvy, std::size_t(b), ax, ay, mr);
+          const simd::Mask mi = simd::lanes_below(n_ - std::size_t(b) * simd::W);
+          simd::store(a.fx + std::size_t(b) * simd::W, ax, mi);
+          simd::store(a.fy + std::size_t(b) * simd::W, ay, mi);
+          min_ratio = std::min(min_ratio, simd::reduce_min(mr));
+        }
+        const bool last = s + 1 == n_steps;
+#pragma omp for schedule(static) reduction(| : bad)
+        for (long b = 0; b < n_blocks; ++b) {
+          const std::size_t i0 = std::size_t(b) * simd::W;
+          const simd::Mask mi = simd::lanes_below(n_ - i0);
+          const simd::VD ax = simd::load(a.fx + i0, mi), ay = simd::load(a.fy + i0, mi);
+          simd::Mask m = 0;
+          if (last)
+            finish_block<K, Phase::Final>(a, nl_, sc, std::size_t(b), ax, ay, m);
+          else
+            finish_block<K, Phase::Drift>(a, nl_, sc, std::size_t(b), ax, ay, m);
+          bad |= m;
+        }
+#pragma omp single
+        {
+          try {
+            after_forces(min_ratio);
+          } catch (...) {
+            error = std::current_exception();
+          }
+        }
+        if (error) break;
+      }
+    }
+    if (error) std::rethrow_exception(error);
+  }
+
+  // Wall collisions of the candidates after a drift; grains put back are checked
+  // against the list's half skin like the others.
+  template <class K, WallModel M>
+  void walls(simd::Mask& bad) {
     double* x = pos_.data();
     double* y = pos_.data() + n_;
     double* vx = vel_.data();
     double* vy = vel_.data() + n_;
-    double* fx = force_.data();
-    double* fy = force_.data() + n_;
-    const double* im = inv_mass_.data();
     const double* rx = nl_.ref.data();
     const double* ry = nl_.ref.data() + n_;
-
-    for (std::uint64_t s = 0; s < n_steps; ++s) {
-      const double g0 = cfg_.drive.g_eff(time());
-      double max_d2 = 0.0, sum_d2 = 0.0;  // the sum carries any NaN, which fmax drops
-      for (std::size_t i = 0; i < n_; ++i) {
-        vx[i] += h * fx[i] * im[i];
-        vy[i] += h * (fy[i] * im[i] + g0);
-        x[i] += dt * vx[i];
-        y[i] += dt * vy[i];
-        const double ddx = x[i] - rx[i], ddy = y[i] - ry[i];
-        const double d2 = ddx * ddx + ddy * ddy;
-        max_d2 = std::fmax(max_d2, d2);
-        sum_d2 += d2;
-      }
-      const bool nan_seen = !std::isfinite(sum_d2);
-      ++step_;
-      for (const WallCandidate& wc : wall_cand_) {
-        const std::uint32_t i = wc.grain;
-        if (collide_wall(c_, cfg_.walls, cfg_.seed, step_, i, wc.wall, x[i], y[i], vx[i], vy[i],
-                         radius_[i], wall_stats_)) {
-          const double ddx = x[i] - rx[i], ddy = y[i] - ry[i];
-          max_d2 = std::fmax(max_d2, ddx * ddx + ddy * ddy);
-        }
-      }
-      if (nan_seen || !(max_d2 <= lim2)) {
-        check_finite();
-        rebuild_from(x, y);
-        rx = nl_.ref.data();
-        ry = nl_.ref.data() + n_;
-      }
-      if constexpr (Predicted) {
-        double* px = pred_.data();
-        double* py = pred_.data() + n_;
-        for (std::size_t i = 0; i < n_; ++i) {
-          px[i] = vx[i] + h * fx[i] * im[i];
-          py[i] = vy[i] + h * fy[i] * im[i];
-        }
-        compute_forces<Friction>(px, py);
-      } else {
-        compute_forces<Friction>(vx, vy);
-      }
-      const double g1 = cfg_.drive.g_eff(time());
-      for (std::size_t i = 0; i < n_; ++i) {
-        vx[i] += h * fx[i] * im[i];
-        vy[i] += h * (fy[i] * im[i] + g1);
-      }
-    }
+    const double lim2 = 0.25 * cfg_.skin * cfg_.skin, h = 0.5 * cfg_.dt;
+    bool moved_far = false;
+    wall_pass<M>(c_, cfg_.walls, wall_cand_, cfg_.seed, step_, x, y, vx, vy, radius_.data(),
+                 wall_stats_, wall_scratch_, [&](std::uint32_t i) {
+                   const double ddx = x[i] - rx[i], ddy = y[i] - ry[i];
+                   moved_far = moved_far || !(ddx * ddx + ddy * ddy <= lim2);
+                   if constexpr (K::Predicted) {  // as the update would have predicted it
+                     pred_[i] = vx[i] + h * (force_[i] * inv_mass_[i]);
+                     pred_[n_ + i] = vy[i] + h * (force_[n_ + i] * inv_mass_[i]);
+                   }
+                 });
+    if (moved_far) bad = 1;
   }
 
-  void compute_forces_dispatch(const double* vx, const double* vy) {
-    friction_ ? compute_forces<true>(vx, vy) : compute_forces<false>(vx, vy);
-  }
-
-  // The pair loop, written once around the contact law.
-  template <bool Friction>
-  void compute_forces(const double* vx, const double* vy) {
-    const double* x = pos_.data();
-    const double* y = pos_.data() + n_;
-    double* fx = force_.data();
-    double* fy = force_.data() + n_;
-    std::fill(force_.begin(), force_.end(), 0.0);
-    const ContactParams p = cfg_.contact;
-    const double* r = radius_.data();
-    const double* m = mass_.data();
-    const double over_lim = cfg_.max_overlap;
-    double min_ratio2 = 1.0;  // smallest r_ij^2 / d_ij^2 over contacts: the peak overlap
-    for (std::size_t i = 0; i < n_; ++i) {
-      const double xi = x[i], yi = y[i], vxi = vx[i], vyi = vy[i], ri = r[i], mi = m[i];
-      double fxi = 0.0, fyi = 0.0;
-      for (std::uint32_t k = nl_.start[i], e = nl_.start[i + 1]; k < e; ++k) {
-        const std::uint32_t j = nl_.nbr[k];
-        const double dx = xi - x[j], dy = yi - y[j];
-        const double d_ij = ri + r[j];
-        const double r2 = dx * dx + dy * dy;
-        if (r2 >= d_ij * d_ij) continue;
-        const double m_r = mi * m[j] / (mi + m[j]);
-        double fx_ij, fy_ij;
-        contact_force<Friction>(p, dx, dy, vxi - vx[j], vyi - vy[j], r2, d_ij, m_r, fx_ij, fy_ij);
-        fxi += fx_ij;
-        fyi += fy_ij;
-        fx[j] -= fx_ij;
-        fy[j] -= fy_ij;
-        min_ratio2 = std::fmin(min_ratio2, r2 / (d_ij * d_ij));
-      }
-      fx[i] += fxi;
-      fy[i] += fyi;
-    }
+  void after_forces(double min_ratio2) {
     peak_ratio2_ = std::fmin(peak_ratio2_, min_ratio2);
-    if (min_ratio2 < (1.0 - over_lim) * (1.0 - over_lim)) report_runaway();
+    const double lim = 1.0 - cfg_.max_overlap;
+    if (!(min_ratio2 >= lim * lim)) report_runaway();
   }
 
   [[noreturn]] void report_runaway() const {
@@ -351,9 +545,15 @@ class Simulation {
     }
   }
 
+  // Called by every thread of a team, or from serial code.
   void rebuild_from(const double* x, const double* y) {
     nl_.build(x, y, radius_.data(), n_, cfg_.skin, c_.lo.x(), c_.lo.y(), c_.hi.x(), c_.hi.y());
-    build_wall_candidates(c_, x, y, radius_.data(), n_, cfg_.skin, wall_cand_);
+#pragma omp single
+    {
+      build_wall_candidates(c_, x, y, radius_.data(), n_, cfg_.skin, wall_cand_);
+      pair_fx_.resize(nl_.out_j.size());
+      pair_fy_.resize(nl_.out_j.size());
+    }
   }
 
   void remember_state() {
@@ -369,14 +569,18 @@ class Simulation {
   Container c_;
   Config cfg_;
   std::size_t n_;
+  int threads_ = 1;
   std::vector<double> pos_, vel_, force_, pred_, radius_, mass_, inv_mass_;
+  std::vector<double> pair_fx_, pair_fy_;    // force of each neighbour-list entry
   std::vector<double> last_pos_, last_vel_;  // to notice writes through the NumPy views
   NeighbourList nl_;
-  std::vector<WallCandidate> wall_cand_;
+  WallCandidates wall_cand_;
+  WallScratch wall_scratch_;
   WallStats wall_stats_;
   std::uint64_t step_ = 0, step0_ = 0;
   double peak_ratio2_ = 1.0;
   bool friction_ = true;
+  bool mono_ = true;
   bool dirty_ = true;
 };
 

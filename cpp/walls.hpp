@@ -96,17 +96,44 @@ struct Container {
 
 enum class WallModel : int { Rough = 0, Specular = 1 };
 
-// A (grain, wall) pair that may touch before the next neighbour-list rebuild.
-struct WallCandidate {
-  std::uint32_t grain;
-  std::uint32_t wall;
+// The (grain, wall) pairs that may touch before the next neighbour-list rebuild, in
+// grain order, with what the per-step test needs: the wall's origin (a segment's
+// start point, or the corner) and inward normal (zero for a corner).
+struct WallCandidates {
+  std::vector<std::uint32_t> grain, wall;
+  std::vector<double> ox, oy, nx, ny;
+  std::vector<std::uint8_t> corner, shared;  // shared: the grain has other candidates
+  std::size_t size() const { return grain.size(); }
+  void clear() {
+    for (auto* v : {&grain, &wall}) v->clear();
+    for (auto* v : {&ox, &oy, &nx, &ny}) v->clear();
+    corner.clear();
+    shared.clear();
+  }
+  void add(std::uint32_t i, std::uint32_t w, const Vec2& o, const Vec2& n, bool is_corner) {
+    const bool same = !grain.empty() && grain.back() == i;
+    if (same) shared.back() = 1;
+    grain.push_back(i);
+    wall.push_back(w);
+    ox.push_back(o.x());
+    oy.push_back(o.y());
+    nx.push_back(n.x());
+    ny.push_back(n.y());
+    corner.push_back(is_corner);
+    shared.push_back(same);
+  }
+  std::size_t memory_bytes() const {
+    return 4 * (grain.capacity() + wall.capacity()) +
+           8 * (ox.capacity() + oy.capacity() + nx.capacity() + ny.capacity()) +
+           corner.capacity() + shared.capacity();
+  }
 };
 
 // Pairs (i, wall) within reach (d_i/2 + skin) at build time. Grains move at most
 // skin/2 between rebuilds, so no other pair can touch before the next one.
 inline void build_wall_candidates(const Container& c, const double* x, const double* y,
                                   const double* radius, std::size_t n, double skin,
-                                  std::vector<WallCandidate>& out) {
+                                  WallCandidates& out) {
   out.clear();
   for (std::size_t i = 0; i < n; ++i) {
     const Vec2 p(x[i], y[i]);
@@ -116,11 +143,12 @@ inline void build_wall_candidates(const Container& c, const double* x, const dou
       const double along = (p - s.a).dot(s.t);
       const double dist = (p - s.a).dot(s.n);
       if (along > -skin && along < s.length + skin && dist > -skin && dist < reach)
-        out.push_back({std::uint32_t(i), std::uint32_t(w)});
+        out.add(std::uint32_t(i), std::uint32_t(w), s.a, s.n, false);
     }
     for (std::size_t k = 0; k < c.corners.size(); ++k) {
       if ((p - c.corners[k]).squaredNorm() < reach * reach)
-        out.push_back({std::uint32_t(i), std::uint32_t(c.segments.size() + k)});
+        out.add(std::uint32_t(i), std::uint32_t(c.segments.size() + k), c.corners[k], Vec2(0, 0),
+                true);
     }
   }
 }
@@ -135,10 +163,58 @@ struct WallStats {
   std::uint64_t put_backs = 0;   // position corrections (collisions included)
 };
 
+// (cos(pi u), sin(pi u)) for u in [0, 1): the rough wall's outgoing direction.
+// A grain pressed against a wall collides nearly every step (gravity pushes it back
+// in), so this runs for a tenth of the grains per step, and libm's sincos cost more
+// than the whole pair loop of those grains. Here: t = u - 1/2 split exactly as
+// t = q/4 + r, |r| <= 1/8; Taylor polynomials of sin and cos on |pi r| <= pi/8
+// (truncation below 1e-18); then rotation by q pi/4. Error within a few ulp.
+// Written once over R = double or simd::VD (the same bits either way).
+template <class R>
+inline void cos_sin_pi(R u, R& c, R& s) {
+  using simd::Real;
+  constexpr double h = 0.70710678118654752440;  // sqrt(1/2)
+  static constexpr double cq[8] = {0.0, h, 1.0, h, 0.0, 0.0, 0.0, 0.0};
+  static constexpr double sq[8] = {-1.0, -h, 0.0, h, 1.0, 0.0, 0.0, 0.0};
+  const auto k = [](double a) { return Real<R>::splat(a); };
+  const R t = u - k(0.5);                                // exact
+  const R q = simd::round_nearest(k(4.0) * t);           // -2 .. 2
+  const R x = k(M_PI) * (t - k(0.25) * q);               // the subtraction is exact
+  const R z = x * x;
+  const R sp = x + x * z * (k(-1.0 / 6) + z * (k(1.0 / 120) + z * (k(-1.0 / 5040) +
+               z * (k(1.0 / 362880) + z * (k(-1.0 / 39916800) + z * k(1.0 / 6227020800.0))))));
+  const R cp = k(1.0) + z * (k(-0.5) + z * (k(1.0 / 24) + z * (k(-1.0 / 720) +
+               z * (k(1.0 / 40320) + z * (k(-1.0 / 3628800) + z * (k(1.0 / 479001600.0) +
+               z * k(-1.0 / 87178291200.0)))))));
+  const R cqk = simd::lookup8(cq, q + k(2.0)), sqk = simd::lookup8(sq, q + k(2.0));
+  // cos(pi u) = -sin(pi t), sin(pi u) = cos(pi t), pi t = x + q pi/4.
+  c = simd::neg(sp * cqk + cp * sqk);
+  s = cp * cqk - sp * sqk;
+}
+
+// The rough walls' directions for m (grain, wall) pairs this step, W at a time.
+inline void rough_directions(std::uint64_t seed, std::uint64_t step, const std::uint32_t* grain,
+                             const std::uint32_t* wall, std::size_t m, double* ct, double* st) {
+  using namespace simd;
+  for (std::size_t h = 0; h < m; h += W) {
+    const Mask in = lanes_below(m - h);
+    VU c0 = broadcast_u(std::uint32_t(step)), c1 = broadcast_u(std::uint32_t(step >> 32));
+    VU c2 = load_u32(grain + h, in), c3 = load_u32(wall + h, in);
+    Philox4x32::generate(c0, c1, c2, c3, seed);
+    VD c, s;
+    cos_sin_pi(Philox4x32::to_unit(c0, c1), c, s);
+    store(ct + h, c, in);
+    store(st + h, s, in);
+  }
+}
+
 // Apply the collision rule to one (grain, wall) pair. Returns true if the grain moved.
-inline bool collide_wall(const Container& c, const WallParams& wp, std::uint64_t seed,
-                         std::uint64_t step, std::uint32_t i, std::uint32_t w, double& x,
-                         double& y, double& vx, double& vy, double radius, WallStats& stats) {
+// (ct, st) = (cos theta, sin theta) of the rough wall's random angle for this pair
+// and step (unused by the specular model, a template switch: one model per scene).
+template <WallModel Model>
+inline bool collide_wall(const Container& c, const WallParams& wp, std::uint32_t w, double& x,
+                         double& y, double& vx, double& vy, double radius, double ct, double st,
+                         WallStats& stats) {
   Vec2 n, t;
   double gap;
   if (w < c.segments.size()) {
@@ -166,10 +242,8 @@ inline bool collide_wall(const Container& c, const WallParams& wp, std::uint64_t
   const double v_n = vx * n.x() + vy * n.y();
   if (v_n < 0.0) {
     ++stats.collisions;
-    if (wp.model == WallModel::Rough) {
+    if constexpr (Model == WallModel::Rough) {
       const double speed = wp.e_w * std::sqrt(vx * vx + vy * vy);
-      const double theta = M_PI * Philox4x32::uniform(seed, step, i, w);
-      const double ct = std::cos(theta), st = std::sin(theta);
       vx = speed * (ct * t.x() + st * n.x());
       vy = speed * (ct * t.y() + st * n.y());
     } else {
@@ -179,6 +253,56 @@ inline bool collide_wall(const Container& c, const WallParams& wp, std::uint64_t
     }
   }
   return true;
+}
+
+// One step's wall collisions, in candidate order; on_moved(i) for each grain put
+// back. Three passes, so that the expensive parts run without unpredictable branches:
+//  1. the candidates that may touch now: gap < 0 at the current positions, plus every
+//     candidate of a grain that has several (an earlier one's put-back can push the
+//     grain into the next);
+//  2. their random directions (rough walls): theta = pi u, u from the counter-based
+//     stream, a pure function of (seed, step, grain, wall);
+//  3. the collision rule for each.
+// `scratch` holds the list and directions between passes.
+struct WallScratch {
+  std::vector<std::uint32_t> hits, grain, wall;
+  std::vector<double> ct, st;
+};
+
+template <WallModel Model, class OnMoved>
+inline void wall_pass(const Container& c, const WallParams& wp, const WallCandidates& cand,
+                      std::uint64_t seed, std::uint64_t step, double* x, double* y, double* vx,
+                      double* vy, const double* radius, WallStats& stats, WallScratch& scratch,
+                      OnMoved&& on_moved) {
+  const std::size_t m = cand.size();
+  scratch.hits.resize(m);
+  std::uint32_t* hits = scratch.hits.data();
+  std::size_t k = 0;
+  for (std::size_t e = 0; e < m; ++e) {
+    const std::uint32_t i = cand.grain[e];
+    const double dx = x[i] - cand.ox[e], dy = y[i] - cand.oy[e], r = radius[i];
+    const bool touch = cand.corner[e] ? dx * dx + dy * dy < r * r
+                                      : dx * cand.nx[e] + dy * cand.ny[e] < r;
+    hits[k] = std::uint32_t(e);
+    k += std::size_t(touch | (cand.shared[e] != 0));
+  }
+  if constexpr (Model == WallModel::Rough) {
+    for (auto* v : {&scratch.grain, &scratch.wall}) v->resize(k);
+    for (auto* v : {&scratch.ct, &scratch.st}) v->resize(k);
+    for (std::size_t h = 0; h < k; ++h) {
+      scratch.grain[h] = cand.grain[hits[h]];
+      scratch.wall[h] = cand.wall[hits[h]];
+    }
+    rough_directions(seed, step, scratch.grain.data(), scratch.wall.data(), k, scratch.ct.data(),
+                     scratch.st.data());
+  }
+  for (std::size_t h = 0; h < k; ++h) {
+    const std::uint32_t e = hits[h], i = cand.grain[e];
+    if (collide_wall<Model>(c, wp, cand.wall[e], x[i], y[i], vx[i], vy[i], radius[i],
+                            Model == WallModel::Rough ? scratch.ct[h] : 0.0,
+                            Model == WallModel::Rough ? scratch.st[h] : 0.0, stats))
+      on_moved(i);
+  }
 }
 
 // Point-in-outline test (for fills): even-odd rule on the outline polygon.

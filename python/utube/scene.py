@@ -250,7 +250,10 @@ class Integrator(_Section):
     at the paper's parameters peaks near 0.07 when it lands after each flight, see
     docs/output.md). ``check_stability = false`` lets a dt past the explicit
     stability limit through; it exists to provoke a blow-up on purpose (tests,
-    demonstrations of the failure handling) and gives garbage otherwise."""
+    demonstrations of the failure handling) and gives garbage otherwise.
+    ``precision``: ``"double"``, or ``"mixed"`` (each pair's force computed in float
+    from differences of double positions and velocities; the state and all sums stay
+    double, see docs/performance.md)."""
 
     dt: float | None = 1e-4
     dt_over_tcol: float | None = None
@@ -272,7 +275,7 @@ class Integrator(_Section):
             raise SceneError("integrator.dt is not set: give integrator.dt or integrator.dt_over_tcol")
         _number(s, self, "dt", lo=0, lo_open=True, optional=True)
         _number(s, self, "dt_over_tcol", lo=0, hi=1, lo_open=True, optional=True)
-        _choice(s, self, "precision", ("double",))
+        _choice(s, self, "precision", ("double", "mixed"))
         _choice(s, self, "dashpot_velocity", ("half_step", "predicted"))
         _number(s, self, "skin", lo=0, hi=2, lo_open=True)
         _number(s, self, "max_overlap", lo=0, hi=1, lo_open=True, hi_open=True)

@@ -17,6 +17,7 @@ SimulationError = _core.SimulationError
 
 _WALL_MODELS = {"rough": 0, "specular": 1}
 _DASHPOT = {"half_step": 0, "predicted": 1}
+_PRECISION = {"double": 0, "mixed": 1}
 
 
 @dataclass(frozen=True)
@@ -45,10 +46,13 @@ class Simulation:
     ``positions`` and ``velocities`` are (N, 2) float64 views of the engine's memory
     (no copy; row i is grain i for the whole run). Writing into them is allowed: the
     next step notices the change and recomputes forces and neighbours.
+
+    ``threads``: OpenMP threads of the time loop (default 1). Any number gives the
+    same bits; it pays for large N (docs/performance.md).
     """
 
     def __init__(self, scene: Scene, seed: int = 0, positions=None, velocities=None,
-                 diameters=None):
+                 diameters=None, threads: int = 1):
         if not isinstance(scene, Scene):
             raise TypeError("scene must be a utube.Scene")
         if not isinstance(seed, (int, np.integer)) or seed < 0 or seed >= 2**64:
@@ -79,7 +83,8 @@ class Simulation:
         if positions is not None:
             self._check_placement(pos)
         mass = np.pi * scene.grains.density * diam**2 / 4.0
-        self._engine = _core.Engine(self._container, self._params(), pos, vel, 0.5 * diam, mass)
+        self._engine = _core.Engine(self._container, self._params(), pos, vel, 0.5 * diam, mass,
+                                    threads=_check_threads(threads))
 
     def _params(self) -> dict:
         s = self.scene
@@ -89,7 +94,7 @@ class Simulation:
             g=s.gravity.g, amplitude=s.drive.amplitude, omega=s.drive.omega,
             drive=s.drive.enabled, dt=s.dt, skin=s.integrator.skin,
             max_overlap=s.integrator.max_overlap, dashpot=_DASHPOT[s.integrator.dashpot_velocity],
-            seed=self.seed, arms=arm_ranges(s),
+            precision=_PRECISION[s.integrator.precision], seed=self.seed, arms=arm_ranges(s),
         )
 
     def _check_placement(self, pos) -> None:
@@ -137,6 +142,15 @@ class Simulation:
     @property
     def dt(self) -> float:
         return self.scene.dt
+
+    @property
+    def threads(self) -> int:
+        """OpenMP threads of the time loop; settable (the bits do not change)."""
+        return self._engine.threads
+
+    @threads.setter
+    def threads(self, value: int) -> None:
+        self._engine.threads = _check_threads(value)
 
     @property
     def container(self):
@@ -304,6 +318,15 @@ class Simulation:
     def __repr__(self) -> str:
         return (f"<utube.Simulation N={self.n_grains} t={self.t:.6g} "
                 f"container={self.scene.container.kind} seed={self.seed}>")
+
+
+def _check_threads(threads) -> int:
+    if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or threads < 1:
+        raise ValueError(f"threads = {threads!r} is invalid: must be a whole number >= 1")
+    if threads > 1 and not _core.openmp:
+        raise ValueError(f"threads = {threads} is invalid: this build of utube has no OpenMP, "
+                         "so threads must be 1")
+    return int(threads)
 
 
 def _rows_to_series(rows) -> TimeSeries:

@@ -1,0 +1,187 @@
+// The per-block kernels of one time step: the pair pass (forces) and the velocity
+// Verlet update, over blocks of W = 8 consecutive grains (see neighbour.hpp for the
+// list layout). simulation.hpp strings them into the time loop.
+//
+// Velocity Verlet in kick-drift-kick form, with the final kick of a step and the
+// first kick of the next done in one pass over the grains:
+//   v(t+dt)     = v(t+dt/2)  + dt/2 a(t+dt)      (returned to the user after a call)
+//   v(t+3dt/2)  = v(t+dt)    + dt/2 a(t+dt)
+//   r(t+2dt)    = r(t+dt)    + dt   v(t+3dt/2)
+// Each kick is rounded exactly as an unfused kick would be, so the bits do not depend
+// on how a run is cut into step() calls.
+//
+// The dashpot and friction see the half-step velocity v(t+dt/2) (as LAMMPS) or, with
+// Predicted, v(t+dt/2) + dt/2 a_contact(t), which is second-order accurate for the
+// damping terms (gravity and drive cancel in relative velocities and are left out).
+#pragma once
+#include <cstdint>
+#include <type_traits>
+
+#include "contact.hpp"
+#include "neighbour.hpp"
+#include "simd.hpp"
+
+namespace utube {
+
+// What a scene switches off is compiled out rather than tested per pair.
+template <bool Friction_, bool Predicted_, bool Mono_, bool Mixed_>
+struct Kernel {
+  static constexpr bool Friction = Friction_;    // mu > 0 and gamma_s > 0
+  static constexpr bool Predicted = Predicted_;  // dashpot velocity: predicted, else half step
+  static constexpr bool Mono = Mono_;            // one diameter and mass: d_ij, m_r constant
+  static constexpr bool Mixed = Mixed_;          // pair arithmetic in float
+};
+
+// Raw views of the engine's arrays ([x..., y...] layout, see simulation.hpp).
+struct Arrays {
+  std::size_t n;
+  double *x, *y, *vx, *vy, *fx, *fy;
+  double *px, *py;  // the velocity the dashpot sees when Predicted
+  const double *radius, *mass, *inv_mass;
+  const double *ref_x, *ref_y;
+  double *pfx, *pfy;  // force on i of each out entry (i, j)
+};
+
+struct PairCoeffs {
+  double k_n, gamma_n, gamma_s, mu;
+  double d, d2, inv_d2, gn_mr, gs_mr;  // Mono: the one pair's d_ij, d_ij^2, 1/d_ij^2, gamma m_r
+};
+
+struct StepCoeffs {
+  double dt, h, g, lim2;  // time step, dt/2, g_eff (y), (skin/2)^2
+};
+
+enum class Phase {
+  ForcesOnly,  // forces at the current state, no motion
+  Entry,       // first kick and drift of a step() call, from the stored forces
+  Drift,       // final kick of a step, first kick and drift of the next
+  Final        // final kick of the last step of a call
+};
+
+// Pair pass of block b: the force on each lane's grain from its out partners
+// (returned in ax, ay, summed in row order) and each pair's force stored in the
+// pair buffer for the partner's side. min_ratio: smallest r_ij^2 / d_ij^2 over
+// contacts, for the peak overlap. vx, vy: the velocities the dashpot sees.
+template <class K>
+inline void pair_block(const Arrays& a, const NeighbourList& nl, const PairCoeffs& c,
+                       const double* vx, const double* vy, std::size_t b, simd::VD& ax,
+                       simd::VD& ay, simd::VD& min_ratio) {
+  using namespace simd;
+  using R = std::conditional_t<K::Mixed, VF, VD>;
+  const std::size_t i0 = b * W;
+  const Mask mi = lanes_below(a.n - i0);
+  const VD zero = broadcast(0.0), one = broadcast(1.0), far = broadcast(1e100);
+  const VD xi = load(a.x + i0, mi), yi = load(a.y + i0, mi);
+  const VD vxi = load(vx + i0, mi), vyi = load(vy + i0, mi);
+  VD ri = zero, mi_ = one;
+  if constexpr (!K::Mono) {
+    ri = load(a.radius + i0, mi);
+    mi_ = select(mi, load(a.mass + i0, mi), one);
+  }
+  const R k_n = Real<R>::splat(c.k_n), mu = Real<R>::splat(c.mu);
+  VD sx = zero, sy = zero, mr = min_ratio;
+  for (std::uint32_t row = nl.out_start[b], end = nl.out_start[b + 1]; row < end; ++row) {
+    const std::size_t e = std::size_t(row) * W;
+    const VI j = load(nl.out_j.data() + e);
+    const Mask listed = non_negative(j);
+    const VD dx = xi - gather(a.x, j, listed, far), dy = yi - gather(a.y, j, listed, far);
+    const VD r2 = fmadd(dx, dx, dy * dy);
+    VD d_ij, d2;
+    if constexpr (K::Mono) {
+      d_ij = broadcast(c.d);
+      d2 = broadcast(c.d2);
+    } else {
+      d_ij = ri + gather(a.radius, j, listed, zero);
+      d2 = d_ij * d_ij;
+    }
+    const Mask touch = Mask((r2 < d2) & listed);
+    if (!any(touch)) {
+      store(a.pfx + e, zero);
+      store(a.pfy + e, zero);
+      continue;
+    }
+    const VD dvx = vxi - gather(vx, j, touch, zero), dvy = vyi - gather(vy, j, touch, zero);
+    VD gn_mr, gs_mr, ratio;
+    if constexpr (K::Mono) {
+      gn_mr = broadcast(c.gn_mr);
+      gs_mr = broadcast(c.gs_mr);
+      ratio = r2 * broadcast(c.inv_d2);
+    } else {
+      const VD mj = gather(a.mass, j, touch, one);
+      const VD m_r = mi_ * mj / (mi_ + mj);
+      gn_mr = broadcast(c.gamma_n) * m_r;
+      gs_mr = broadcast(c.gamma_s) * m_r;
+      ratio = r2 / d2;
+    }
+    R fx, fy;
+    contact_force<R, K::Friction>(k_n, mu, Real<R>::from(dx), Real<R>::from(dy),
+                                  Real<R>::from(dvx), Real<R>::from(dvy), Real<R>::from(d_ij),
+                                  Real<R>::from(gn_mr), Real<R>::from(gs_mr), touch, fx, fy);
+    const VD gx = Real<R>::to_double(fx), gy = Real<R>::to_double(fy);
+    sx = sx + gx;
+    sy = sy + gy;
+    store(a.pfx + e, gx);
+    store(a.pfy + e, gy);
+    mr = min(mr, select(touch, ratio, one));
+  }
+  ax = sx;
+  ay = sy;
+  min_ratio = mr;
+}
+
+// The rest of block b's step: subtract the forces of its in pairs from (ax, ay),
+// store the total force, and move the grains as `P` says. bad collects the lanes
+// that moved more than skin/2 from the reference positions (or turned non-finite).
+template <class K, Phase P>
+inline void finish_block(const Arrays& a, const NeighbourList& nl, const StepCoeffs& s,
+                         std::size_t b, simd::VD ax, simd::VD ay, simd::Mask& bad) {
+  using namespace simd;
+  const std::size_t i0 = b * W;
+  const Mask mi = lanes_below(a.n - i0);
+  const VD zero = broadcast(0.0);
+  if constexpr (P == Phase::Entry) {
+    ax = load(a.fx + i0, mi);
+    ay = load(a.fy + i0, mi);
+  } else {
+    for (std::uint32_t row = nl.in_start[b], end = nl.in_start[b + 1]; row < end; ++row) {
+      const VI e = load(nl.in_entry.data() + std::size_t(row) * W);
+      const Mask m = non_negative(e);
+      ax = ax - gather(a.pfx, e, m, zero);
+      ay = ay - gather(a.pfy, e, m, zero);
+    }
+    store(a.fx + i0, ax, mi);
+    store(a.fy + i0, ay, mi);
+  }
+  if constexpr (P == Phase::ForcesOnly) return;
+  const VD h = broadcast(s.h);
+  const VD im = load(a.inv_mass + i0, mi);
+  const VD cx = ax * im, cy = ay * im;  // contact accelerations
+  const VD acc_y = cy + broadcast(s.g);
+  VD vx = load(a.vx + i0, mi), vy = load(a.vy + i0, mi);
+  if constexpr (P == Phase::Drift || P == Phase::Final) {
+    vx = vx + h * cx;
+    vy = vy + h * acc_y;
+  }
+  if constexpr (P == Phase::Final) {
+    store(a.vx + i0, vx, mi);
+    store(a.vy + i0, vy, mi);
+    return;
+  }
+  vx = vx + h * cx;
+  vy = vy + h * acc_y;
+  const VD dt = broadcast(s.dt);
+  const VD x = load(a.x + i0, mi) + dt * vx, y = load(a.y + i0, mi) + dt * vy;
+  store(a.vx + i0, vx, mi);
+  store(a.vy + i0, vy, mi);
+  store(a.x + i0, x, mi);
+  store(a.y + i0, y, mi);
+  if constexpr (K::Predicted) {
+    store(a.px + i0, vx + h * cx, mi);
+    store(a.py + i0, vy + h * cy, mi);
+  }
+  const VD ddx = x - load(a.ref_x + i0, mi), ddy = y - load(a.ref_y + i0, mi);
+  const VD d2 = ddx * ddx + ddy * ddy;
+  bad = Mask(bad | (mi & Mask(~(d2 <= broadcast(s.lim2)))));
+}
+
+}  // namespace utube
