@@ -126,6 +126,7 @@ PYBIND11_MODULE(_core, m) {
              cfg.precision = p.contains("precision") ? Precision(p["precision"].cast<int>())
                                                      : Precision::Double;
              cfg.seed = p["seed"].cast<std::uint64_t>();
+             if (p.contains("specialise")) cfg.specialise = p["specialise"].cast<bool>();
              if (p.contains("arms") && !p["arms"].is_none()) {
                auto a = p["arms"].cast<std::vector<double>>();
                cfg.arms = {true, a.at(0), a.at(1), a.at(2), a.at(3), a.at(4)};
@@ -170,13 +171,16 @@ PYBIND11_MODULE(_core, m) {
         auto& s = self.cast<Simulation&>();
         return vec_view(s.mass(), s.n(), self);
       })
-      .def_property_readonly("reference_positions", [](const Simulation& s) {
+      .def_property_readonly("reference_positions", [](Simulation& s) {
+        // Before the first step there is no list yet: the first step builds it from
+        // the current positions, so those are its reference.
         const auto& ref = s.neighbours().ref;
+        const double* r = ref.size() == 2 * s.n() ? ref.data() : s.pos();
         py::array_t<double> out({py::ssize_t(s.n()), py::ssize_t(2)});
         auto o = out.mutable_unchecked<2>();
-        for (std::size_t i = 0; i < s.n() && ref.size() == 2 * s.n(); ++i) {
-          o(i, 0) = ref[i];
-          o(i, 1) = ref[s.n() + i];
+        for (std::size_t i = 0; i < s.n(); ++i) {
+          o(i, 0) = r[i];
+          o(i, 1) = r[s.n() + i];
         }
         return out;
       })
@@ -225,6 +229,17 @@ PYBIND11_MODULE(_core, m) {
 
   m.attr("openmp") = openmp_available();
   m.attr("avx512") = bool(UTUBE_AVX512);
+  m.def("rough_directions",
+        [](std::uint64_t seed, std::uint64_t step, std::vector<std::uint32_t> grain,
+           std::vector<std::uint32_t> wall) {
+          if (grain.size() != wall.size())
+            throw std::invalid_argument("grain and wall must have the same length");
+          std::vector<double> c(grain.size()), s(grain.size());
+          rough_directions(seed, step, grain.data(), wall.data(), grain.size(), c.data(), s.data());
+          return py::make_tuple(py::array(py::cast(c)), py::array(py::cast(s)));
+        },
+        py::arg("seed"), py::arg("step"), py::arg("grain"), py::arg("wall"),
+        "The rough walls' (cos theta, sin theta) as the engine draws them, W at a time (for tests).");
   m.def("cos_sin_pi", [](double u) {
         double c, s;
         cos_sin_pi(u, c, s);

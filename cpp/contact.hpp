@@ -10,6 +10,8 @@
 // relative motion is x'' = -(k_n/m_r) x - gamma_n x', so the true collision time and
 // restitution use k_n/m_r (see python/utube/physics.py).
 #pragma once
+#include <type_traits>
+
 #include "simd.hpp"
 
 namespace utube {
@@ -33,9 +35,14 @@ struct ContactParams {
 // s = sign(v_t) t: the friction term of eq. 1 is exactly
 //   -min(gamma_s m_r |v_t|, mu |F_n|) sign(v_t) t = -clamp(gamma_s m_r v_t, -mu|F_n|, mu|F_n|) t,
 // which needs neither |v_s| nor a division, and is zero when v_s = 0.
+//
+// gap2 = d_ij^2 - r_ij^2, computed by the caller in double. In float the overlap is
+// taken as gap2 / (d_ij + r_ij): d_ij - r_ij of two floats near 1 would keep only
+// about 1e-7 d of the overlap (1e-4 of a typical 1e-3 d overlap), gap2 keeps float's
+// relative precision of the overlap itself.
 template <class R, bool Friction>
-inline void contact_force(R k_n, R mu, R dx, R dy, R dvx, R dvy, R d_ij, R gn_mr, R gs_mr,
-                          simd::Mask touch, R& fx, R& fy) {
+inline void contact_force(R k_n, R mu, R dx, R dy, R dvx, R dvy, R d_ij, R gap2, R gn_mr,
+                          R gs_mr, simd::Mask touch, R& fx, R& fy) {
   using simd::fmadd;
   using simd::fnmadd;
   const R zero = simd::Real<R>::splat(0.0);
@@ -43,8 +50,13 @@ inline void contact_force(R k_n, R mu, R dx, R dy, R dvx, R dvy, R d_ij, R gn_mr
   const R inv_r = simd::inv_sqrt(r2);
   const R r = r2 * inv_r;
   const R nx = dx * inv_r, ny = dy * inv_r;
+  R overlap;
+  if constexpr (std::is_same_v<typename simd::Real<R>::scalar, float>)
+    overlap = gap2 / (d_ij + r);
+  else
+    overlap = d_ij - r;
   const R v_n = fmadd(dvx, nx, dvy * ny);
-  const R f_n = fnmadd(gn_mr, v_n, k_n * (d_ij - r));
+  const R f_n = fnmadd(gn_mr, v_n, k_n * overlap);
   R gx = f_n * nx, gy = f_n * ny;
   if constexpr (Friction) {
     const R v_t = fnmadd(dvx, ny, dvy * nx);  // v_ij . t

@@ -116,7 +116,8 @@ inline void pair_block(const Arrays& a, const NeighbourList& nl, const PairCoeff
     R fx, fy;
     contact_force<R, K::Friction>(k_n, mu, Real<R>::from(dx), Real<R>::from(dy),
                                   Real<R>::from(dvx), Real<R>::from(dvy), Real<R>::from(d_ij),
-                                  Real<R>::from(gn_mr), Real<R>::from(gs_mr), touch, fx, fy);
+                                  Real<R>::from(d2 - r2), Real<R>::from(gn_mr),
+                                  Real<R>::from(gs_mr), touch, fx, fy);
     const VD gx = Real<R>::to_double(fx), gy = Real<R>::to_double(fy);
     sx = sx + gx;
     sy = sy + gy;

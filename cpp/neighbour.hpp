@@ -13,6 +13,9 @@
 //         A pair's force is stored at the same entry (the j-side pair buffer).
 //   in:   the transpose: entry row * W + lane of block b's in rows is the out entry
 //         of a pair (k, i) with k < i, i that lane's grain, or -1.
+//   reach[b]: the last block holding an out partner of block b (b if none): a block
+//         shares pairs with blocks b .. reach[b] only, which is what lets threads
+//         sweep their own ranges of blocks (simulation.hpp).
 // So the force on i is the sum over its out row entries, minus the stored forces of
 // its in entries, each in a fixed order: the sums do not depend on how blocks are
 // shared between threads.
@@ -37,6 +40,7 @@ class NeighbourList {
   std::size_t n = 0, n_blocks = 0, pairs = 0;
   std::vector<std::uint32_t> out_start, in_start;  // n_blocks + 1 row offsets
   std::vector<std::int32_t> out_j, in_entry;       // rows * W entries, -1 = empty
+  std::vector<std::uint32_t> reach;                // n_blocks
   std::vector<double> ref;  // reference positions [x..., y...] of the last build
   std::uint64_t builds = 0;
 
@@ -82,12 +86,20 @@ class NeighbourList {
         out_start[b + 1] = out_start[b] + rows;
       }
       out_j.assign(std::size_t(out_start[n_blocks]) * W, -1);
+      reach.resize(n_blocks);
     }
 #pragma omp for schedule(static)
     for (std::size_t i = 0; i < n; ++i) {
       std::int32_t* row0 = out_j.data() + std::size_t(out_start[i / W]) * W + i % W;
       scan(i, x, y, radius, skin,
            [&](std::uint32_t j, std::size_t s) { row0[s * W] = std::int32_t(j); });
+    }
+#pragma omp for schedule(static)
+    for (std::size_t b = 0; b < n_blocks; ++b) {
+      std::int32_t last = std::int32_t(b * W);
+      for (std::size_t e = std::size_t(out_start[b]) * W; e < std::size_t(out_start[b + 1]) * W; ++e)
+        last = std::max(last, out_j[e]);
+      reach[b] = std::uint32_t(last) / W;
     }
 #pragma omp single
     {
@@ -112,7 +124,7 @@ class NeighbourList {
 
   std::size_t memory_bytes() const {
     return 4 * (out_start.capacity() + in_start.capacity() + out_j.capacity() +
-                in_entry.capacity() + cell_of_.capacity() + cell_start_.capacity() +
+                in_entry.capacity() + reach.capacity() + cell_of_.capacity() + cell_start_.capacity() +
                 sorted_.capacity() + fill_.capacity() + count_.capacity() +
                 in_count_.capacity()) +
            8 * ref.capacity();

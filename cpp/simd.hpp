@@ -79,6 +79,7 @@ inline VF broadcast_f(float a) { return {_mm256_set1_ps(a)}; }
 inline VF operator+(VF a, VF b) { return {_mm256_add_ps(a.v, b.v)}; }
 inline VF operator-(VF a, VF b) { return {_mm256_sub_ps(a.v, b.v)}; }
 inline VF operator*(VF a, VF b) { return {_mm256_mul_ps(a.v, b.v)}; }
+inline VF operator/(VF a, VF b) { return {_mm256_div_ps(a.v, b.v)}; }
 inline VF fmadd(VF a, VF b, VF c) { return {_mm256_fmadd_ps(a.v, b.v, c.v)}; }
 inline VF fnmadd(VF a, VF b, VF c) { return {_mm256_fnmadd_ps(a.v, b.v, c.v)}; }
 inline VF min(VF a, VF b) { return {_mm256_min_ps(a.v, b.v)}; }
@@ -184,6 +185,7 @@ inline VF broadcast_f(float a) { UTUBE_LANES(VF, a); }
 inline VF operator+(VF a, VF b) { UTUBE_LANES(VF, a.v[k] + b.v[k]); }
 inline VF operator-(VF a, VF b) { UTUBE_LANES(VF, a.v[k] - b.v[k]); }
 inline VF operator*(VF a, VF b) { UTUBE_LANES(VF, a.v[k] * b.v[k]); }
+inline VF operator/(VF a, VF b) { UTUBE_LANES(VF, a.v[k] / b.v[k]); }
 inline VF fmadd(VF a, VF b, VF c) { UTUBE_LANES(VF, a.v[k] * b.v[k] + c.v[k]); }
 inline VF fnmadd(VF a, VF b, VF c) { UTUBE_LANES(VF, c.v[k] - a.v[k] * b.v[k]); }
 inline VF min(VF a, VF b) { UTUBE_LANES(VF, a.v[k] < b.v[k] ? a.v[k] : b.v[k]); }

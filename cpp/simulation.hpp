@@ -66,6 +66,9 @@ struct Config {
   double max_overlap = 0.5;  // runaway limit, as a fraction of d_ij
   DashpotVelocity dashpot = DashpotVelocity::HalfStep;
   Precision precision = Precision::Double;
+  // false: run the general kernel (friction on, any grain sizes) whatever the scene,
+  // to test that the compiled-out paths give the same physics.
+  bool specialise = true;
   std::uint64_t seed = 0;
 };
 
@@ -101,8 +104,8 @@ class Simulation {
     for (std::size_t i = 0; i < n_; ++i) inv_mass_[i] = 1.0 / mass_[i];
     force_.assign(2 * n_, 0.0);
     pred_.assign(2 * n_, 0.0);
-    friction_ = cfg_.contact.mu > 0.0 && cfg_.contact.gamma_s > 0.0;
-    mono_ = n_ > 0;
+    friction_ = !cfg_.specialise || (cfg_.contact.mu > 0.0 && cfg_.contact.gamma_s > 0.0);
+    mono_ = cfg_.specialise && n_ > 0;
     for (std::size_t i = 0; i < n_; ++i)
       mono_ = mono_ && radius_[i] == radius_[0] && mass_[i] == mass_[0];
   }
@@ -343,137 +346,121 @@ class Simulation {
     after_forces(simd::reduce_min(mr));
   }
 
+  // The time loop. Grains are swept block by block, each block's pair pass followed
+  // at once by its update, while its grains are in cache. That is safe because a
+  // block's in pairs (k, i) all have k < i, so their forces were stored by this or
+  // earlier blocks, and its out partners j > i have not moved yet.
+  //
+  // Threads each sweep a contiguous range of blocks. Across ranges the order still
+  // holds if, before any thread moves a grain, every thread has done the pair pass
+  // of its "tail": the blocks with out partners in a later range (reach beyond its
+  // own). Each block's arithmetic is the same however the blocks are shared, so any
+  // number of threads gives the bits of one.
   template <class K, WallModel M>
   void run(std::uint64_t n_steps) {
-    if (threads_ > 1)
-      run_threads<K, M>(n_steps);
-    else
-      run_serial<K, M>(n_steps);
-  }
-
-  // One thread: each block's pair pass is followed at once by its update, while its
-  // grains are in cache. That is safe because a block's in pairs (k, i) all have
-  // k < i, so their forces were stored by this or earlier blocks, and its out
-  // partners j > i have not moved yet.
-  template <class K, WallModel M>
-  void run_serial(std::uint64_t n_steps) {
     Arrays a = arrays();
     const PairCoeffs pc = pair_coeffs();
     const double* dvx = dashpot_v<K>(0);
     const double* dvy = dashpot_v<K>(1);
-    simd::Mask bad = 0;
-    StepCoeffs sc = step_coeffs();
-    for (std::size_t b = 0; b < nl_.n_blocks; ++b)
-      finish_block<K, Phase::Entry>(a, nl_, sc, b, simd::broadcast(0.0), simd::broadcast(0.0), bad);
-    for (std::uint64_t s = 0; s < n_steps; ++s) {
-      ++step_;
-      walls<K, M>(bad);
-      if (bad) {
-        check_finite();
-        rebuild_from(a.x, a.y);
-        a = arrays();
-      }
-      sc = step_coeffs();
-      bad = 0;
-      simd::VD mr = simd::broadcast(1.0);
-      const bool last = s + 1 == n_steps;
-      for (std::size_t b = 0; b < nl_.n_blocks; ++b) {
-        simd::VD ax, ay;
-        pair_block<K>(a, nl_, pc, dvx, dvy, b, ax, ay, mr);
-        if (last)
-          finish_block<K, Phase::Final>(a, nl_, sc, b, ax, ay, bad);
-        else
-          finish_block<K, Phase::Drift>(a, nl_, sc, b, ax, ay, bad);
-      }
-      after_forces(simd::reduce_min(mr));
-    }
-  }
-
-  // Several threads: the pair pass over all blocks (each block's out sum kept in
-  // the force array), then the update over all blocks; the same arithmetic as
-  // run_serial in the same order, so the same bits.
-  template <class K, WallModel M>
-  void run_threads(std::uint64_t n_steps) {
-    Arrays a = arrays();
-    const PairCoeffs pc = pair_coeffs();
-    const double* dvx = dashpot_v<K>(0);
-    const double* dvy = dashpot_v<K>(1);
-    int bad = 0;
-    double min_ratio = 1.0;
+    int bad = 0;                // moved past half the skin (or non-finite): rebuild
+    bool need_rebuild = false;
+    double min_ratio = 1.0;     // smallest r_ij^2 / d_ij^2 of the last force pass
     StepCoeffs sc = step_coeffs();
     std::exception_ptr error;
-    const long n_blocks_entry = long(nl_.n_blocks);
-#pragma omp parallel num_threads(threads_)
-    {
-#pragma omp for schedule(static) reduction(| : bad)
-      for (long b = 0; b < n_blocks_entry; ++b) {
-        simd::Mask m = 0;
-        finish_block<K, Phase::Entry>(a, nl_, sc, std::size_t(b), simd::broadcast(0.0),
-                                       simd::broadcast(0.0), m);
-        bad |= m;
+    const auto guarded = [&](auto&& f) {
+      try {
+        f();
+      } catch (...) {
+        error = std::current_exception();
       }
+    };
+    const int n_threads = threads_;
+    // Called by every thread (or by the caller alone) with its range of blocks.
+    const auto body = [&](int tid) {
+      const std::size_t nb = nl_.n_blocks;
+      const std::size_t b0 = nb * std::size_t(tid) / std::size_t(n_threads);
+      const std::size_t b1 = nb * std::size_t(tid + 1) / std::size_t(n_threads);
+      simd::Mask my_bad = 0;
+      for (std::size_t b = b0; b < b1; ++b)
+        finish_block<K, Phase::Entry>(a, nl_, sc, b, simd::broadcast(0.0), simd::broadcast(0.0),
+                                      my_bad);
+#pragma omp atomic
+      bad |= my_bad;
+#pragma omp barrier
       for (std::uint64_t s = 0; s < n_steps; ++s) {
 #pragma omp single
         {
-          ++step_;
-          simd::Mask m = simd::Mask(bad);
-          walls<K, M>(m);
-          bad = m;
-          if (bad) {
-            try {
-              check_finite();
-            } catch (...) {
-              error = std::current_exception();
-            }
+          if (s > 0) guarded([&] { after_forces(min_ratio); });
+          if (!error) {
+            ++step_;
+            simd::Mask m = simd::Mask(bad);
+            walls<K, M>(m);
+            need_rebuild = m != 0;
+            if (need_rebuild) guarded([&] { check_finite(); });
+            sc = step_coeffs();
+            bad = 0;
+            min_ratio = 1.0;
           }
         }
         if (error) break;
-        if (bad) {
+        if (need_rebuild) {
           rebuild_from(a.x, a.y);
 #pragma omp single
           a = arrays();
         }
-#pragma omp single
-        {
-          sc = step_coeffs();
-          bad = 0;
-          min_ratio = 1.0;
-        }
-        const long n_blocks = long(nl_.n_blocks);
-#pragma omp for schedule(static) reduction(min : min_ratio)
-        for (long b = 0; b < n_blocks; ++b) {
-          simd::VD ax, ay, mr = simd::broadcast(1.0);
-          pair_block<K>(a, nl_, pc, dvx, dvy, std::size_t(b), ax, ay, mr);
-          const simd::Mask mi = simd::lanes_below(n_ - std::size_t(b) * simd::W);
-          simd::store(a.fx + std::size_t(b) * simd::W, ax, mi);
-          simd::store(a.fy + std::size_t(b) * simd::W, ay, mi);
-          min_ratio = std::min(min_ratio, simd::reduce_min(mr));
-        }
         const bool last = s + 1 == n_steps;
-#pragma omp for schedule(static) reduction(| : bad)
-        for (long b = 0; b < n_blocks; ++b) {
-          const std::size_t i0 = std::size_t(b) * simd::W;
-          const simd::Mask mi = simd::lanes_below(n_ - i0);
-          const simd::VD ax = simd::load(a.fx + i0, mi), ay = simd::load(a.fy + i0, mi);
-          simd::Mask m = 0;
-          if (last)
-            finish_block<K, Phase::Final>(a, nl_, sc, std::size_t(b), ax, ay, m);
-          else
-            finish_block<K, Phase::Drift>(a, nl_, sc, std::size_t(b), ax, ay, m);
-          bad |= m;
+        simd::VD mr = simd::broadcast(1.0);
+        my_bad = 0;
+        if (n_threads > 1) {
+          for (std::size_t b = b0; b < b1; ++b)
+            if (nl_.reach[b] >= b1) {
+              simd::VD ax, ay;
+              pair_block<K>(a, nl_, pc, dvx, dvy, b, ax, ay, mr);
+              const simd::Mask mi = simd::lanes_below(n_ - b * simd::W);
+              simd::store(a.fx + b * simd::W, ax, mi);
+              simd::store(a.fy + b * simd::W, ay, mi);
+            }
+#pragma omp barrier
         }
-#pragma omp single
-        {
-          try {
-            after_forces(min_ratio);
-          } catch (...) {
-            error = std::current_exception();
+        for (std::size_t b = b0; b < b1; ++b) {
+          simd::VD ax, ay;
+          if (n_threads > 1 && nl_.reach[b] >= b1) {
+            const simd::Mask mi = simd::lanes_below(n_ - b * simd::W);
+            ax = simd::load(a.fx + b * simd::W, mi);
+            ay = simd::load(a.fy + b * simd::W, mi);
+          } else {
+            pair_block<K>(a, nl_, pc, dvx, dvy, b, ax, ay, mr);
           }
+          if (last)
+            finish_block<K, Phase::Final>(a, nl_, sc, b, ax, ay, my_bad);
+          else
+            finish_block<K, Phase::Drift>(a, nl_, sc, b, ax, ay, my_bad);
         }
-        if (error) break;
+        const double my_min = simd::reduce_min(mr);
+#pragma omp critical(utube_reduce)
+        {
+          bad |= my_bad;
+          min_ratio = std::min(min_ratio, my_min);
+        }
+#pragma omp barrier
       }
+    };
+    if (n_threads > 1) {
+#pragma omp parallel num_threads(n_threads)
+      body(omp_thread());
+    } else {
+      body(0);
     }
     if (error) std::rethrow_exception(error);
+    after_forces(min_ratio);
+  }
+
+  static int omp_thread() {
+#if defined(_OPENMP)
+    return omp_get_thread_num();
+#else
+    return 0;
+#endif
   }
 
   // Wall collisions of the candidates after a drift; grains put back are checked
