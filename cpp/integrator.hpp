@@ -1,6 +1,7 @@
-// The per-block kernels of one time step: the pair pass (forces) and the velocity
-// Verlet update, over blocks of W = 8 consecutive grains (see neighbour.hpp for the
-// list layout). simulation.hpp strings them into the time loop.
+// The kernels of one time step, for one pack of grains (simd.hpp): the pair pass
+// (forces) and the velocity Verlet update, over the blocks of W = 8 consecutive
+// grains of the neighbour list (see neighbour.hpp for the layout). simulation.hpp
+// strings them into the time loop.
 //
 // Velocity Verlet in kick-drift-kick form, with the final kick of a step and the
 // first kick of the next done in one pass over the grains:
@@ -58,17 +59,18 @@ enum class Phase {
   Final        // final kick of the last step of a call
 };
 
-// Pair pass of block b: the force on each lane's grain from its out partners
-// (returned in ax, ay, summed in row order) and each pair's force stored in the
-// pair buffer for the partner's side. min_ratio: smallest r_ij^2 / d_ij^2 over
-// contacts, for the peak overlap. vx, vy: the velocities the dashpot sees.
+// Pair pass of the pack of grains i0 = b W + sub .. i0 + P - 1 (sub = 0 when a
+// pack is a block): the force on each lane's grain from its out partners (returned
+// in ax, ay, summed in row order) and each pair's force stored in the pair buffer
+// for the partner's side. min_ratio: smallest r_ij^2 / d_ij^2 over contacts, for
+// the peak overlap. vx, vy: the velocities the dashpot sees.
 template <class K>
-inline void pair_block(const Arrays& a, const NeighbourList& nl, const PairCoeffs& c,
-                       const double* vx, const double* vy, std::size_t b, simd::VD& ax,
-                       simd::VD& ay, simd::VD& min_ratio) {
+inline void pair_pack(const Arrays& a, const NeighbourList& nl, const PairCoeffs& c,
+                      const double* vx, const double* vy, std::size_t b, std::size_t sub,
+                      simd::VD& ax, simd::VD& ay, simd::VD& min_ratio) {
   using namespace simd;
   using R = std::conditional_t<K::Mixed, VF, VD>;
-  const std::size_t i0 = b * W;
+  const std::size_t i0 = b * W + sub;
   const Mask mi = lanes_below(a.n - i0);
   const VD zero = broadcast(0.0), one = broadcast(1.0), far = broadcast(1e100);
   const VD xi = load(a.x + i0, mi), yi = load(a.y + i0, mi);
@@ -81,7 +83,7 @@ inline void pair_block(const Arrays& a, const NeighbourList& nl, const PairCoeff
   const R k_n = Real<R>::splat(c.k_n), mu = Real<R>::splat(c.mu);
   VD sx = zero, sy = zero, mr = min_ratio;
   for (std::uint32_t row = nl.out_start[b], end = nl.out_start[b + 1]; row < end; ++row) {
-    const std::size_t e = std::size_t(row) * W;
+    const std::size_t e = std::size_t(row) * W + sub;
     const VI j = load(nl.out_j.data() + e);
     const Mask listed = non_negative(j);
     const VD dx = xi - gather(a.x, j, listed, far), dy = yi - gather(a.y, j, listed, far);
@@ -130,22 +132,23 @@ inline void pair_block(const Arrays& a, const NeighbourList& nl, const PairCoeff
   min_ratio = mr;
 }
 
-// The rest of block b's step: subtract the forces of its in pairs from (ax, ay),
-// store the total force, and move the grains as `P` says. bad collects the lanes
+// The rest of the pack's step: subtract the forces of its in pairs from (ax, ay),
+// store the total force, and move the grains as `Ph` says. bad collects the lanes
 // that moved more than skin/2 from the reference positions (or turned non-finite).
-template <class K, Phase P>
-inline void finish_block(const Arrays& a, const NeighbourList& nl, const StepCoeffs& s,
-                         std::size_t b, simd::VD ax, simd::VD ay, simd::Mask& bad) {
+template <class K, Phase Ph>
+inline void finish_pack(const Arrays& a, const NeighbourList& nl, const StepCoeffs& s,
+                        std::size_t b, std::size_t sub, simd::VD ax, simd::VD ay,
+                        simd::Mask& bad) {
   using namespace simd;
-  const std::size_t i0 = b * W;
+  const std::size_t i0 = b * W + sub;
   const Mask mi = lanes_below(a.n - i0);
   const VD zero = broadcast(0.0);
-  if constexpr (P == Phase::Entry) {
+  if constexpr (Ph == Phase::Entry) {
     ax = load(a.fx + i0, mi);
     ay = load(a.fy + i0, mi);
   } else {
     for (std::uint32_t row = nl.in_start[b], end = nl.in_start[b + 1]; row < end; ++row) {
-      const VI e = load(nl.in_entry.data() + std::size_t(row) * W);
+      const VI e = load(nl.in_entry.data() + std::size_t(row) * W + sub);
       const Mask m = non_negative(e);
       ax = ax - gather(a.pfx, e, m, zero);
       ay = ay - gather(a.pfy, e, m, zero);
@@ -153,17 +156,17 @@ inline void finish_block(const Arrays& a, const NeighbourList& nl, const StepCoe
     store(a.fx + i0, ax, mi);
     store(a.fy + i0, ay, mi);
   }
-  if constexpr (P == Phase::ForcesOnly) return;
+  if constexpr (Ph == Phase::ForcesOnly) return;
   const VD h = broadcast(s.h);
   const VD im = load(a.inv_mass + i0, mi);
   const VD cx = ax * im, cy = ay * im;  // contact accelerations
   const VD acc_y = cy + broadcast(s.g);
   VD vx = load(a.vx + i0, mi), vy = load(a.vy + i0, mi);
-  if constexpr (P == Phase::Drift || P == Phase::Final) {
+  if constexpr (Ph == Phase::Drift || Ph == Phase::Final) {
     vx = vx + h * cx;
     vy = vy + h * acc_y;
   }
-  if constexpr (P == Phase::Final) {
+  if constexpr (Ph == Phase::Final) {
     store(a.vx + i0, vx, mi);
     store(a.vy + i0, vy, mi);
     return;

@@ -1,10 +1,13 @@
-// Packs of W = 8 lanes for the inner loops: doubles (VD), floats (VF), int32 indices
-// (VI) and lane masks (Mask, bit k = lane k).
+// Packs for the inner loops: doubles (VD), floats (VF), int32 indices (VI), 64-bit
+// words (VU) and lane masks (Mask, bit k = lane k). The neighbour list groups grains
+// in blocks of W = 8; a pack holds P of them.
 //
 // With AVX-512 (F, VL, DQ: any x86 CPU since Skylake-SP, built with -march=native)
-// each pack is one register and every operation one or two instructions; elsewhere
-// the same API runs lane by lane in plain C++, so the engine builds and gives the
-// same physics on any machine (its last bits differ, as any build's may).
+// P = 8: a pack is one register, every operation one or two instructions, and the
+// pair loop runs branch-free over a block's rows. Elsewhere P = 1: the same code runs
+// one grain at a time in plain C++ and skips pairs not in contact by a branch, so the
+// engine builds and gives the same physics on any machine (its last bits differ, as
+// any build's may).
 //
 // The engine builds with -ffp-contract=off: an expression rounds the same way in the
 // pack code and in plain C++, so a step split across two step() calls gives the same
@@ -22,11 +25,12 @@
 
 namespace utube::simd {
 
-constexpr int W = 8;
+constexpr int W = 8;                  // grains per block of the neighbour list
+constexpr int P = UTUBE_AVX512 ? 8 : 1;  // grains per pack
 using Mask = std::uint8_t;
 
-inline constexpr Mask lanes_below(std::size_t k) {  // lanes 0..k-1 (k >= W: all)
-  return k >= std::size_t(W) ? Mask(0xFF) : Mask((1u << k) - 1u);
+inline constexpr Mask lanes_below(std::size_t k) {  // lanes 0..k-1 of a pack (k >= P: all)
+  return k >= std::size_t(P) ? Mask((1u << P) - 1u) : Mask((1u << k) - 1u);
 }
 inline bool any(Mask m) { return m != 0; }
 
@@ -128,21 +132,21 @@ inline VD neg(VD a) { return {_mm512_xor_pd(a.v, _mm512_set1_pd(-0.0))}; }
 
 #else  // ---- portable lanes ---------------------------------------------------------
 
-struct VD { double v[W]; };
-struct VF { float v[W]; };
-struct VI { std::int32_t v[W]; };
+struct VD { double v[P]; };
+struct VF { float v[P]; };
+struct VI { std::int32_t v[P]; };
 
 #define UTUBE_LANES(T, expr) \
   T r;                      \
-  for (int k = 0; k < W; ++k) r.v[k] = (expr); \
+  for (int k = 0; k < P; ++k) r.v[k] = (expr); \
   return r
 
 inline VD broadcast(double a) { UTUBE_LANES(VD, a); }
 inline VD load(const double* p) { UTUBE_LANES(VD, p[k]); }
 inline VD load(const double* p, Mask m) { UTUBE_LANES(VD, (m >> k) & 1 ? p[k] : 0.0); }
-inline void store(double* p, VD a) { for (int k = 0; k < W; ++k) p[k] = a.v[k]; }
+inline void store(double* p, VD a) { for (int k = 0; k < P; ++k) p[k] = a.v[k]; }
 inline void store(double* p, VD a, Mask m) {
-  for (int k = 0; k < W; ++k)
+  for (int k = 0; k < P; ++k)
     if ((m >> k) & 1) p[k] = a.v[k];
 }
 inline VD gather(const double* base, VI idx, Mask m, VD other) {
@@ -159,13 +163,13 @@ inline VD max(VD a, VD b) { UTUBE_LANES(VD, a.v[k] > b.v[k] ? a.v[k] : b.v[k]); 
 inline VD abs(VD a) { UTUBE_LANES(VD, std::fabs(a.v[k])); }
 inline Mask mask_of(const bool* b) {
   Mask m = 0;
-  for (int k = 0; k < W; ++k) m |= Mask(b[k] ? 1u << k : 0u);
+  for (int k = 0; k < P; ++k) m |= Mask(b[k] ? 1u << k : 0u);
   return m;
 }
 #define UTUBE_CMP(T, op)                                  \
   inline Mask operator op(T a, T b) {                     \
-    bool c[W];                                            \
-    for (int k = 0; k < W; ++k) c[k] = a.v[k] op b.v[k];  \
+    bool c[P];                                            \
+    for (int k = 0; k < P; ++k) c[k] = a.v[k] op b.v[k];  \
     return mask_of(c);                                    \
   }
 UTUBE_CMP(VD, <)
@@ -174,7 +178,7 @@ UTUBE_CMP(VD, <=)
 inline VD select(Mask m, VD a, VD b) { UTUBE_LANES(VD, (m >> k) & 1 ? a.v[k] : b.v[k]); }
 inline double reduce_min(VD a) {
   double r = a.v[0];
-  for (int k = 1; k < W; ++k) r = a.v[k] < r ? a.v[k] : r;
+  for (int k = 1; k < P; ++k) r = a.v[k] < r ? a.v[k] : r;
   return r;
 }
 inline VD inv_sqrt(VD x) { UTUBE_LANES(VD, 1.0 / std::sqrt(x.v[k])); }
@@ -197,12 +201,12 @@ inline VF inv_sqrt(VF x) { UTUBE_LANES(VF, 1.0f / std::sqrt(x.v[k])); }
 
 inline VI load(const std::int32_t* p) { UTUBE_LANES(VI, p[k]); }
 inline Mask non_negative(VI a) {
-  bool c[W];
-  for (int k = 0; k < W; ++k) c[k] = a.v[k] >= 0;
+  bool c[P];
+  for (int k = 0; k < P; ++k) c[k] = a.v[k] >= 0;
   return mask_of(c);
 }
 
-struct VU { std::uint64_t v[W]; };
+struct VU { std::uint64_t v[P]; };
 inline VU broadcast_u(std::uint64_t a) { UTUBE_LANES(VU, a); }
 inline VU load_u32(const std::uint32_t* p, Mask m) { UTUBE_LANES(VU, (m >> k) & 1 ? p[k] : 0u); }
 inline VU mul32(VU a, std::uint32_t c) { UTUBE_LANES(VU, (a.v[k] & 0xFFFFFFFFu) * c); }

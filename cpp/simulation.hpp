@@ -338,18 +338,27 @@ class Simulation {
     const StepCoeffs sc = step_coeffs();
     simd::VD mr = simd::broadcast(1.0);
     simd::Mask bad = 0;
-    for (std::size_t b = 0; b < nl_.n_blocks; ++b) {
-      simd::VD ax, ay;
-      pair_block<K>(a, nl_, pc, vel_.data(), vel_.data() + n_, b, ax, ay, mr);
-      finish_block<K, Phase::ForcesOnly>(a, nl_, sc, b, ax, ay, bad);
-    }
+    for (std::size_t b = 0; b < nl_.n_blocks; ++b)
+      for_packs(b, [&](std::size_t sub) {
+        simd::VD ax, ay;
+        pair_pack<K>(a, nl_, pc, vel_.data(), vel_.data() + n_, b, sub, ax, ay, mr);
+        finish_pack<K, Phase::ForcesOnly>(a, nl_, sc, b, sub, ax, ay, bad);
+      });
     after_forces(simd::reduce_min(mr));
   }
 
-  // The time loop. Grains are swept block by block, each block's pair pass followed
-  // at once by its update, while its grains are in cache. That is safe because a
-  // block's in pairs (k, i) all have k < i, so their forces were stored by this or
-  // earlier blocks, and its out partners j > i have not moved yet.
+  // f(sub) for the packs of block b (one when a pack is a block).
+  template <class F>
+  void for_packs(std::size_t b, F&& f) const {
+    for (std::size_t sub = 0; sub < std::size_t(simd::W) && b * simd::W + sub < n_;
+         sub += simd::P)
+      f(sub);
+  }
+
+  // The time loop. Grains are swept pack by pack, each pack's pair pass followed at
+  // once by its update, while its grains are in cache. That is safe because a
+  // grain's in pairs (k, i) all have k < i, so their forces were stored by this or
+  // earlier packs, and its out partners j > i have not moved yet.
   //
   // Threads each sweep a contiguous range of blocks. Across ranges the order still
   // holds if, before any thread moves a grain, every thread has done the pair pass
@@ -381,9 +390,11 @@ class Simulation {
       const std::size_t b0 = nb * std::size_t(tid) / std::size_t(n_threads);
       const std::size_t b1 = nb * std::size_t(tid + 1) / std::size_t(n_threads);
       simd::Mask my_bad = 0;
+      const simd::VD zero = simd::broadcast(0.0);
       for (std::size_t b = b0; b < b1; ++b)
-        finish_block<K, Phase::Entry>(a, nl_, sc, b, simd::broadcast(0.0), simd::broadcast(0.0),
-                                      my_bad);
+        for_packs(b, [&](std::size_t sub) {
+          finish_pack<K, Phase::Entry>(a, nl_, sc, b, sub, zero, zero, my_bad);
+        });
 #pragma omp atomic
       bad |= my_bad;
 #pragma omp barrier
@@ -413,28 +424,34 @@ class Simulation {
         my_bad = 0;
         if (n_threads > 1) {
           for (std::size_t b = b0; b < b1; ++b)
-            if (nl_.reach[b] >= b1) {
-              simd::VD ax, ay;
-              pair_block<K>(a, nl_, pc, dvx, dvy, b, ax, ay, mr);
-              const simd::Mask mi = simd::lanes_below(n_ - b * simd::W);
-              simd::store(a.fx + b * simd::W, ax, mi);
-              simd::store(a.fy + b * simd::W, ay, mi);
-            }
+            if (nl_.reach[b] >= b1)
+              for_packs(b, [&](std::size_t sub) {
+                simd::VD ax, ay;
+                pair_pack<K>(a, nl_, pc, dvx, dvy, b, sub, ax, ay, mr);
+                const std::size_t i0 = b * simd::W + sub;
+                const simd::Mask mi = simd::lanes_below(n_ - i0);
+                simd::store(a.fx + i0, ax, mi);
+                simd::store(a.fy + i0, ay, mi);
+              });
 #pragma omp barrier
         }
         for (std::size_t b = b0; b < b1; ++b) {
-          simd::VD ax, ay;
-          if (n_threads > 1 && nl_.reach[b] >= b1) {
-            const simd::Mask mi = simd::lanes_below(n_ - b * simd::W);
-            ax = simd::load(a.fx + b * simd::W, mi);
-            ay = simd::load(a.fy + b * simd::W, mi);
-          } else {
-            pair_block<K>(a, nl_, pc, dvx, dvy, b, ax, ay, mr);
-          }
-          if (last)
-            finish_block<K, Phase::Final>(a, nl_, sc, b, ax, ay, my_bad);
-          else
-            finish_block<K, Phase::Drift>(a, nl_, sc, b, ax, ay, my_bad);
+          const bool tail = n_threads > 1 && nl_.reach[b] >= b1;
+          for_packs(b, [&](std::size_t sub) {
+            simd::VD ax, ay;
+            if (tail) {
+              const std::size_t i0 = b * simd::W + sub;
+              const simd::Mask mi = simd::lanes_below(n_ - i0);
+              ax = simd::load(a.fx + i0, mi);
+              ay = simd::load(a.fy + i0, mi);
+            } else {
+              pair_pack<K>(a, nl_, pc, dvx, dvy, b, sub, ax, ay, mr);
+            }
+            if (last)
+              finish_pack<K, Phase::Final>(a, nl_, sc, b, sub, ax, ay, my_bad);
+            else
+              finish_pack<K, Phase::Drift>(a, nl_, sc, b, sub, ax, ay, my_bad);
+          });
         }
         const double my_min = simd::reduce_min(mr);
 #pragma omp critical(utube_reduce)

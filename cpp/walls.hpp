@@ -192,11 +192,11 @@ inline void cos_sin_pi(R u, R& c, R& s) {
   s = cp * cqk - sp * sqk;
 }
 
-// The rough walls' directions for m (grain, wall) pairs this step, W at a time.
+// The rough walls' directions for m (grain, wall) pairs this step, P at a time.
 inline void rough_directions(std::uint64_t seed, std::uint64_t step, const std::uint32_t* grain,
                              const std::uint32_t* wall, std::size_t m, double* ct, double* st) {
   using namespace simd;
-  for (std::size_t h = 0; h < m; h += W) {
+  for (std::size_t h = 0; h < m; h += P) {
     const Mask in = lanes_below(m - h);
     VU c0 = broadcast_u(std::uint32_t(step)), c1 = broadcast_u(std::uint32_t(step >> 32));
     VU c2 = load_u32(grain + h, in), c3 = load_u32(wall + h, in);
