@@ -145,19 +145,41 @@ def contact_stats(sim: utube.Simulation, snap: Snapshot, steps: int, samples: in
     return float(np.mean(c)), float(np.mean(p))
 
 
-def time_window(name: str, sim: utube.Simulation, snap: Snapshot, steps: int, repeats: int,
-                stats: bool = True) -> Timing:
-    """Time `steps` steps from `snap`, `repeats` times (the same trajectory each time)."""
-    tm = Timing(name, sim.n_grains, steps)
+@dataclass
+class Window:
+    """`steps` steps of `sim` from `snap`, drive on or off."""
+    name: str
+    sim: utube.Simulation
+    snap: Snapshot
+    steps: int
+    drive: bool = True
+
+
+def time_windows(windows: list, repeats: int, stats: bool = True) -> list:
+    """Time each window `repeats` times (the same trajectory each time), round robin:
+    every round times every window once, so that the machine's noise (a shared
+    machine) spreads over all of them alike."""
+    timings = [Timing(w.name, w.sim.n_grains, w.steps) for w in windows]
     for _ in range(repeats):
-        snap.put(sim)
-        w0, c0 = time.perf_counter(), time.process_time()
-        sim.step(steps)
-        tm.cpu.append(time.process_time() - c0)
-        tm.wall.append(time.perf_counter() - w0)
+        for w, tm in zip(windows, timings):
+            w.sim._engine.drive_enabled = w.drive
+            w.snap.put(w.sim)
+            w0, c0 = time.perf_counter(), time.process_time()
+            w.sim.step(w.steps)
+            tm.cpu.append(time.process_time() - c0)
+            tm.wall.append(time.perf_counter() - w0)
     if stats:
-        tm.contacts_per_grain, tm.pairs_per_grain = contact_stats(sim, snap, steps)
-    return tm
+        for w, tm in zip(windows, timings):
+            w.sim._engine.drive_enabled = w.drive
+            tm.contacts_per_grain, tm.pairs_per_grain = contact_stats(w.sim, w.snap, w.steps)
+    return timings
+
+
+def time_window(name: str, sim: utube.Simulation, snap: Snapshot, steps: int, repeats: int,
+                stats: bool = True, drive: bool | None = None) -> Timing:
+    """Time `steps` steps from `snap`, `repeats` times (the same trajectory each time)."""
+    drive = sim._engine.drive_enabled if drive is None else drive
+    return time_windows([Window(name, sim, snap, steps, drive)], repeats, stats)[0]
 
 
 # ---- machine ------------------------------------------------------------------------------

@@ -26,10 +26,12 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import common  # noqa: E402
-from common import PERIOD, Snapshot, advance_to, settled, time_window  # noqa: E402
+from common import PERIOD, Snapshot, time_window  # noqa: E402
 
 DECK = os.path.join(common.HERE, "lammps", "in.paper")
-COMPRESSED = 5.5  # t0 after T: start of the compressed window (throughput.py)
+from throughput import COMPRESSED, paper_snapshots  # noqa: E402
+
+import utube  # noqa: E402
 
 
 def write_data(path, snap: Snapshot, scene):
@@ -75,12 +77,10 @@ def main(argv=None):
     info = common.machine()
     print(f"{info['date']}  {info['cpu']}, load {info['load_average']}")
     scene = common.paper_scene()
-    sim = settled(scene, "fig2a_settled")
-    advance_to(sim, PERIOD)
-    start = Snapshot.take(sim)
+    snaps = paper_snapshots()
+    start, comp = snaps["period"], snaps["compressed"]
+    sim = utube.Simulation(scene, seed=0, positions=comp.pos, velocities=comp.vel)
     n_period = int(round(PERIOD / sim.dt))
-    advance_to(sim, PERIOD + COMPRESSED)
-    comp = Snapshot.take(sim)
     mass = float(sim.masses[0])
     results = {"machine": info, "command": " ".join(sys.argv), "deck": "benchmarks/lammps/in.paper",
                "windows": []}
@@ -91,7 +91,7 @@ def main(argv=None):
         write_data(data, snap, scene)
         both = run_lammps(args.lmp, data, t0, steps, scene, mass, args.repeats)
         lr, lp = both[:, 0], both[:, 1]
-        tm = time_window(name, sim, snap, steps, args.repeats)
+        tm = time_window(name, sim, snap, steps, args.repeats, drive=True)
         ur = tm.rates("wall")
         row = {"window": name, "steps": steps, "N": sim.n_grains,
                "contacts_per_grain": tm.contacts_per_grain,

@@ -7,8 +7,9 @@ contact, memory per grain, two runs at once, threads.
 
 Cases
   paper     fig2a preset (N = 1610), settled, then shaken. Windows, after one drive
-            period T = 2 pi / 0.49 t0 of warm-up: "compressed" = 1 t0 centred on
-            t = T + T/4 (the peak of the effective gravity, the bed pressed down);
+            period T = 2 pi / 0.49 t0 of warm-up: "compressed" = 1 t0 from t = T + 5.5,
+            where the landed bed has the most contacts (about 2.1 per grain; the bed
+            lands some 3 t0 after the peak of the effective gravity at T + T/4);
             "period" = [T, 2T], a full drive period. Also the settled bed at rest.
   scaling   wide boxes of the paper's fill height, N = 1700, 20000, 200000: the settled
             bed (drive off) and the compressed phase of the first period.
@@ -16,7 +17,8 @@ Cases
             the engine's own buffer sizes.
   parallel  two independent paper-scene runs at once (two processes), against one.
   threads   N = 200000, compressed window, threads = 1 and 2: speed-up, identical bits.
-  precision the paper windows in mixed precision and with the predicted dashpot velocity.
+  precision with "paper": the same windows (the same states) in mixed precision and
+            with the predicted dashpot velocity, timed round robin with double.
 Results: printed, and written to benchmarks/results/throughput.json.
 """
 
@@ -32,27 +34,51 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import common  # noqa: E402
-from common import PERIOD, Snapshot, advance_to, machine, settled, time_window  # noqa: E402
+from common import (PERIOD, Snapshot, Window, advance_to, machine, settled,  # noqa: E402
+                    time_window, time_windows)
 
 import utube  # noqa: E402
 
+COMPRESSED = 5.5  # t0 after T: the start of the compressed window
 
-def paper_windows(repeats: int, precision="double", dashpot="half_step", tag=""):
-    scene = common.paper_scene(precision=precision, dashpot_velocity=dashpot)
-    sim = settled(scene, "fig2a_settled")
-    out = []
-    sim._engine.drive_enabled = False
-    out.append(time_window(f"paper settled (drive off){tag}", sim, Snapshot.take(sim), 10000,
-                           repeats))
-    advance_to(sim, PERIOD)
-    start = Snapshot.take(sim)
-    n_period = int(round(PERIOD / sim.dt))
-    advance_to(sim, PERIOD + PERIOD / 4 - 0.5)
-    comp = Snapshot.take(sim)
-    out.append(time_window(f"paper compressed (1 t0 at T+T/4){tag}", sim, comp, 10000, repeats))
-    out.append(time_window(f"paper full period [T, 2T]{tag}", sim, start, n_period,
-                           max(1, repeats // 2)))
-    return out
+
+def paper_snapshots() -> dict:
+    """The paper scene's window starts, from one double-precision trajectory (cached):
+    the settled bed, t = T (start of the period window), t = T + 5.5 (compressed)."""
+    path = os.path.join(common.CACHE, "fig2a_snapshots.npz")
+    keys = ("settled", "period", "compressed")
+    if not os.path.exists(path):
+        sim = settled(common.paper_scene(), "fig2a_settled")
+        snaps = {"settled": Snapshot.take(sim)}
+        advance_to(sim, PERIOD)
+        snaps["period"] = Snapshot.take(sim)
+        advance_to(sim, PERIOD + COMPRESSED)
+        snaps["compressed"] = Snapshot.take(sim)
+        np.savez(path, **{f"{k}_{f}": getattr(snaps[k], f) for k in keys
+                          for f in ("pos", "vel", "force", "ref", "step", "step0")})
+    d = np.load(path)
+    return {k: Snapshot(*(d[f"{k}_{f}"] for f in ("pos", "vel", "force", "ref")),
+                        int(d[f"{k}_step"]), int(d[f"{k}_step0"])) for k in keys}
+
+
+VARIANTS = {"double": {}, "mixed": {"precision": "mixed"},
+            "predicted": {"dashpot_velocity": "predicted"}}
+
+
+def paper_windows(repeats: int, variants=("double",)):
+    snaps = paper_snapshots()
+    n_period = int(round(PERIOD / common.paper_scene().dt))
+    windows = []
+    for v in variants:
+        tag = "" if v == "double" else f" [{v}]"
+        s = snaps["settled"]
+        sim = utube.Simulation(common.paper_scene(**VARIANTS[v]), seed=0, positions=s.pos,
+                               velocities=s.vel)
+        windows += [Window(f"paper settled (drive off){tag}", sim, s, 10000, drive=False),
+                    Window(f"paper compressed (1 t0 from T+5.5){tag}", sim, snaps["compressed"],
+                           10000),
+                    Window(f"paper full period [T, 2T]{tag}", sim, snaps["period"], n_period)]
+    return time_windows(windows, repeats)
 
 
 def scaling(sizes, repeats):
@@ -99,26 +125,14 @@ def memory(n=200000):
 
 
 def paper_windows_compressed(repeats):
-    scene = common.paper_scene()
-    sim = settled(scene, "fig2a_settled")
-    snap = _compressed_snapshot(sim)
-    return time_window("paper compressed", sim, snap, 10000, repeats, stats=False)
-
-
-def _compressed_snapshot(sim):
-    path = os.path.join(common.CACHE, "fig2a_compressed.npz")
-    if os.path.exists(path):
-        d = np.load(path)
-        return Snapshot(d["pos"], d["vel"], d["force"], d["ref"], int(d["step"]), int(d["step0"]))
-    advance_to(sim, PERIOD + PERIOD / 4 - 0.5)
-    s = Snapshot.take(sim)
-    np.savez(path, pos=s.pos, vel=s.vel, force=s.force, ref=s.ref, step=s.step, step0=s.step0)
-    return s
+    snap = paper_snapshots()["compressed"]
+    sim = utube.Simulation(common.paper_scene(), seed=0, positions=snap.pos,
+                           velocities=snap.vel)
+    return time_window("paper compressed", sim, snap, 10000, repeats, stats=False, drive=True)
 
 
 def parallel_runs(repeats):
-    sim = settled(common.paper_scene(), "fig2a_settled")
-    _compressed_snapshot(sim)
+    paper_snapshots()
     single = paper_windows_compressed(repeats)
     ctx = mp.get_context("spawn")
     pipes = [ctx.Pipe() for _ in range(2)]
@@ -190,10 +204,8 @@ def main(argv=None):
             results["timings"].append(tm.summary())
 
     if "paper" in cases:
-        report(paper_windows(repeats))
-    if "precision" in cases:
-        report(paper_windows(repeats, precision="mixed", tag=" [mixed]"))
-        report(paper_windows(repeats, dashpot="predicted", tag=" [predicted]"))
+        variants = ("double", "mixed", "predicted") if "precision" in cases else ("double",)
+        report(paper_windows(repeats, variants))
     if "scaling" in cases:
         report(scaling((1700, 20000) if args.quick else (1700, 20000, 200000), repeats))
     if "memory" in cases and not args.quick:

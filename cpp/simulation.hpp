@@ -72,6 +72,11 @@ struct Config {
   std::uint64_t seed = 0;
 };
 
+struct WallPart {  // one thread's share of the wall pass
+  WallScratch scratch;
+  WallStats stats;
+};
+
 struct HeightDifference {
   double dy;
   std::uint64_t n_left, n_right;
@@ -389,12 +394,18 @@ class Simulation {
       const std::size_t nb = nl_.n_blocks;
       const std::size_t b0 = nb * std::size_t(tid) / std::size_t(n_threads);
       const std::size_t b1 = nb * std::size_t(tid + 1) / std::size_t(n_threads);
+      const std::size_t g0 = std::min(n_, b0 * simd::W), g1 = std::min(n_, b1 * simd::W);
+      WallPart& part = wall_parts_[std::size_t(tid)];
+      part.stats = WallStats{};
       simd::Mask my_bad = 0;
       const simd::VD zero = simd::broadcast(0.0);
       for (std::size_t b = b0; b < b1; ++b)
         for_packs(b, [&](std::size_t sub) {
           finish_pack<K, Phase::Entry>(a, nl_, sc, b, sub, zero, zero, my_bad);
         });
+      // The walls act after each drift on this range's grains (the candidates are in
+      // grain order), with the random stream of the step about to begin.
+      if (walls<K, M>(g0, g1, step_ + 1, part)) my_bad = 1;
 #pragma omp atomic
       bad |= my_bad;
 #pragma omp barrier
@@ -404,9 +415,7 @@ class Simulation {
           if (s > 0) guarded([&] { after_forces(min_ratio); });
           if (!error) {
             ++step_;
-            simd::Mask m = simd::Mask(bad);
-            walls<K, M>(m);
-            need_rebuild = m != 0;
+            need_rebuild = bad != 0;
             if (need_rebuild) guarded([&] { check_finite(); });
             sc = step_coeffs();
             bad = 0;
@@ -453,6 +462,7 @@ class Simulation {
               finish_pack<K, Phase::Drift>(a, nl_, sc, b, sub, ax, ay, my_bad);
           });
         }
+        if (!last && walls<K, M>(g0, g1, step_ + 1, part)) my_bad = 1;
         const double my_min = simd::reduce_min(mr);
 #pragma omp critical(utube_reduce)
         {
@@ -462,11 +472,16 @@ class Simulation {
 #pragma omp barrier
       }
     };
+    wall_parts_.resize(std::size_t(n_threads));
     if (n_threads > 1) {
 #pragma omp parallel num_threads(n_threads)
       body(omp_thread());
     } else {
       body(0);
+    }
+    for (const WallPart& p : wall_parts_) {
+      wall_stats_.collisions += p.stats.collisions;
+      wall_stats_.put_backs += p.stats.put_backs;
     }
     if (error) std::rethrow_exception(error);
     after_forces(min_ratio);
@@ -480,10 +495,11 @@ class Simulation {
 #endif
   }
 
-  // Wall collisions of the candidates after a drift; grains put back are checked
-  // against the list's half skin like the others.
+  // Wall collisions after a drift, for the candidates of grains g0 .. g1-1, with the
+  // random stream of step `step`; true if a grain put back moved more than half the
+  // skin from its reference position. `part` holds one caller's scratch and counts.
   template <class K, WallModel M>
-  void walls(simd::Mask& bad) {
+  bool walls(std::size_t g0, std::size_t g1, std::uint64_t step, WallPart& part) {
     double* x = pos_.data();
     double* y = pos_.data() + n_;
     double* vx = vel_.data();
@@ -491,9 +507,14 @@ class Simulation {
     const double* rx = nl_.ref.data();
     const double* ry = nl_.ref.data() + n_;
     const double lim2 = 0.25 * cfg_.skin * cfg_.skin, h = 0.5 * cfg_.dt;
+    const auto& grain = wall_cand_.grain;
+    const std::size_t e0 = std::size_t(std::lower_bound(grain.begin(), grain.end(), g0) -
+                                       grain.begin());
+    const std::size_t e1 = std::size_t(std::lower_bound(grain.begin(), grain.end(), g1) -
+                                       grain.begin());
     bool moved_far = false;
-    wall_pass<M>(c_, cfg_.walls, wall_cand_, cfg_.seed, step_, x, y, vx, vy, radius_.data(),
-                 wall_stats_, wall_scratch_, [&](std::uint32_t i) {
+    wall_pass<M>(c_, cfg_.walls, wall_cand_, e0, e1, cfg_.seed, step, x, y, vx, vy,
+                 radius_.data(), part.stats, part.scratch, [&](std::uint32_t i) {
                    const double ddx = x[i] - rx[i], ddy = y[i] - ry[i];
                    moved_far = moved_far || !(ddx * ddx + ddy * ddy <= lim2);
                    if constexpr (K::Predicted) {  // as the update would have predicted it
@@ -501,7 +522,7 @@ class Simulation {
                      pred_[n_ + i] = vy[i] + h * (force_[n_ + i] * inv_mass_[i]);
                    }
                  });
-    if (moved_far) bad = 1;
+    return moved_far;
   }
 
   void after_forces(double min_ratio2) {
@@ -579,7 +600,7 @@ class Simulation {
   std::vector<double> last_pos_, last_vel_;  // to notice writes through the NumPy views
   NeighbourList nl_;
   WallCandidates wall_cand_;
-  WallScratch wall_scratch_;
+  std::vector<WallPart> wall_parts_;  // one per thread
   WallStats wall_stats_;
   std::uint64_t step_ = 0, step0_ = 0;
   double peak_ratio2_ = 1.0;

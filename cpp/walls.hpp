@@ -255,8 +255,9 @@ inline bool collide_wall(const Container& c, const WallParams& wp, std::uint32_t
   return true;
 }
 
-// One step's wall collisions, in candidate order; on_moved(i) for each grain put
-// back. Three passes, so that the expensive parts run without unpredictable branches:
+// One step's wall collisions of the candidates e0 .. e1-1, in candidate order;
+// on_moved(i) for each grain put back. Ranges that split no grain's candidates may
+// run in any order or at once: each touches its own grains only. Three passes, so that the expensive parts run without unpredictable branches:
 //  1. the candidates that may touch now: gap < 0 at the current positions, plus every
 //     candidate of a grain that has several (an earlier one's put-back can push the
 //     grain into the next);
@@ -271,14 +272,13 @@ struct WallScratch {
 
 template <WallModel Model, class OnMoved>
 inline void wall_pass(const Container& c, const WallParams& wp, const WallCandidates& cand,
-                      std::uint64_t seed, std::uint64_t step, double* x, double* y, double* vx,
-                      double* vy, const double* radius, WallStats& stats, WallScratch& scratch,
-                      OnMoved&& on_moved) {
-  const std::size_t m = cand.size();
-  scratch.hits.resize(m);
+                      std::size_t e0, std::size_t e1, std::uint64_t seed, std::uint64_t step,
+                      double* x, double* y, double* vx, double* vy, const double* radius,
+                      WallStats& stats, WallScratch& scratch, OnMoved&& on_moved) {
+  scratch.hits.resize(e1 - e0);
   std::uint32_t* hits = scratch.hits.data();
   std::size_t k = 0;
-  for (std::size_t e = 0; e < m; ++e) {
+  for (std::size_t e = e0; e < e1; ++e) {
     const std::uint32_t i = cand.grain[e];
     const double dx = x[i] - cand.ox[e], dy = y[i] - cand.oy[e], r = radius[i];
     const bool touch = cand.corner[e] ? dx * dx + dy * dy < r * r
