@@ -3,14 +3,15 @@ limit (utube.stability_limit, packing factor 3), for f from 0.5 to 4.
 
     python benchmarks/stability_limit.py [--steps 20000] [--dashpot half_step]
 
-For the paper's U-tube bed (fig2a preset, N = 1610) and for each (mass, k_n,
-gamma_n = gamma_s) corner of the paper's Table 1 and the paper's own parameters: a
-small box column (L_x = 8, filled to 8 d) settled under gravity at a safe dt, then run at each f for `steps` steps (or at least 5 t0 of the stiffest
-mode's period) from the same settled state. "stable": no SimulationError (NaN,
-runaway overlap > 0.5, grain out of the box) and peak overlap below 5 %. (The
-kinetic energy is reported: a bed at rest on rough walls jiggles at about g dt,
-so it grows with dt even where the integration is stable.) The engine is built directly, bypassing the scene
-check that refuses such a dt. Results: printed, and written to
+Beds: the paper's U-tube (fig2a preset, N = 1610), and a small box column (L_x = 8,
+filled to 8 d, 68 grains) for the paper's parameters and each (mass, k_n,
+gamma_n = gamma_s) corner of the paper's Table 1. Each is settled under gravity at a
+safe dt, then run at each f for `steps` steps (or at least 5 periods of the stiffest
+mode) from the same settled state, with integrator.check_stability = false (the
+scene would refuse such a dt). "stable": no SimulationError (NaN, runaway overlap
+> 0.5, grain out of the box) and peak overlap below 5 %. The kinetic energy is
+reported too: a bed at rest on rough walls jiggles at about g dt, so it grows with
+dt even where the integration is stable. Results: printed, and written to
 benchmarks/results/stability_limit.json.
 """
 
@@ -27,7 +28,6 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import common  # noqa: E402
 
 import utube  # noqa: E402
-from utube import _core  # noqa: E402
 
 FACTORS = (0.5, 0.8, 0.9, 0.95, 1.0, 1.05, 1.1, 1.2, 1.3, 1.5, 1.75, 2.0, 2.5, 3.0, 4.0)
 
@@ -47,15 +47,14 @@ def column(mass, k_n, gamma, dashpot):
 
 
 def run_at(sim, dt, steps):
-    params = sim._params()
-    params.update(dt=dt, drive=False)
-    eng = _core.Engine(sim.container, params, sim.positions, sim.velocities,
-                       0.5 * sim.diameters, sim.masses)
+    scene = sim.scene.replace(integrator={"dt": dt, "check_stability": False},
+                              drive={"waveform": "none"})
+    eng = utube.Simulation(scene, seed=0, positions=sim.positions, velocities=sim.velocities)
     try:
         eng.step(steps)
-    except _core.SimulationError as exc:
+    except utube.SimulationError as exc:
         return False, str(exc).split(":")[0]
-    ke = eng.kinetic_energy() / eng.n
+    ke = eng.kinetic_energy() / eng.n_grains
     peak = eng.peak_overlap()
     ok = peak < 0.05
     return ok, f"KE/grain {ke:.2e}, peak overlap {peak:.3f}"

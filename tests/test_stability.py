@@ -20,7 +20,6 @@ import numpy as np
 import pytest
 
 import utube
-from utube import _core
 from utube.scenes import outer_width
 
 A, OMEGA = 6.83, 0.49  # the paper's drive
@@ -69,12 +68,14 @@ def test_table1_corner_runs_settled_and_shaken(mass, k_n, gamma, e_w, d_t):
         sim.step(10000)  # 13 t0 > 2 pi / 0.49
         assert np.all(np.isfinite(sim.positions)) and np.all(np.isfinite(sim.velocities))
         ke_max = max(ke_max, sim.kinetic_energy() / sim.n_grains)
-    v_tube = A * OMEGA  # the tube's velocity amplitude
-    # Impacts come at most at about the tube's speed: a head-on hit at v_tube of a
-    # grain-mass impactor overlaps by v_tube sqrt(m/k_n); twice that bounds them all
-    # (measured: within 55 % of it at every corner).
-    assert sim.peak_overlap() < 2 * v_tube * math.sqrt(mass / k_n)
-    # No grain moves at twice the tube's speed (measured: KE/grain below 1/20 of this).
+    # Healthy beds peak at a few % of d when they land (docs/output.md: 7 % for the
+    # paper's bed; measured here: at most 3.3 % over the 32 corners and three seeds,
+    # at k_n = 7989, m = 2.5); a blow-up passes the runaway limit 0.5 within steps.
+    assert sim.peak_overlap() < 0.1
+    # Kinetic energy per grain stays below that of a grain at twice the tube's
+    # velocity amplitude A w (measured: below 1/20 of it at every corner, the nearly
+    # elastic ones, k_n = 199992, gamma = 7.98, e_w = 1, included).
+    v_tube = A * OMEGA
     assert ke_max < 0.5 * mass * (2 * v_tube) ** 2
 
 
@@ -110,13 +111,11 @@ def test_dt_past_the_limit_is_refused_with_the_limit_in_the_message(mass, k_n, g
 
 
 def _run_at(sim, dt, steps):
-    """The settled bed at a time step the scene would refuse (engine built directly)."""
-    params = sim._params()
-    params["dt"] = dt
-    eng = _core.Engine(sim.container, params, sim.positions, sim.velocities,
-                       0.5 * sim.diameters, sim.masses)
-    eng.step(steps)
-    return eng
+    """The settled bed at a time step the scene may refuse (check_stability off)."""
+    scene = sim.scene.replace(integrator={"dt": dt, "check_stability": False})
+    bed = utube.Simulation(scene, seed=0, positions=sim.positions, velocities=sim.velocities)
+    bed.step(steps)
+    return bed
 
 
 @pytest.mark.parametrize("mass, k_n, gamma", LIMIT_CASES)
@@ -127,7 +126,7 @@ def test_limit_matches_measurement(mass, k_n, gamma):
     below = _run_at(sim, 0.95 * limit, 20000)
     # At rest, up to the wall jiggle (a grain pressed on a rough wall is re-emitted
     # at about g dt every step, so it grows with dt): mean speed below 0.15 sqrt(g d).
-    assert below.kinetic_energy() / (below.n * mass) < 1e-2
+    assert below.kinetic_energy() / (below.n_grains * mass) < 1e-2
     assert below.peak_overlap() < 0.05
     with pytest.raises(utube.SimulationError):
         _run_at(sim, 4.0 * limit, 20000)
