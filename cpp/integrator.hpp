@@ -50,6 +50,7 @@ struct PairCoeffs {
 
 struct StepCoeffs {
   double dt, h, g, lim2;  // time step, dt/2, g_eff (y), (skin/2)^2
+  double inv_m;           // Mono: 1/m of every grain
 };
 
 enum class Phase {
@@ -153,12 +154,17 @@ inline void finish_pack(const Arrays& a, const NeighbourList& nl, const StepCoef
       ax = ax - gather(a.pfx, e, m, zero);
       ay = ay - gather(a.pfy, e, m, zero);
     }
-    store(a.fx + i0, ax, mi);
-    store(a.fy + i0, ay, mi);
+    // Mid-run the total force is used here and now; it is stored where someone reads
+    // it: at the end of a call (the next call's first kick, Python, checkpoints), and
+    // always with Predicted (a wall collision re-predicts from it).
+    if constexpr (Ph != Phase::Drift || K::Predicted) {
+      store(a.fx + i0, ax, mi);
+      store(a.fy + i0, ay, mi);
+    }
   }
   if constexpr (Ph == Phase::ForcesOnly) return;
   const VD h = broadcast(s.h);
-  const VD im = load(a.inv_mass + i0, mi);
+  const VD im = K::Mono ? broadcast(s.inv_m) : load(a.inv_mass + i0, mi);
   const VD cx = ax * im, cy = ay * im;  // contact accelerations
   const VD acc_y = cy + broadcast(s.g);
   VD vx = load(a.vx + i0, mi), vy = load(a.vy + i0, mi);

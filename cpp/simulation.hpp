@@ -326,7 +326,8 @@ class Simulation {
   }
 
   StepCoeffs step_coeffs() const {
-    return {cfg_.dt, 0.5 * cfg_.dt, cfg_.drive.g_eff(time()), 0.25 * cfg_.skin * cfg_.skin};
+    return {cfg_.dt, 0.5 * cfg_.dt, cfg_.drive.g_eff(time()), 0.25 * cfg_.skin * cfg_.skin,
+            n_ > 0 ? inv_mass_[0] : 0.0};
   }
 
   // The dashpot's velocity arrays in the time loop.

@@ -9,7 +9,15 @@
 Units: grain diameter d, gravity g and mass m0 are 1; t0 = sqrt(d/g).
 """
 
-from ._core import __version__
+import os as _os
+
+# The engine's OpenMP threads meet at barriers every step. Spinning there (OpenMP's
+# default) turns a barrier into a scheduler time slice whenever the machine has
+# other work: 6x slower than one thread on a shared 2-core machine. Wait passively
+# unless the user chose otherwise (docs/performance.md). Read when _core loads.
+_os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+
+from ._core import __version__  # noqa: E402
 from . import io, physics, scenes
 from .fits import FitError, FitResult, fit_decay, fit_growth, fit_relaxation
 from .physics import (
