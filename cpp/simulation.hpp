@@ -31,6 +31,7 @@
 #include <omp.h>
 #endif
 
+#include "barrier.hpp"
 #include "contact.hpp"
 #include "drive.hpp"
 #include "integrator.hpp"
@@ -379,7 +380,7 @@ class Simulation {
     const double* dvy = dashpot_v<K>(1);
     int bad = 0;                // moved past half the skin (or non-finite): rebuild
     bool need_rebuild = false;
-    double min_ratio = 1.0;     // smallest r_ij^2 / d_ij^2 of the last force pass
+    double min_ratio = 1.0;     // smallest r_ij^2 / d_ij^2 of the force passes so far
     StepCoeffs sc = step_coeffs();
     std::exception_ptr error;
     const auto guarded = [&](auto&& f) {
@@ -390,6 +391,12 @@ class Simulation {
       }
     };
     const int n_threads = threads_;
+    struct alignas(64) Slot {  // one thread's reductions, on its own cache line
+      int bad = 0;
+      double min_ratio = 1.0;
+    };
+    std::vector<Slot> slots(static_cast<std::size_t>(n_threads));
+    Barrier sync(n_threads);
     // Called by every thread (or by the caller alone) with its range of blocks.
     const auto body = [&](int tid) {
       const std::size_t nb = nl_.n_blocks;
@@ -397,6 +404,7 @@ class Simulation {
       const std::size_t b1 = nb * std::size_t(tid + 1) / std::size_t(n_threads);
       const std::size_t g0 = std::min(n_, b0 * simd::W), g1 = std::min(n_, b1 * simd::W);
       WallPart& part = wall_parts_[std::size_t(tid)];
+      Slot& slot = slots[std::size_t(tid)];
       part.stats = WallStats{};
       simd::Mask my_bad = 0;
       const simd::VD zero = simd::broadcast(0.0);
@@ -407,27 +415,30 @@ class Simulation {
       // The walls act after each drift on this range's grains (the candidates are in
       // grain order), with the random stream of the step about to begin.
       if (walls<K, M>(g0, g1, step_ + 1, part)) my_bad = 1;
-#pragma omp atomic
-      bad |= my_bad;
-#pragma omp barrier
+      slot.bad = my_bad;
+      sync.wait();
       for (std::uint64_t s = 0; s < n_steps; ++s) {
-#pragma omp single
-        {
+        if (tid == 0) {  // the serial part of a step
+          bad = 0;
+          for (const Slot& o : slots) {
+            bad |= o.bad;
+            min_ratio = std::min(min_ratio, o.min_ratio);
+          }
           if (s > 0) guarded([&] { after_forces(min_ratio); });
           if (!error) {
             ++step_;
             need_rebuild = bad != 0;
             if (need_rebuild) guarded([&] { check_finite(); });
             sc = step_coeffs();
-            bad = 0;
             min_ratio = 1.0;
           }
         }
+        sync.wait();
         if (error) break;
         if (need_rebuild) {
           rebuild_from(a.x, a.y);
-#pragma omp single
-          a = arrays();
+          if (tid == 0) a = arrays();
+          sync.wait();
         }
         const bool last = s + 1 == n_steps;
         simd::VD mr = simd::broadcast(1.0);
@@ -443,7 +454,7 @@ class Simulation {
                 simd::store(a.fx + i0, ax, mi);
                 simd::store(a.fy + i0, ay, mi);
               });
-#pragma omp barrier
+          sync.wait();
         }
         for (std::size_t b = b0; b < b1; ++b) {
           const bool tail = n_threads > 1 && nl_.reach[b] >= b1;
@@ -464,13 +475,9 @@ class Simulation {
           });
         }
         if (!last && walls<K, M>(g0, g1, step_ + 1, part)) my_bad = 1;
-        const double my_min = simd::reduce_min(mr);
-#pragma omp critical(utube_reduce)
-        {
-          bad |= my_bad;
-          min_ratio = std::min(min_ratio, my_min);
-        }
-#pragma omp barrier
+        slot.bad = my_bad;
+        slot.min_ratio = simd::reduce_min(mr);
+        sync.wait();
       }
     };
     wall_parts_.resize(std::size_t(n_threads));
@@ -484,6 +491,7 @@ class Simulation {
       wall_stats_.collisions += p.stats.collisions;
       wall_stats_.put_backs += p.stats.put_backs;
     }
+    for (const Slot& o : slots) min_ratio = std::min(min_ratio, o.min_ratio);
     if (error) std::rethrow_exception(error);
     after_forces(min_ratio);
   }
