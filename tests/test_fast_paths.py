@@ -25,9 +25,20 @@ def state(sim):
     return (np.array(sim.positions), np.array(sim.velocities), np.array(sim.forces))
 
 
-@pytest.mark.skipif(not _core.openmp, reason="built without OpenMP")
+def threads_refused_without_openmp() -> bool:
+    """A build without OpenMP refuses threads > 1 clearly (then there is nothing
+    more to compare)."""
+    if _core.openmp:
+        return False
+    with pytest.raises(ValueError, match="no OpenMP"):
+        utube.Simulation(small_utube(), threads=2)
+    return True
+
+
 @pytest.mark.parametrize("dashpot", ["half_step", "predicted"])
 def test_threads_give_the_bits_of_one_thread(dashpot):
+    if threads_refused_without_openmp():
+        return
     scene = small_utube(integrator={"dashpot_velocity": dashpot})
     one = settled_shaken(scene, threads=1)
     two = settled_shaken(scene, threads=2)
@@ -38,8 +49,9 @@ def test_threads_give_the_bits_of_one_thread(dashpot):
     assert one._engine.neighbour_builds == two._engine.neighbour_builds
 
 
-@pytest.mark.skipif(not _core.openmp, reason="built without OpenMP")
 def test_thread_count_may_change_mid_run():
+    if threads_refused_without_openmp():
+        return
     scene = small_utube()
     a = settled_shaken(scene, steps=0)
     b = settled_shaken(scene, steps=0)
