@@ -29,7 +29,7 @@ def box_scene(L=10.0, dt=1e-4, g=0.0, k_n=20000.0, gamma_n=20.0, gamma_s=20.0, m
     """A closed box, by default with gravity and drive off: for two-body and flight checks."""
     return utube.Scene(
         container=utube.Container(kind="box", L_x=L, L_y=L),
-        grains=utube.Grains(n=n, density=density, fill_height=None if n is None else None),
+        grains=utube.Grains(n=n, density=density),
         contact=utube.Contact(k_n=k_n, gamma_n=gamma_n, gamma_s=gamma_s, mu=mu),
         walls=utube.Walls(model=wall_model, e_w=e_w),
         drive=utube.Drive(waveform="sine" if drive else "none"),
