@@ -85,6 +85,11 @@ PYBIND11_MODULE(_core, m) {
       .def_static("box", &Container::box, py::arg("L_x"), py::arg("L_y"))
       .def_static("utube", &Container::utube, py::arg("L_x"), py::arg("L_y"), py::arg("d_t"),
                   py::arg("h_b"), py::arg("lid"))
+      .def_static("utube_round", &Container::utube_round, py::arg("L_x"), py::arg("L_y"),
+                  py::arg("d_t"), py::arg("lid"), py::arg("sagitta"),
+                  "U-tube with a round bend: polyline half circles within `sagitta` of the circle")
+      .def_property_readonly("n_segments", [](const Container& c) { return c.segments.size(); })
+      .def_property_readonly("n_corners", [](const Container& c) { return c.corners.size(); })
       .def("arrays", &container_arrays,
            "(outline (M,2), segments (S,6) as ax, ay, bx, by, nx, ny, corners (C,2))")
       .def("inside", [](const Container& c, py::array_t<double, py::array::forcecast> p) {
@@ -103,45 +108,113 @@ PYBIND11_MODULE(_core, m) {
            })
       .def_property_readonly("n_walls", &Container::n_walls);
 
+  // ---- the engine's configuration: named fields, enums, no defaults ---------------
+  py::enum_<WallModel>(m, "WallModel")
+      .value("rough", WallModel::Rough)
+      .value("specular", WallModel::Specular)
+      .value("soft", WallModel::Soft);
+  py::enum_<WallFrame>(m, "WallFrame").value("tube", WallFrame::Tube).value("lab", WallFrame::Lab);
+  py::enum_<WallTrigger>(m, "WallTrigger")
+      .value("approach", WallTrigger::Approach)
+      .value("contact", WallTrigger::Contact);
+  py::enum_<DashpotMass>(m, "DashpotMass")
+      .value("reduced", DashpotMass::Reduced)
+      .value("grain", DashpotMass::Grain);
+  py::enum_<DashpotVelocity>(m, "DashpotVelocity")
+      .value("half_step", DashpotVelocity::HalfStep)
+      .value("predicted", DashpotVelocity::Predicted);
+  py::enum_<Precision>(m, "Precision").value("double", Precision::Double).value("mixed", Precision::Mixed);
+
+  py::class_<ContactParams>(m, "ContactParams")
+      .def(py::init([](double k_n, double gamma_n, double gamma_s, double mu, DashpotMass dm) {
+             return ContactParams{k_n, gamma_n, gamma_s, mu, dm};
+           }),
+           py::kw_only(), py::arg("k_n"), py::arg("gamma_n"), py::arg("gamma_s"), py::arg("mu"),
+           py::arg("dashpot_mass"))
+      .def_readonly("k_n", &ContactParams::k_n)
+      .def_readonly("gamma_n", &ContactParams::gamma_n)
+      .def_readonly("gamma_s", &ContactParams::gamma_s)
+      .def_readonly("mu", &ContactParams::mu)
+      .def_readonly("dashpot_mass", &ContactParams::dashpot_mass);
+  py::class_<WallParams>(m, "WallParams")
+      .def(py::init([](WallModel model, double e_w, WallFrame frame, WallTrigger trigger,
+                       double k_n, double gamma_s, double mu) {
+             return WallParams{model, e_w, frame, trigger, k_n, gamma_s, mu};
+           }),
+           py::kw_only(), py::arg("model"), py::arg("e_w"), py::arg("frame"), py::arg("trigger"),
+           py::arg("k_n"), py::arg("gamma_s"), py::arg("mu"))
+      .def_readonly("model", &WallParams::model)
+      .def_readonly("e_w", &WallParams::e_w)
+      .def_readonly("frame", &WallParams::frame)
+      .def_readonly("trigger", &WallParams::trigger)
+      .def_readonly("k_n", &WallParams::k_n)
+      .def_readonly("gamma_s", &WallParams::gamma_s)
+      .def_readonly("mu", &WallParams::mu);
+  py::class_<Drive>(m, "Drive")
+      .def(py::init([](double g, double amplitude, double omega, bool enabled) {
+             return Drive{g, amplitude, omega, enabled};
+           }),
+           py::kw_only(), py::arg("g"), py::arg("amplitude"), py::arg("omega"), py::arg("enabled"))
+      .def_readonly("g", &Drive::g)
+      .def_readonly("amplitude", &Drive::amplitude)
+      .def_readonly("omega", &Drive::omega)
+      .def_readonly("enabled", &Drive::enabled)
+      .def("g_eff", &Drive::g_eff, py::arg("t"))
+      .def("tube_velocity", &Drive::tube_velocity, py::arg("t"));
+  py::class_<Arms>(m, "Arms")
+      .def(py::init([](double left_x0, double left_x1, double right_x0, double right_x1,
+                       double y0) { return Arms{true, left_x0, left_x1, right_x0, right_x1, y0}; }),
+           py::kw_only(), py::arg("left_x0"), py::arg("left_x1"), py::arg("right_x0"),
+           py::arg("right_x1"), py::arg("y0"))
+      .def_static("none", [] { return Arms{false, 0, 0, 0, 0, 0}; }, "no arms (a box)")
+      .def_readonly("defined", &Arms::defined)
+      .def_readonly("left_x0", &Arms::left_x0)
+      .def_readonly("left_x1", &Arms::left_x1)
+      .def_readonly("right_x0", &Arms::right_x0)
+      .def_readonly("right_x1", &Arms::right_x1)
+      .def_readonly("y0", &Arms::y0);
+  py::class_<Config>(m, "Config")
+      .def(py::init([](ContactParams contact, WallParams walls, Drive drive, Arms arms, double dt,
+                       double skin, double max_overlap, DashpotVelocity dashpot,
+                       Precision precision, bool specialise, std::uint64_t seed) {
+             return Config{contact, walls, drive, arms, dt, skin, max_overlap, dashpot,
+                           precision, specialise, seed};
+           }),
+           py::kw_only(), py::arg("contact"), py::arg("walls"), py::arg("drive"), py::arg("arms"),
+           py::arg("dt"), py::arg("skin"), py::arg("max_overlap"), py::arg("dashpot"),
+           py::arg("precision"), py::arg("specialise"), py::arg("seed"))
+      .def_readonly("contact", &Config::contact)
+      .def_readonly("walls", &Config::walls)
+      .def_readonly("drive", &Config::drive)
+      .def_readonly("arms", &Config::arms)
+      .def_readonly("dt", &Config::dt)
+      .def_readonly("skin", &Config::skin)
+      .def_readonly("max_overlap", &Config::max_overlap)
+      .def_readonly("dashpot", &Config::dashpot)
+      .def_readonly("precision", &Config::precision)
+      .def_readonly("specialise", &Config::specialise)
+      .def_readonly("seed", &Config::seed);
+
   py::class_<Simulation>(m, "Engine")
-      .def(py::init([](const Container& c, py::dict p, py::array_t<double, py::array::forcecast> pos,
+      .def(py::init([](const Container& c, const Config& cfg,
+                       py::array_t<double, py::array::forcecast> pos,
                        py::array_t<double, py::array::forcecast> vel,
                        py::array_t<double, py::array::forcecast> radius,
                        py::array_t<double, py::array::forcecast> mass, int threads) {
-             Config cfg;
-             cfg.contact.k_n = p["k_n"].cast<double>();
-             cfg.contact.gamma_n = p["gamma_n"].cast<double>();
-             cfg.contact.gamma_s = p["gamma_s"].cast<double>();
-             cfg.contact.mu = p["mu"].cast<double>();
-             cfg.walls.model = WallModel(p["wall_model"].cast<int>());
-             cfg.walls.e_w = p["e_w"].cast<double>();
-             cfg.drive.g = p["g"].cast<double>();
-             cfg.drive.amplitude = p["amplitude"].cast<double>();
-             cfg.drive.omega = p["omega"].cast<double>();
-             cfg.drive.enabled = p["drive"].cast<bool>();
-             cfg.dt = p["dt"].cast<double>();
-             cfg.skin = p["skin"].cast<double>();
-             cfg.max_overlap = p["max_overlap"].cast<double>();
-             cfg.dashpot = DashpotVelocity(p["dashpot"].cast<int>());
-             cfg.precision = p.contains("precision") ? Precision(p["precision"].cast<int>())
-                                                     : Precision::Double;
-             cfg.seed = p["seed"].cast<std::uint64_t>();
-             if (p.contains("specialise")) cfg.specialise = p["specialise"].cast<bool>();
-             if (p.contains("arms") && !p["arms"].is_none()) {
-               auto a = p["arms"].cast<std::vector<double>>();
-               cfg.arms = {true, a.at(0), a.at(1), a.at(2), a.at(3), a.at(4)};
-             }
              const std::vector<double> r = to_vector(radius);
              return new Simulation(c, cfg, flatten_xy(pos, r.size(), "positions"),
                                    flatten_xy(vel, r.size(), "velocities"), r, to_vector(mass),
                                    threads);
            }),
-           py::arg("container"), py::arg("params"), py::arg("positions"), py::arg("velocities"),
+           py::arg("container"), py::arg("config"), py::arg("positions"), py::arg("velocities"),
            py::arg("radius"), py::arg("mass"), py::arg("threads") = 1)
+      .def_property_readonly("config", [](const Simulation& s) { return s.config(); },
+                             "the configuration the engine runs with (a copy)")
       .def_property("threads", &Simulation::threads, &Simulation::set_threads,
                     "OpenMP threads of step(); any number gives the same bits")
       .def_property_readonly("monodisperse", &Simulation::monodisperse)
       .def_property_readonly("friction", &Simulation::friction)
+      .def_property_readonly("soft_walls", &Simulation::soft_walls)
       .def("memory_bytes", &Simulation::memory_bytes,
            "bytes held by the engine: state, neighbour list, buffers")
       .def("step", &Simulation::step, py::arg("n") = 1, py::call_guard<py::gil_scoped_release>())
@@ -199,6 +272,7 @@ PYBIND11_MODULE(_core, m) {
       .def("potential_energy", &Simulation::potential_energy)
       .def("contact_energy", &Simulation::contact_energy)
       .def("max_overlap", &Simulation::max_overlap)
+      .def("max_wall_overlap", &Simulation::max_wall_overlap)
       .def("peak_overlap", &Simulation::peak_overlap)
       .def("reset_peak_overlap", &Simulation::reset_peak_overlap)
       .def("height_difference", [](const Simulation& s) {

@@ -16,11 +16,16 @@
 
 namespace utube {
 
+// What the dashpots multiply: the pair's reduced mass m_r (eq. 1) or the grain mass
+// (the mass in the paper's own t_col and eps_n formulas); for unequal grains "grain"
+// takes the harmonic mean 2 m_r (= m for equal grains), so that F_ji = -F_ij.
+enum class DashpotMass : int { Reduced = 0, Grain = 1 };
+
 struct ContactParams {
-  double k_n = 20000.0;
-  double gamma_n = 20.0;
-  double gamma_s = 20.0;
-  double mu = 0.5;
+  double k_n, gamma_n, gamma_s, mu;
+  DashpotMass dashpot_mass;
+  // gamma_n and gamma_s multiply dashpot_factor * m_r: 1 (reduced) or 2 (grain).
+  double dashpot_factor() const { return dashpot_mass == DashpotMass::Grain ? 2.0 : 1.0; }
 };
 
 // Force on i from j for W pairs at once, in the precision of the pack R (simd::VD
@@ -40,11 +45,33 @@ struct ContactParams {
 // taken as gap2 / (d_ij + r_ij): d_ij - r_ij of two floats near 1 would keep only
 // about 1e-7 d of the overlap (1e-4 of a typical 1e-3 d overlap), gap2 keeps float's
 // relative precision of the overlap itself.
+// Eq. 1 for a contact whose geometry is known: unit normal (nx, ny) from the partner
+// to the grain, overlap, relative velocity (dvx, dvy) = v_i - v_partner; gn_m and gs_m
+// are gamma_n and gamma_s times the mass the dashpots multiply. Written once over R (a
+// pack or one double) for grain pairs and for soft walls (walls.hpp, the wall as an
+// infinitely heavy partner). Returns the force on the grain in (gx, gy).
+template <class R, bool Friction>
+inline void eq1_force(R k_n, R mu, R nx, R ny, R overlap, R dvx, R dvy, R gn_m, R gs_m, R& gx,
+                      R& gy) {
+  using simd::fmadd;
+  using simd::fnmadd;
+  const R v_n = fmadd(dvx, nx, dvy * ny);
+  const R f_n = fnmadd(gn_m, v_n, k_n * overlap);
+  gx = f_n * nx;
+  gy = f_n * ny;
+  if constexpr (Friction) {
+    const R v_t = fnmadd(dvx, ny, dvy * nx);  // v_ij . t
+    const R cap = mu * simd::abs(f_n);
+    const R f_t = simd::max(simd::min(gs_m * v_t, cap), simd::Real<R>::splat(0.0) - cap);
+    gx = fmadd(f_t, ny, gx);  // - f_t t
+    gy = fnmadd(f_t, nx, gy);
+  }
+}
+
 template <class R, bool Friction>
 inline void contact_force(R k_n, R mu, R dx, R dy, R dvx, R dvy, R d_ij, R gap2, R gn_mr,
                           R gs_mr, simd::Mask touch, R& fx, R& fy) {
   using simd::fmadd;
-  using simd::fnmadd;
   const R zero = simd::Real<R>::splat(0.0);
   const R r2 = fmadd(dx, dx, dy * dy);
   const R inv_r = simd::inv_sqrt(r2);
@@ -55,16 +82,8 @@ inline void contact_force(R k_n, R mu, R dx, R dy, R dvx, R dvy, R d_ij, R gap2,
     overlap = gap2 / (d_ij + r);
   else
     overlap = d_ij - r;
-  const R v_n = fmadd(dvx, nx, dvy * ny);
-  const R f_n = fnmadd(gn_mr, v_n, k_n * overlap);
-  R gx = f_n * nx, gy = f_n * ny;
-  if constexpr (Friction) {
-    const R v_t = fnmadd(dvx, ny, dvy * nx);  // v_ij . t
-    const R cap = mu * simd::abs(f_n);
-    const R f_t = simd::max(simd::min(gs_mr * v_t, cap), zero - cap);
-    gx = fmadd(f_t, ny, gx);  // - f_t t
-    gy = fnmadd(f_t, nx, gy);
-  }
+  R gx, gy;
+  eq1_force<R, Friction>(k_n, mu, nx, ny, overlap, dvx, dvy, gn_mr, gs_mr, gx, gy);
   fx = simd::select(touch, gx, zero);
   fy = simd::select(touch, gy, zero);
 }

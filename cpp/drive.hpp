@@ -8,14 +8,20 @@
 namespace utube {
 
 struct Drive {
-  double g = 1.0;
-  double amplitude = 0.0;  // A
-  double omega = 0.0;      // w
-  bool enabled = false;    // false: plain gravity (settling, box checks)
+  double g;          // d/t0^2
+  double amplitude;  // A, d
+  double omega;      // w, 1/t0
+  bool enabled;      // false: plain gravity (settling, box checks)
 
   double g_eff(double t) const {
     if (!enabled) return -g;
     return -(g + amplitude * omega * omega * std::sin(omega * t));
+  }
+  // The tube's own velocity in the lab, dy_tube/dt = -A w cos(w t): what turns a
+  // velocity in the tube's frame into one in the lab (walls.frame = "lab").
+  double tube_velocity(double t) const {
+    if (!enabled) return 0.0;
+    return -amplitude * omega * std::cos(omega * t);
   }
 };
 

@@ -224,6 +224,13 @@ inline VD neg(VD a) { UTUBE_LANES(VD, -a.v[k]); }
 #endif
 
 // The same operations on one double, for code written once over double and VD.
+// fmadd here rounds twice, as the portable lanes do (the scalar code is the soft walls
+// and the rough walls' directions, never the pair kernel).
+inline double fmadd(double a, double b, double c) { return a * b + c; }
+inline double fnmadd(double a, double b, double c) { return c - a * b; }
+inline double min(double a, double b) { return a < b ? a : b; }
+inline double max(double a, double b) { return a > b ? a : b; }
+inline double abs(double a) { return std::fabs(a); }
 inline double round_nearest(double a) { return std::nearbyint(a); }
 inline double lookup8(const double* table, double k) { return table[int(k)]; }
 inline double neg(double a) { return -a; }

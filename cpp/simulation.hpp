@@ -53,24 +53,26 @@ enum class DashpotVelocity : int { HalfStep = 0, Predicted = 1 };
 enum class Precision : int { Double = 0, Mixed = 1 };
 
 struct Arms {  // the two arms of a U-tube, for Delta y (SPEC 3)
-  bool defined = false;
-  double left_x0 = 0, left_x1 = 0, right_x0 = 0, right_x1 = 0, y0 = 0;
+  bool defined;
+  double left_x0, left_x1, right_x0, right_x1, y0;
 };
 
+// Everything the engine is told, filled field by field from a Scene by
+// utube.simulation.engine_config (the defaults live in the Scene only).
 struct Config {
   ContactParams contact;
   WallParams walls;
   Drive drive;
   Arms arms;
-  double dt = 1e-4;       // t0
-  double skin = 0.2;      // d
-  double max_overlap = 0.5;  // runaway limit, as a fraction of d_ij
-  DashpotVelocity dashpot = DashpotVelocity::HalfStep;
-  Precision precision = Precision::Double;
+  double dt;           // t0
+  double skin;         // d
+  double max_overlap;  // runaway limit, as a fraction of the contact distance
+  DashpotVelocity dashpot;
+  Precision precision;
   // false: run the general kernel (friction on, any grain sizes) whatever the scene,
   // to test that the compiled-out paths give the same physics.
-  bool specialise = true;
-  std::uint64_t seed = 0;
+  bool specialise;
+  std::uint64_t seed;
 };
 
 struct WallPart {  // one thread's share of the wall pass
@@ -114,6 +116,20 @@ class Simulation {
     mono_ = cfg_.specialise && n_ > 0;
     for (std::size_t i = 0; i < n_; ++i)
       mono_ = mono_ && radius_[i] == radius_[0] && mass_[i] == mass_[0];
+    soft_ = cfg_.walls.model == WallModel::Soft;
+    if (soft_) {
+      const WallParams& w = cfg_.walls;
+      if (!(w.k_n > 0.0) || !(w.e_w > 0.0 && w.e_w <= 1.0) || !(w.gamma_s >= 0.0) ||
+          !(w.mu >= 0.0))
+        throw std::invalid_argument("soft walls need k_n > 0, 0 < e_w <= 1, gamma_s >= 0, mu >= 0");
+      soft_friction_ = w.mu > 0.0 && w.gamma_s > 0.0;
+      wall_gn_m_.resize(n_);
+      wall_gs_m_.resize(n_);
+      for (std::size_t i = 0; i < n_; ++i) {
+        wall_gn_m_[i] = soft_wall_gamma_n(w.k_n, w.e_w, mass_[i]) * mass_[i];
+        wall_gs_m_[i] = w.gamma_s * mass_[i];
+      }
+    }
   }
 
   // ---- state -------------------------------------------------------------------
@@ -130,6 +146,7 @@ class Simulation {
   const WallStats& wall_stats() const { return wall_stats_; }
   bool monodisperse() const { return mono_; }
   bool friction() const { return friction_; }
+  bool soft_walls() const { return soft_; }
 
   int threads() const { return threads_; }
   void set_threads(int t) {
@@ -171,14 +188,14 @@ class Simulation {
       check_finite();
       rebuild_from(pos_.data(), pos_.data() + n_);
       // The dashpot sees the current (full-step) velocities here.
-      with_kernel([&](auto k) { forces_only<decltype(k)>(); });
+      with_kernel([&](auto k) {
+        soft_ ? forces_only<decltype(k), true>() : forces_only<decltype(k), false>();
+      });
       dirty_ = false;
     }
     if (n_steps > 0) {
-      const bool rough = cfg_.walls.model == WallModel::Rough;
       with_kernel([&](auto k) {
-        rough ? run<decltype(k), WallModel::Rough>(n_steps)
-              : run<decltype(k), WallModel::Specular>(n_steps);
+        soft_ ? run<decltype(k), true>(n_steps) : run<decltype(k), false>(n_steps);
       });
     }
     remember_state();
@@ -196,11 +213,15 @@ class Simulation {
     for (std::size_t i = 0; i < n_; ++i) e += mass_[i] * pos_[n_ + i];
     return cfg_.drive.g * e;
   }
-  // Elastic energy stored in contacts (k_n/2 overlap^2 summed over pairs).
+  // Elastic energy stored in contacts (k_n/2 overlap^2 summed over pairs, and over
+  // the soft walls' contacts).
   double contact_energy() const {
     double e = 0.0;
     for_each_contact([&](std::size_t, std::size_t, double overlap, double) {
       e += 0.5 * cfg_.contact.k_n * overlap * overlap;
+    });
+    for_each_wall_contact([&](std::size_t, double, double, double overlap) {
+      e += 0.5 * cfg_.walls.k_n * overlap * overlap;
     });
     return e;
   }
@@ -250,6 +271,15 @@ class Simulation {
     });
     return m;
   }
+  // Largest soft-wall overlap now, as a fraction of the grain's radius (0 for hard
+  // walls, which put grains back).
+  double max_wall_overlap() const {
+    double m = 0.0;
+    for_each_wall_contact([&](std::size_t i, double, double, double overlap) {
+      m = std::fmax(m, overlap / radius_[i]);
+    });
+    return m;
+  }
 
   // Bytes held by the engine (state, neighbour list, buffers), for benchmarks.
   std::size_t memory_bytes() const {
@@ -272,6 +302,19 @@ class Simulation {
       const double r2 = dx * dx + dy * dy;
       if (r2 < d_ij * d_ij) f(i, j, d_ij - std::sqrt(r2), d_ij);
     });
+  }
+
+  // f(i, nx, ny, overlap) for each soft-wall contact now (none with hard walls).
+  template <class F>
+  void for_each_wall_contact(F&& f) const {
+    if (!soft_ || nl_.n != n_) return;
+    for (std::size_t e = 0; e < wall_cand_.size(); ++e) {
+      const std::uint32_t i = wall_cand_.grain[e];
+      double nx, ny, overlap;
+      if (soft_wall_contact(c_, wall_cand_.wall[e], pos_[i], pos_[n_ + i], radius_[i], nx, ny,
+                            overlap))
+        f(i, nx, ny, overlap);
+    }
   }
 
   // Calls f(Kernel<friction, predicted, mono, mixed>{}) for this scene's switches.
@@ -313,15 +356,17 @@ class Simulation {
 
   PairCoeffs pair_coeffs() const {
     const ContactParams& p = cfg_.contact;
-    PairCoeffs c{p.k_n, p.gamma_n, p.gamma_s, p.mu, 0, 0, 0, 0, 0};
+    // dashpot_mass = "grain": the dashpots multiply 2 m_r (= m), i.e. gamma doubled.
+    const double f = p.dashpot_factor();
+    PairCoeffs c{p.k_n, f * p.gamma_n, f * p.gamma_s, p.mu, 0, 0, 0, 0, 0};
     if (mono_) {
       const double m = mass_[0];
       const double m_r = m * m / (m + m);
       c.d = 2.0 * radius_[0];
       c.d2 = c.d * c.d;
       c.inv_d2 = 1.0 / c.d2;
-      c.gn_mr = p.gamma_n * m_r;
-      c.gs_mr = p.gamma_s * m_r;
+      c.gn_mr = c.gamma_n * m_r;
+      c.gs_mr = c.gamma_s * m_r;
     }
     return c;
   }
@@ -338,7 +383,58 @@ class Simulation {
     return v.data() + axis * n_;
   }
 
-  template <class K>
+  // The contact force on a pack's grains from their out pairs (pair_pack) and, with
+  // soft walls, from the walls; the in pairs follow in finish_pack.
+  template <class K, bool Soft>
+  void pack_forces(const Arrays& a, const PairCoeffs& pc, const double* dvx, const double* dvy,
+                   std::size_t b, std::size_t sub, simd::VD& ax, simd::VD& ay,
+                   simd::VD& mr) const {
+    pair_pack<K>(a, nl_, pc, dvx, dvy, b, sub, ax, ay, mr);
+    if constexpr (Soft) soft_wall_pack(a, dvx, dvy, b, sub, ax, ay, mr);
+  }
+
+  // Soft walls' forces on the pack's grains (eq. 1, the wall an infinitely heavy
+  // partner at rest in the tube's frame), added in candidate order; mr takes
+  // (distance / radius)^2 of each contact, as pairs give r_ij^2 / d_ij^2.
+  void soft_wall_pack(const Arrays& a, const double* dvx, const double* dvy, std::size_t b,
+                      std::size_t sub, simd::VD& ax, simd::VD& ay, simd::VD& mr) const {
+    std::size_t e = wall_block_start_[b];
+    const std::size_t e1 = wall_block_start_[b + 1];
+    if (e == e1) return;
+    const std::size_t i0 = b * simd::W + sub;
+    double fx[simd::P], fy[simd::P], ratio[simd::P];
+    simd::store(fx, ax);
+    simd::store(fy, ay);
+    for (int k = 0; k < simd::P; ++k) ratio[k] = 1.0;
+    const WallParams& w = cfg_.walls;
+    bool touched = false;
+    for (; e < e1; ++e) {
+      const std::uint32_t i = wall_cand_.grain[e];
+      if (i < i0 || i >= i0 + std::size_t(simd::P)) continue;
+      const double r = radius_[i];
+      double nx, ny, overlap, gx, gy;
+      if (!soft_wall_contact(c_, wall_cand_.wall[e], a.x[i], a.y[i], r, nx, ny, overlap))
+        continue;
+      if (soft_friction_)
+        eq1_force<double, true>(w.k_n, w.mu, nx, ny, overlap, dvx[i], dvy[i], wall_gn_m_[i],
+                                wall_gs_m_[i], gx, gy);
+      else
+        eq1_force<double, false>(w.k_n, w.mu, nx, ny, overlap, dvx[i], dvy[i], wall_gn_m_[i],
+                                 wall_gs_m_[i], gx, gy);
+      const std::size_t k = i - i0;
+      fx[k] += gx;
+      fy[k] += gy;
+      const double q = (r - overlap) / r;
+      ratio[k] = std::fmin(ratio[k], q * q);
+      touched = true;
+    }
+    if (!touched) return;
+    ax = simd::load(fx);
+    ay = simd::load(fy);
+    mr = simd::min(mr, simd::load(ratio));
+  }
+
+  template <class K, bool Soft>
   void forces_only() {
     const Arrays a = arrays();
     const PairCoeffs pc = pair_coeffs();
@@ -348,7 +444,7 @@ class Simulation {
     for (std::size_t b = 0; b < nl_.n_blocks; ++b)
       for_packs(b, [&](std::size_t sub) {
         simd::VD ax, ay;
-        pair_pack<K>(a, nl_, pc, vel_.data(), vel_.data() + n_, b, sub, ax, ay, mr);
+        pack_forces<K, Soft>(a, pc, vel_.data(), vel_.data() + n_, b, sub, ax, ay, mr);
         finish_pack<K, Phase::ForcesOnly>(a, nl_, sc, b, sub, ax, ay, bad);
       });
     after_forces(simd::reduce_min(mr));
@@ -372,7 +468,7 @@ class Simulation {
   // of its "tail": the blocks with out partners in a later range (reach beyond its
   // own). Each block's arithmetic is the same however the blocks are shared, so any
   // number of threads gives the bits of one.
-  template <class K, WallModel M>
+  template <class K, bool Soft>
   void run(std::uint64_t n_steps) {
     Arrays a = arrays();
     const PairCoeffs pc = pair_coeffs();
@@ -414,7 +510,7 @@ class Simulation {
         });
       // The walls act after each drift on this range's grains (the candidates are in
       // grain order), with the random stream of the step about to begin.
-      if (walls<K, M>(g0, g1, step_ + 1, part)) my_bad = 1;
+      if (walls<K, Soft>(g0, g1, step_ + 1, part)) my_bad = 1;
       slot.bad = my_bad;
       sync.wait();
       for (std::uint64_t s = 0; s < n_steps; ++s) {
@@ -448,7 +544,7 @@ class Simulation {
             if (nl_.reach[b] >= b1)
               for_packs(b, [&](std::size_t sub) {
                 simd::VD ax, ay;
-                pair_pack<K>(a, nl_, pc, dvx, dvy, b, sub, ax, ay, mr);
+                pack_forces<K, Soft>(a, pc, dvx, dvy, b, sub, ax, ay, mr);
                 const std::size_t i0 = b * simd::W + sub;
                 const simd::Mask mi = simd::lanes_below(n_ - i0);
                 simd::store(a.fx + i0, ax, mi);
@@ -466,7 +562,7 @@ class Simulation {
               ax = simd::load(a.fx + i0, mi);
               ay = simd::load(a.fy + i0, mi);
             } else {
-              pair_pack<K>(a, nl_, pc, dvx, dvy, b, sub, ax, ay, mr);
+              pack_forces<K, Soft>(a, pc, dvx, dvy, b, sub, ax, ay, mr);
             }
             if (last)
               finish_pack<K, Phase::Final>(a, nl_, sc, b, sub, ax, ay, my_bad);
@@ -474,7 +570,7 @@ class Simulation {
               finish_pack<K, Phase::Drift>(a, nl_, sc, b, sub, ax, ay, my_bad);
           });
         }
-        if (!last && walls<K, M>(g0, g1, step_ + 1, part)) my_bad = 1;
+        if (!last && walls<K, Soft>(g0, g1, step_ + 1, part)) my_bad = 1;
         slot.bad = my_bad;
         slot.min_ratio = simd::reduce_min(mr);
         sync.wait();
@@ -507,8 +603,18 @@ class Simulation {
   // Wall collisions after a drift, for the candidates of grains g0 .. g1-1, with the
   // random stream of step `step`; true if a grain put back moved more than half the
   // skin from its reference position. `part` holds one caller's scratch and counts.
-  template <class K, WallModel M>
+  // Soft walls act in the force pass instead: nothing to do here.
+  template <class K, bool Soft>
   bool walls(std::size_t g0, std::size_t g1, std::uint64_t step, WallPart& part) {
+    if constexpr (Soft) {
+      return false;
+    } else {
+      return hard_walls<K>(g0, g1, step, part);
+    }
+  }
+
+  template <class K>
+  bool hard_walls(std::size_t g0, std::size_t g1, std::uint64_t step, WallPart& part) {
     double* x = pos_.data();
     double* y = pos_.data() + n_;
     double* vx = vel_.data();
@@ -522,15 +628,22 @@ class Simulation {
     const std::size_t e1 = std::size_t(std::lower_bound(grain.begin(), grain.end(), g1) -
                                        grain.begin());
     bool moved_far = false;
-    wall_pass<M>(c_, cfg_.walls, wall_cand_, e0, e1, cfg_.seed, step, x, y, vx, vy,
-                 radius_.data(), part.stats, part.scratch, [&](std::uint32_t i) {
-                   const double ddx = x[i] - rx[i], ddy = y[i] - ry[i];
-                   moved_far = moved_far || !(ddx * ddx + ddy * ddy <= lim2);
-                   if constexpr (K::Predicted) {  // as the update would have predicted it
-                     pred_[i] = vx[i] + h * (force_[i] * inv_mass_[i]);
-                     pred_[n_ + i] = vy[i] + h * (force_[n_ + i] * inv_mass_[i]);
-                   }
-                 });
+    const auto on_moved = [&](std::uint32_t i) {
+      const double ddx = x[i] - rx[i], ddy = y[i] - ry[i];
+      moved_far = moved_far || !(ddx * ddx + ddy * ddy <= lim2);
+      if constexpr (K::Predicted) {  // as the update would have predicted it
+        pred_[i] = vx[i] + h * (force_[i] * inv_mass_[i]);
+        pred_[n_ + i] = vy[i] + h * (force_[n_ + i] * inv_mass_[i]);
+      }
+    };
+    // The velocities here are those of the half step before `step` (after its drift).
+    const double v_tube =
+        cfg_.drive.tube_velocity((double(std::int64_t(step - step0_)) - 0.5) * cfg_.dt);
+    with_wall_rule(cfg_.walls, [&](auto rule) {
+      wall_pass<decltype(rule)>(c_, cfg_.walls, wall_cand_, e0, e1, cfg_.seed, step, x, y, vx,
+                                vy, radius_.data(), v_tube, part.stats, part.scratch,
+                                on_moved);
+    });
     return moved_far;
   }
 
@@ -550,11 +663,23 @@ class Simulation {
         bj = j;
       }
     });
+    std::size_t wi = 0;
+    double wall_worst = -1.0;
+    for_each_wall_contact([&](std::size_t i, double, double, double overlap) {
+      if (overlap / radius_[i] > wall_worst) {
+        wall_worst = overlap / radius_[i];
+        wi = i;
+      }
+    });
     std::ostringstream msg;
-    msg << "runaway overlap at step " << step_ << " (t = " << time() << "): grains " << bi
-        << " and " << bj << " overlap by " << worst << " of their contact distance, above the "
-        << "limit integrator.max_overlap = " << cfg_.max_overlap
-        << " (time step too large for k_n, or grains driven into each other)";
+    msg << "runaway overlap at step " << step_ << " (t = " << time() << "): ";
+    if (wall_worst > worst)
+      msg << "grain " << wi << " overlaps a soft wall by " << wall_worst << " of its radius";
+    else
+      msg << "grains " << bi << " and " << bj << " overlap by " << worst
+          << " of their contact distance";
+    msg << ", above the limit integrator.max_overlap = " << cfg_.max_overlap
+        << " (time step too large for k_n, or grains driven into each other or a wall)";
     throw SimulationError(msg.str());
   }
 
@@ -587,6 +712,14 @@ class Simulation {
       build_wall_candidates(c_, x, y, radius_.data(), n_, cfg_.skin, wall_cand_);
       pair_fx_.resize(nl_.out_j.size());
       pair_fy_.resize(nl_.out_j.size());
+      if (soft_) {  // each block's first candidate (candidates are in grain order)
+        wall_block_start_.resize(nl_.n_blocks + 1);
+        const auto& g = wall_cand_.grain;
+        for (std::size_t b = 0; b <= nl_.n_blocks; ++b)
+          wall_block_start_[b] = std::size_t(
+              std::lower_bound(g.begin(), g.end(), std::uint32_t(std::min(n_, b * simd::W))) -
+              g.begin());
+      }
     }
   }
 
@@ -605,6 +738,8 @@ class Simulation {
   std::size_t n_;
   int threads_ = 1;
   std::vector<double> pos_, vel_, force_, pred_, radius_, mass_, inv_mass_;
+  std::vector<double> wall_gn_m_, wall_gs_m_;  // soft walls: dashpot coefficients per grain
+  std::vector<std::size_t> wall_block_start_;  // soft walls: first candidate of each block
   std::vector<double> pair_fx_, pair_fy_;    // force of each neighbour-list entry
   std::vector<double> last_pos_, last_vel_;  // to notice writes through the NumPy views
   NeighbourList nl_;
@@ -615,6 +750,8 @@ class Simulation {
   double peak_ratio2_ = 1.0;
   bool friction_ = true;
   bool mono_ = true;
+  bool soft_ = false;           // walls.model = "soft"
+  bool soft_friction_ = false;  // soft walls with walls.mu > 0 and walls.gamma_s > 0
   bool dirty_ = true;
 };
 

@@ -72,12 +72,14 @@ def test_threads_are_validated():
         sim.threads = -1
 
 
-def _engine(sim, **overrides):
-    """A second engine on sim's initial state with some engine parameters changed."""
-    params = sim._params()
-    params.update(overrides)
-    return _core.Engine(sim.container, params, sim.positions, sim.velocities,
-                        0.5 * sim.diameters, sim.masses)
+def _engine(sim, specialise=True, **integrator):
+    """A second engine on sim's initial state, with the specialised or general kernel
+    and integrator fields changed (a test of the binding itself)."""
+    from utube.simulation import engine_config
+
+    scene = sim.scene.replace(integrator=integrator) if integrator else sim.scene
+    return _core.Engine(sim.container, engine_config(scene, sim.seed, specialise=specialise),
+                        sim.positions, sim.velocities, 0.5 * sim.diameters, sim.masses)
 
 
 @pytest.mark.parametrize("mu, gamma_s", [(0.0, 20.0), (0.5, 0.0), (0.5, 20.0)])
@@ -114,7 +116,7 @@ def test_mixed_forces_agree_with_double_to_float_precision():
     sim = settled_shaken(small_utube(), steps=500)
     forces = {}
     for precision in ("double", "mixed"):
-        e = _engine(sim, precision=1 if precision == "mixed" else 0)
+        e = _engine(sim, precision=precision)
         e.step(0)  # forces at this state
         forces[precision] = np.array(e.forces)
     scale = np.abs(forces["double"]).max()

@@ -35,6 +35,8 @@ def make_container(scene: Scene):
     from . import _core
 
     c = scene.container
+    if c.kind == "utube" and c.bottom == "round":
+        return _core.Container.utube_round(c.L_x, c.L_y, c.d_t, c.lid, c.bend_sagitta)
     if c.kind == "utube":
         return _core.Container.utube(c.L_x, c.L_y, c.d_t, c.bottom_height, c.lid)
     return _core.Container.box(c.L_x, c.L_y)

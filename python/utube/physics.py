@@ -25,6 +25,7 @@ __all__ = [
     "restitution_paper",
     "OverdampedError",
     "stability_limit",
+    "soft_wall_gamma_n",
     "PACKING_STIFFNESS_FACTOR",
 ]
 
@@ -105,6 +106,17 @@ def _spectral_radius_predicted(h: float, w2: float, gamma: float) -> float:
     return float(max(abs(np.linalg.eigvals(m))))
 
 
+def soft_wall_gamma_n(kn: float, e_w: float, m: float) -> float:
+    """Normal dashpot rate (1/t0, multiplying the grain mass) of a soft wall that gives a
+    disc of mass m the restitution e_w: for m x'' = -k_n x - gamma m x' the restitution
+    is exp(-gamma t_c / 2) with t_c = pi / sqrt(k_n/m - gamma^2/4), so with L = -ln e_w,
+    gamma = 2 L sqrt(k_n/m) / sqrt(pi^2 + L^2) (the engine's cpp/walls.hpp formula)."""
+    if not (0 < e_w <= 1) or kn <= 0 or m <= 0:
+        raise ValueError(f"need 0 < e_w <= 1, k_n > 0, m > 0 (got {e_w}, {kn}, {m})")
+    L = -math.log(e_w)
+    return 2.0 * L * math.sqrt(kn / m) / math.sqrt(math.pi**2 + L**2)
+
+
 def stability_limit(
     kn: float,
     gamma_n: float,
@@ -112,16 +124,21 @@ def stability_limit(
     m_r: float,
     dashpot_velocity: str = "half_step",
     packing: bool = True,
+    wall_w2: float = 0.0,
+    wall_gamma: float = 0.0,
+    wall_gamma_s: float = 0.0,
 ) -> float:
     """Largest stable dt (t0) of the explicit integrator for the contact law.
 
     The pair limit of the spring plus normal dashpot (exact for velocity Verlet with
     the chosen dashpot velocity) and of the tangential dashpot, with k_n and gamma_n
-    scaled by PACKING_STIFFNESS_FACTOR when ``packing`` (a grain in a bed).
+    scaled by PACKING_STIFFNESS_FACTOR when ``packing`` (a grain in a bed). A grain
+    also pressed on a soft wall adds the wall's k_n/m (``wall_w2``, 1/t0^2) and its
+    dashpot rates (``wall_gamma``, ``wall_gamma_s``, 1/t0) on top.
     """
     f = PACKING_STIFFNESS_FACTOR if packing else 1.0
-    w2 = f * kn / m_r
-    gam = f * gamma_n
+    w2 = f * kn / m_r + wall_w2
+    gam = f * gamma_n + wall_gamma
     if dashpot_velocity == "half_step":
         h_n = _pair_limit_half_step(w2, gam)
     elif dashpot_velocity == "predicted":
@@ -139,5 +156,6 @@ def stability_limit(
     else:
         raise ValueError(f"dashpot_velocity must be 'half_step' or 'predicted', got {dashpot_velocity!r}")
     # Tangential viscous friction alone: u_{n+1} = (1 - h f gamma_s) u_n.
-    h_s = 2.0 / (f * gamma_s) if gamma_s > 0 else math.inf
+    gs = f * gamma_s + wall_gamma_s
+    h_s = 2.0 / gs if gs > 0 else math.inf
     return min(h_n, h_s)

@@ -104,7 +104,13 @@ class _Section:
 class Container(_Section):
     """The container, in units of d. ``kind = "utube"``: SPEC 2 geometry (L_x outer
     width, L_y height, d_t arm width, h_b bottom-channel height, default d_t, lid
-    closing both arms at L_y). ``kind = "box"``: the closed rectangle [0,L_x]x[0,L_y]."""
+    closing both arms at L_y). ``kind = "box"``: the closed rectangle [0,L_x]x[0,L_y].
+
+    ``bottom`` (U-tube): ``"flat"``, the rectangular channel of height h_b (SPEC 2), or
+    ``"round"``, a bend of constant width: the outer wall a half circle of radius
+    L_x/2 and the partition's bottom one of radius L_x/2 - d_t about (L_x/2, L_x/2),
+    both polylines whose chords stay within ``bend_sagitta`` (d) of the circle; the
+    arms begin at y = L_x/2 (docs/model.md)."""
 
     kind: str = "utube"
     L_x: float = 35.7
@@ -112,6 +118,8 @@ class Container(_Section):
     d_t: float = 11.0
     h_b: float | None = None
     lid: bool = True
+    bottom: str = "flat"
+    bend_sagitta: float = 1e-3
     _name = "container"
 
     def __post_init__(self):
@@ -120,13 +128,27 @@ class Container(_Section):
         _number(s, self, "L_x", lo=0, lo_open=True)
         _number(s, self, "L_y", lo=0, lo_open=True)
         _flag(s, self, "lid")
+        _choice(s, self, "bottom", ("flat", "round"))
+        _number(s, self, "bend_sagitta", lo=0, hi=0.1, lo_open=True)
         if self.kind == "utube":
             _number(s, self, "d_t", lo=0, hi=self.L_x / 2, lo_open=True, hi_open=True)
             _number(s, self, "h_b", lo=0, hi=self.L_y, lo_open=True, hi_open=True, optional=True)
+            if self.bottom == "round":
+                if self.h_b is not None:
+                    _fail(f"{s}.h_b", self.h_b, "must not be set with container.bottom = 'round' "
+                          "(the bend's width is d_t)")
+                if not self.L_y > self.L_x / 2:
+                    _fail(f"{s}.L_y", self.L_y, f"must be > L_x/2 = {self.L_x / 2:g} with "
+                          "container.bottom = 'round' (the bend is a half circle of radius L_x/2)")
+        elif self.bottom != "flat":
+            _fail(f"{s}.bottom", self.bottom, "must be 'flat' unless container.kind = 'utube'")
 
     @property
     def bottom_height(self) -> float:
-        """h_b, defaulting to d_t (SPEC 2)."""
+        """Where the arms begin: h_b (default d_t, SPEC 2) for a flat bottom, the bend's
+        top L_x/2 for a round one."""
+        if self.bottom == "round":
+            return self.L_x / 2
         return self.d_t if self.h_b is None else self.h_b
 
 
@@ -174,12 +196,15 @@ class Grains(_Section):
 @dataclass(frozen=True)
 class Contact(_Section):
     """Grain-grain contact law (paper eq. 1): k_n in m0 g/d, gamma_n and gamma_s in
-    1/t0 (they multiply the reduced mass), Coulomb coefficient mu."""
+    1/t0, Coulomb coefficient mu. ``dashpot_mass``: the mass the dashpots multiply,
+    ``"reduced"`` m_r (eq. 1, default) or ``"grain"`` m (the mass of the paper's own
+    t_col and eps_n formulas; 2 m_r for unequal grains, docs/model.md)."""
 
     k_n: float = 20000.0
     gamma_n: float = 20.0
     gamma_s: float = 20.0
     mu: float = 0.5
+    dashpot_mass: str = "reduced"
     _name = "contact"
 
     def __post_init__(self):
@@ -188,20 +213,59 @@ class Contact(_Section):
         _number(s, self, "gamma_n", lo=0)
         _number(s, self, "gamma_s", lo=0)
         _number(s, self, "mu", lo=0)
+        _choice(s, self, "dashpot_mass", ("reduced", "grain"))
+
+    @property
+    def dashpot_factor(self) -> float:
+        """The dashpots multiply dashpot_factor * m_r: 1 (reduced) or 2 (grain)."""
+        return 2.0 if self.dashpot_mass == "grain" else 1.0
 
 
 @dataclass(frozen=True)
 class Walls(_Section):
-    """Grain-wall collisions: ``rough`` (paper: outgoing direction at a uniform random
-    angle in [0, pi], speed e_w |v|) or ``specular`` (v_n -> -e_w v_n)."""
+    """Grain-wall collisions (docs/model.md quotes the paper beside each reading).
+
+    ``model``: ``"rough"`` (paper: outgoing direction at a uniform random angle in
+    [0, pi], speed e_w |v|), ``"specular"`` (v_n -> -e_w v_n), or ``"soft"``: walls as
+    contacts with the grain law (eq. 1, the wall an infinitely heavy partner, m_r = m_i),
+    spring ``k_n`` (m0 g/d; default contact.k_n), normal dashpot set so that a disc's
+    normal restitution on the wall is ``e_w``, tangential dashpot ``gamma_s`` (1/t0;
+    default contact.gamma_s) capped by ``mu`` |F_n| (default contact.mu).
+
+    Hard walls only: ``frame``, the velocity the rule sees, ``"tube"`` (relative to
+    the tube, default) or ``"lab"``; ``trigger``, the rule fires ``"approach"`` (only
+    while the disc moves into the wall, default) or at every step of ``"contact"``."""
 
     model: str = "rough"
     e_w: float = 0.9
+    frame: str = "tube"
+    trigger: str = "approach"
+    k_n: float | None = None
+    gamma_s: float | None = None
+    mu: float | None = None
     _name = "walls"
 
     def __post_init__(self):
-        _choice(self._name, self, "model", ("rough", "specular"))
-        _number(self._name, self, "e_w", lo=0, hi=1)
+        s = self._name
+        _choice(s, self, "model", ("rough", "specular", "soft"))
+        _choice(s, self, "frame", ("tube", "lab"))
+        _choice(s, self, "trigger", ("approach", "contact"))
+        if self.model == "soft":
+            _number(s, self, "e_w", lo=0, hi=1, lo_open=True)
+            _number(s, self, "k_n", lo=0, lo_open=True, optional=True)
+            _number(s, self, "gamma_s", lo=0, optional=True)
+            _number(s, self, "mu", lo=0, optional=True)
+            for name, default in (("frame", "tube"), ("trigger", "approach")):
+                if getattr(self, name) != default:
+                    _fail(f"{s}.{name}", getattr(self, name),
+                          f"must be {default!r} with walls.model = 'soft' (it reads the hard "
+                          "walls' rule; a soft wall is at rest in the tube and always in contact)")
+        else:
+            _number(s, self, "e_w", lo=0, hi=1)
+            for name in ("k_n", "gamma_s", "mu"):
+                if getattr(self, name) is not None:
+                    _fail(f"{s}.{name}", getattr(self, name),
+                          "only used with walls.model = 'soft': leave it out")
 
 
 @dataclass(frozen=True)
@@ -438,6 +502,9 @@ class Scene:
     @property
     def container_area(self) -> float:
         c = self.container
+        if c.kind == "utube" and c.bottom == "round":
+            r1, r2 = c.L_x / 2, c.L_x / 2 - c.d_t
+            return 0.5 * math.pi * (r1**2 - r2**2) + 2 * c.d_t * (c.L_y - c.L_x / 2)
         if c.kind == "utube":
             h_b = c.bottom_height
             return c.L_x * h_b + 2 * c.d_t * (c.L_y - h_b)
@@ -455,8 +522,11 @@ class Scene:
 
     @property
     def t_col(self) -> float:
-        """True binary collision time of two nominal grains (t0); raises if overdamped."""
-        return physics.contact_time(self.contact.k_n, self.contact.gamma_n, self.reduced_mass)
+        """True binary collision time of two nominal grains (t0); raises if overdamped.
+        With ``contact.dashpot_mass = "grain"`` the relative coordinate's damping rate
+        is 2 gamma_n (the dashpot multiplies m = 2 m_r)."""
+        c = self.contact
+        return physics.contact_time(c.k_n, c.dashpot_factor * c.gamma_n, self.reduced_mass)
 
     @property
     def dt(self) -> float:
@@ -469,10 +539,35 @@ class Scene:
             raise SceneError(f"integrator.dt_over_tcol cannot be used: {exc}; give integrator.dt") from None
 
     @property
+    def wall_k_n(self) -> float:
+        """Soft walls' spring (m0 g/d): walls.k_n, default contact.k_n."""
+        return self.contact.k_n if self.walls.k_n is None else self.walls.k_n
+
+    @property
+    def wall_gamma_s(self) -> float:
+        """Soft walls' tangential dashpot (1/t0): walls.gamma_s, default contact.gamma_s."""
+        return self.contact.gamma_s if self.walls.gamma_s is None else self.walls.gamma_s
+
+    @property
+    def wall_mu(self) -> float:
+        """Soft walls' Coulomb coefficient: walls.mu, default contact.mu."""
+        return self.contact.mu if self.walls.mu is None else self.walls.mu
+
+    @property
     def stability_limit(self) -> float:
+        """Explicit limit on dt (t0): the packed-bed pair limit (docs/model.md), with
+        the dashpots as ``contact.dashpot_mass`` scales them and, for soft walls, the
+        wall's spring and dashpots of the lightest grain added on top."""
         c = self.contact
-        return physics.stability_limit(c.k_n, c.gamma_n, c.gamma_s, self.min_reduced_mass,
-                                       self.integrator.dashpot_velocity)
+        f = c.dashpot_factor
+        extra = {}
+        if self.walls.model == "soft":
+            m = physics.grain_mass(self.grains.density, self.grains.min_diameter)
+            extra = dict(wall_w2=self.wall_k_n / m,
+                         wall_gamma=physics.soft_wall_gamma_n(self.wall_k_n, self.walls.e_w, m),
+                         wall_gamma_s=self.wall_gamma_s)
+        return physics.stability_limit(c.k_n, f * c.gamma_n, f * c.gamma_s, self.min_reduced_mass,
+                                       self.integrator.dashpot_velocity, **extra)
 
     # ---- editing and serialisation ----------------------------------------------------
     def replace(self, **changes) -> "Scene":

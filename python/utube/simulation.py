@@ -15,9 +15,30 @@ from .series import TimeSeries
 
 SimulationError = _core.SimulationError
 
-_WALL_MODELS = {"rough": 0, "specular": 1}
-_DASHPOT = {"half_step": 0, "predicted": 1}
-_PRECISION = {"double": 0, "mixed": 1}
+
+def engine_config(scene: Scene, seed: int, specialise: bool = True) -> "_core.Config":
+    """The engine's configuration for ``scene`` and ``seed``: the one place where scene
+    fields become engine fields (named, typed, no defaults on the C++ side, so a field
+    left out or misspelt here is an error). ``specialise=False`` runs the general
+    kernel whatever the scene (for tests of the compiled-out paths)."""
+    c, w = scene.contact, scene.walls
+    arms = arm_ranges(scene)
+    return _core.Config(
+        contact=_core.ContactParams(k_n=c.k_n, gamma_n=c.gamma_n, gamma_s=c.gamma_s, mu=c.mu,
+                                    dashpot_mass=_core.DashpotMass.__members__[c.dashpot_mass]),
+        walls=_core.WallParams(model=_core.WallModel.__members__[w.model], e_w=w.e_w,
+                               frame=_core.WallFrame.__members__[w.frame],
+                               trigger=_core.WallTrigger.__members__[w.trigger],
+                               k_n=scene.wall_k_n, gamma_s=scene.wall_gamma_s, mu=scene.wall_mu),
+        drive=_core.Drive(g=scene.gravity.g, amplitude=scene.drive.amplitude,
+                          omega=scene.drive.omega, enabled=scene.drive.enabled),
+        arms=_core.Arms.none() if arms is None else _core.Arms(
+            left_x0=arms[0], left_x1=arms[1], right_x0=arms[2], right_x1=arms[3], y0=arms[4]),
+        dt=scene.dt, skin=scene.integrator.skin, max_overlap=scene.integrator.max_overlap,
+        dashpot=_core.DashpotVelocity.__members__[scene.integrator.dashpot_velocity],
+        precision=_core.Precision.__members__[scene.integrator.precision],
+        specialise=bool(specialise), seed=int(seed),
+    )
 
 
 @dataclass(frozen=True)
@@ -83,19 +104,8 @@ class Simulation:
         if positions is not None:
             self._check_placement(pos)
         mass = np.pi * scene.grains.density * diam**2 / 4.0
-        self._engine = _core.Engine(self._container, self._params(), pos, vel, 0.5 * diam, mass,
-                                    threads=_check_threads(threads))
-
-    def _params(self) -> dict:
-        s = self.scene
-        return dict(
-            k_n=s.contact.k_n, gamma_n=s.contact.gamma_n, gamma_s=s.contact.gamma_s,
-            mu=s.contact.mu, wall_model=_WALL_MODELS[s.walls.model], e_w=s.walls.e_w,
-            g=s.gravity.g, amplitude=s.drive.amplitude, omega=s.drive.omega,
-            drive=s.drive.enabled, dt=s.dt, skin=s.integrator.skin,
-            max_overlap=s.integrator.max_overlap, dashpot=_DASHPOT[s.integrator.dashpot_velocity],
-            precision=_PRECISION[s.integrator.precision], seed=self.seed, arms=arm_ranges(s),
-        )
+        self._engine = _core.Engine(self._container, engine_config(scene, self.seed), pos, vel,
+                                    0.5 * diam, mass, threads=_check_threads(threads))
 
     def _check_placement(self, pos) -> None:
         inside = self._container.inside(pos)
