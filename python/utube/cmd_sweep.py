@@ -1,45 +1,117 @@
-"""`utube sweep SWEEP.toml`: an ensemble of runs over one parameter (docs/sweeps.md)."""
+"""`utube sweep SWEEP.toml`: an ensemble of runs over readings, a parameter and seeds
+(docs/sweeps.md).
+
+Every run writes its own file under the output folder's ``runs/`` with checkpoints:
+a sweep stopped at any moment (Ctrl-C, a kill, a power cut) and started again keeps
+its finished runs, continues the interrupted ones from their checkpoints and ends
+with the same summary as a sweep never stopped.
+"""
 
 from __future__ import annotations
 
+import os
 import time
 
 
 def add_parser(sub) -> None:
     p = sub.add_parser(
-        "sweep", help="run a parameter sweep described by a TOML file",
-        description="Run every (value, seed) of a sweep file in a local process pool (or on a "
-                    "Dask cluster), then write summary.csv, runs.csv and series.h5 into its "
-                    "output folder. The file's format is in docs/sweeps.md.")
+        "sweep", help="run a sweep of readings, parameter values and seeds from a TOML file",
+        description="Run every (variant, value, seed) of a sweep file in a local process pool, "
+                    "on a Dask cluster or a local Dask cluster, each run resumable in its own "
+                    "file; then write summary.csv, runs.csv, series.h5 and a figure into the "
+                    "output folder. Run it again to continue a stopped sweep: finished runs are "
+                    "kept. The file's format is in docs/sweeps.md.")
     p.add_argument("file", help="the sweep TOML file")
-    p.add_argument("-o", "--output", default=None, help="output folder (overrides the file's)")
-    p.add_argument("--workers", type=int, default=None,
-                   help="local worker processes (overrides the file's; default one per core)")
-    p.add_argument("--scheduler", default=None, help="Dask scheduler address (overrides the file's)")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("-o", "--output", default=None, metavar="DIR",
+                   help="output folder (default: the file's `output`, else <file stem>-results)")
+    p.add_argument("--workers", type=int, default=None, metavar="W",
+                   help="local worker processes (default: the file's `workers`, else one per core)")
+    p.add_argument("--scheduler", default=None, metavar="ADDR",
+                   help="run on this Dask scheduler, e.g. tcp://host:8786 (default: the file's)")
+    p.add_argument("--local-cluster", type=int, default=None, metavar="N",
+                   help="run on a Dask LocalCluster of N single-threaded worker processes")
+    p.add_argument("--dry-run", action="store_true",
+                   help="print the runs, which are already finished and the work left, then stop")
+    p.add_argument("--no-progress", action="store_true",
+                   help="no progress bar or per-run lines")
     p.set_defaults(func=run)
 
 
 def run(args) -> int:
     from .cli import CLIError
-    from .sweep import ensemble, group_by_value, load_spec, run_jobs, write_results
+    from .sweep import InvalidJob, load_spec
+    from .sweep_report import write_sweep
+    from .sweep_runner import run_sweep
 
     spec = load_spec(args.file)
+    if args.output is not None:
+        spec = spec.with_output(os.path.abspath(args.output))
     workers = args.workers if args.workers is not None else spec.workers
     if workers is not None and workers < 1:
         raise CLIError(f"--workers = {workers} is invalid: must be >= 1")
+    if args.local_cluster is not None and args.local_cluster < 1:
+        raise CLIError(f"--local-cluster = {args.local_cluster} is invalid: must be >= 1")
     scheduler = args.scheduler if args.scheduler is not None else spec.scheduler
-    outdir = args.output if args.output is not None else spec.output
-    jobs = spec.jobs()
-    print(f"utube sweep: {spec.parameter} over {len(spec.values)} value(s) x {len(spec.seeds)} "
-          f"seed(s) = {len(jobs)} run(s) of {spec.duration:g} t0 on base {spec.base_name!r}")
+    if scheduler is not None and args.local_cluster is not None:
+        raise CLIError("--scheduler and --local-cluster exclude each other")
+    jobs = spec.job_table(files=True)
+    n_var = len(spec._variants())
+    what = (f"{n_var} reading(s)" if spec.named_variants else "1 scene") + \
+        (f" x {len(spec.values)} value(s) of {spec.parameter}" if spec.parameter else "")
+    print(f"utube sweep: {what} x {len(spec.seeds)} seed(s) = {len(jobs)} run(s) of "
+          f"{spec.duration:g} t0 on base {spec.base_name!r}; run files in {spec.runs}",
+          flush=True)
+    for j in jobs:
+        if isinstance(j, InvalidJob) and j.seed == spec.seeds[0]:
+            print(f"utube sweep: warning: skipped (invalid scene): {j.error}", flush=True)
+    finished = _finished(jobs)
+    if finished:
+        print(f"utube sweep: {finished} finished run(s) found in {spec.runs}: kept, not run again",
+              flush=True)
+    if args.dry_run:
+        return 0
     start = time.perf_counter()
-    results = run_jobs(jobs, workers=workers, scheduler=scheduler, progress=not args.no_progress)
-    paths = write_results(results, outdir, spec.parameter, spec_text=spec.text)
-    print(f"{'value':>10} {'runs':>5} {'|Delta y_sat| / d':>18} {'stderr':>8}")
-    for value, rs in group_by_value(results, spec.parameter):
-        e = ensemble(rs)
-        print(f"{value:10.4g} {e.n:5d} {e.mean:18.3f} {e.stderr:8.3f}")
-    print(f"{len(results)} run(s) in {time.perf_counter() - start:.1f} s; wrote "
-          + ", ".join(paths.values()))
-    return 0
+    results = run_sweep(jobs, workers=workers, scheduler=scheduler,
+                        local_cluster=args.local_cluster, progress=not args.no_progress)
+    paths = write_sweep(spec, jobs, results)
+    _print_table(spec, jobs, results)
+    kept = sum(1 for r in results if r.kept and r.ok)
+    failed = [r for r in results if not r.ok]
+    print(f"{len(results)} run(s) ({kept} kept from earlier, {len(failed)} failed) in "
+          f"{time.perf_counter() - start:.1f} s; wrote " + ", ".join(paths.values()), flush=True)
+    for r in failed:
+        tags = dict(r.job.tags)
+        print(f"failed: {tags.get('variant') or 'base'} seed {r.job.seed}: {r.error}", flush=True)
+    return 1 if failed else 0
+
+
+def _finished(jobs) -> int:
+    from . import io
+    from .sweep import Job
+
+    n = 0
+    for j in jobs:
+        if isinstance(j, Job) and os.path.exists(j.path):
+            try:
+                n += io.read_status(j.path) in ("complete", "failed")
+            except Exception:
+                pass
+    return n
+
+
+def _print_table(spec, jobs, results) -> None:
+    from .sweep_report import summarise
+
+    rows = summarise(spec, jobs, results)
+    head = f"{'reading':<24}" + (f" {spec.parameter:>10}" if spec.parameter else "")
+    print(head + f" {'runs':>4} {'late Delta y / d':>18} {'dy_surface / d':>18} "
+          f"{'|Delta y_sat| / d':>18}")
+    for r in rows:
+        line = f"{r['reading']:<24}" + (f" {float(r[spec.parameter]):10.4g}" if spec.parameter else "")
+        print(line + f" {r['runs']:>4} {_pm(r['dy_late_mean'], r['dy_late_stderr']):>18} "
+              f"{_pm(r['dy_surface_late_mean'], r['dy_surface_late_stderr']):>18} "
+              f"{_pm(r['dy_sat_mean_abs'], r['dy_sat_stderr']):>18}")
+
+
+def _pm(a: str, b: str) -> str:
+    return f"{float(a):+.3f} ± {float(b):.3f}"

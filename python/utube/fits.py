@@ -178,14 +178,17 @@ def _noise_from_differences(dy: np.ndarray) -> float:
 
 
 # ---- input -----------------------------------------------------------------------------
-def _as_arrays(t, dy):
+def _as_arrays(t, dy, observable: str = "dy"):
+    if observable not in ("dy", "dy_surface"):
+        raise ValueError(f"observable = {observable!r} is invalid: must be 'dy' (centres of "
+                         "mass) or 'dy_surface' (free surfaces)")
     if dy is None:
         if isinstance(t, (str, os.PathLike)):
             from .io import read_series
 
             t = read_series(t)
-        if hasattr(t, "t") and hasattr(t, "dy"):
-            t, dy = t.t, t.dy
+        if hasattr(t, "t") and hasattr(t, observable):
+            t, dy = t.t, getattr(t, observable)
         else:
             raise TypeError("give (t, dy) arrays, a TimeSeries, or the path of a run file")
     t = np.asarray(t, dtype=float)
@@ -311,41 +314,46 @@ def _tau_guess(t, dy, start, end):
     return float(t[hit[0]] - t[0]) if len(hit) and t[hit[0]] > t[0] else (t[-1] - t[0]) / 3
 
 
-def fit_growth(t, dy=None, *, sigma=None, max_tau_over_span: float = 1.0) -> FitResult:
+def fit_growth(t, dy=None, *, sigma=None, max_tau_over_span: float = 1.0,
+            observable: str = "dy") -> FitResult:
     """Fit Delta y(t) = Delta y_sat (1 - exp(-t/tau_1)) (paper, fig. 2a).
 
     ``t``, ``dy``: arrays (t in t0 since the start of shaking), or a TimeSeries or a
     run-file path as ``t`` alone. ``sigma``: known noise of dy (scalar or per point);
-    by default it is estimated. Raises FitError when the data cannot constrain the fit:
+    by default it is estimated. ``observable``: with a TimeSeries or a run file, fit
+    ``"dy"`` (centres of mass, default) or ``"dy_surface"`` (free surfaces). Raises
+    FitError when the data cannot constrain the fit:
     fewer than 8 points, non-finite values, no significant growth, tau unresolved, or
     tau longer than ``max_tau_over_span`` times the span of the data (not saturated).
     """
-    t, dy = _as_arrays(t, dy)
+    t, dy = _as_arrays(t, dy, observable)
     sat = _tail_mean(t, dy) if len(t) else 0.0
     return _fit("growth", t, dy, [sat, _tau_guess(t, dy, 0.0, sat) if len(t) else 1.0],
                 sigma=sigma, max_tau_over_span=max_tau_over_span, tau_symbol="τ₁")
 
 
-def fit_decay(t, dy=None, *, sigma=None, max_tau_over_span: float = 1.0) -> FitResult:
+def fit_decay(t, dy=None, *, sigma=None, max_tau_over_span: float = 1.0,
+            observable: str = "dy") -> FitResult:
     """Fit the paper's decay form Delta y(t) = Delta y_sat (1 + exp(-t/tau_2)) (fig. 2b).
 
     The form starts at 2 Delta y_sat; for a start that is not twice the saturation use
     :func:`fit_relaxation`. Arguments and refusals as :func:`fit_growth` ("no decay"
     when Delta y_sat is not significant).
     """
-    t, dy = _as_arrays(t, dy)
+    t, dy = _as_arrays(t, dy, observable)
     sat = _tail_mean(t, dy) if len(t) else 0.0
     return _fit("decay", t, dy, [sat, _tau_guess(t, dy, 2 * sat, sat) if len(t) else 1.0],
                 sigma=sigma, max_tau_over_span=max_tau_over_span, tau_symbol="τ₂")
 
 
-def fit_relaxation(t, dy=None, *, sigma=None, max_tau_over_span: float = 1.0) -> FitResult:
+def fit_relaxation(t, dy=None, *, sigma=None, max_tau_over_span: float = 1.0,
+            observable: str = "dy") -> FitResult:
     """Fit Delta y(t) = Delta y_sat + (Delta y_0 - Delta y_sat) exp(-t/tau), start free.
 
     Arguments and refusals as :func:`fit_growth` ("no relaxation" when
     Delta y_sat - Delta y_0 is not significant).
     """
-    t, dy = _as_arrays(t, dy)
+    t, dy = _as_arrays(t, dy, observable)
     if len(t) == 0:
         return _fit("relaxation", t, dy, [0.0, 0.0, 1.0], sigma=sigma)
     sat = _tail_mean(t, dy)

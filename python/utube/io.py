@@ -53,6 +53,7 @@ __all__ = [
     "read_scene",
     "read_snapshots",
     "read_status",
+    "read_error",
     "git_revision",
     "plan",
     "whole_steps",
@@ -72,6 +73,7 @@ _SERIES = (  # observable name, TimeSeries field, dtype, unit
     ("n_left", "n_left", np.int64, "1"),
     ("n_right", "n_right", np.int64, "1"),
     ("kinetic_energy", "kinetic_energy", np.float64, "m0 g d"),
+    ("dy_surface", "dy_surface", np.float64, "d"),
 )
 _FROM_SCENE = object()
 
@@ -408,8 +410,7 @@ class RunFile:
 
     # ---- appending ----
     def add_sample(self, sim) -> tuple:
-        dy, nl, nr = sim._engine.height_difference()
-        row = (sim.step_count, sim.t, dy, nl, nr, sim._engine.kinetic_energy())
+        row = (sim.step_count,) + sim._sample()
         self._rows.append(row)
         self._last_sample_step = row[0]
         return row
@@ -426,7 +427,8 @@ class RunFile:
             _append(obs["delta_y/step"], np.array(cols[0], dtype=np.int64))
             _append(obs["delta_y/time"], np.array(cols[1], dtype=np.float64))
             for k, (name, _, dtype, _) in enumerate(_SERIES):
-                _append(obs[name]["value"], np.array(cols[2 + k], dtype=dtype))
+                if name in obs:  # a resumed file from before dy_surface lacks it
+                    _append(obs[name]["value"], np.array(cols[2 + k], dtype=dtype))
             self._rows.clear()
         self.h5.flush()
         self._last_flush = time.monotonic()
@@ -600,11 +602,9 @@ def _shake(sim, rf: RunFile, grid: Grid, stop: _StopOnSignal, *, progress: bool,
 def _rows_series(rows) -> TimeSeries:
     if not rows:
         return TimeSeries.empty()
-    cols = list(zip(*rows))
-    return TimeSeries(t=np.array(cols[1], dtype=float), dy=np.array(cols[2], dtype=float),
-                      n_left=np.array(cols[3], dtype=np.int64),
-                      n_right=np.array(cols[4], dtype=np.int64),
-                      kinetic_energy=np.array(cols[5], dtype=float))
+    from .simulation import _rows_to_series
+
+    return _rows_to_series([row[1:] for row in rows])
 
 
 def run_to_file(sim, duration: float, sample_interval: float = 1.0, progress: bool = True,
@@ -761,7 +761,8 @@ def resume(path, duration: float | None = None, progress: bool = True, *,
 def _truncate(rf: RunFile, path: str, r: _Resumable) -> None:
     """Cut the series and snapshots back to the rows the checkpoint counted."""
     f = rf.h5
-    groups = [(f["observables"], [n for n, *_ in _SERIES], r.rows, r.last_sample),
+    groups = [(f["observables"], [n for n, *_ in _SERIES if n in f["observables"]], r.rows,
+               r.last_sample),
               (f["particles/all"], ["position", "velocity"], r.snapshots, r.last_snapshot)]
     for parent, names, n, last_step in groups:
         datasets = [parent[names[0]]["step"], parent[names[0]]["time"]] + [parent[x]["value"] for x in names]
@@ -913,9 +914,10 @@ def read_series(path) -> TimeSeries:
         if "observables" not in f:
             return TimeSeries.empty()
         obs = f["observables"]
-        ds = [obs["delta_y/step"], obs["delta_y/time"]] + [obs[n]["value"] for n, *_ in _SERIES]
+        held = [(name, fld) for name, fld, *_ in _SERIES if name in obs]  # older files lack some
+        ds = [obs["delta_y/step"], obs["delta_y/time"]] + [obs[n]["value"] for n, _ in held]
         n = _rows_held(ds)
-        return TimeSeries(t=ds[1][:n], **{fld: obs[name]["value"][:n] for name, fld, *_ in _SERIES})
+        return TimeSeries(t=ds[1][:n], **{fld: obs[name]["value"][:n] for name, fld in held})
 
 
 def read_snapshots(path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -938,6 +940,14 @@ def read_scene(path) -> tuple[Scene, int]:
         if fmt not in (RUN_FORMAT, CHECKPOINT_FORMAT) or "parameters" not in f:
             raise RunFileError(f"{path} is not a utube run file or checkpoint")
         return _read_parameters(f, os.fspath(path))
+
+
+def read_error(path) -> str | None:
+    """The error a failed run file recorded (None if it has none)."""
+    with _open_read(path, live=True) as f:
+        _require(f, os.fspath(path), RUN_FORMAT)
+        err = f.attrs.get("utube_error")
+        return None if err is None else str(err)
 
 
 def read_status(path) -> str:

@@ -264,12 +264,26 @@ class Simulation:
 
     def _sample(self) -> tuple:
         dy, nl, nr = self._engine.height_difference()
-        return (self.t, dy, nl, nr, self._engine.kinetic_energy())
+        return (self.t, dy, nl, nr, self._engine.kinetic_energy(),
+                self.surface_height_difference())
 
     # ---- observables ------------------------------------------------------------------
     def height_difference(self) -> float:
         """Delta y now: y_cm(left arm) - y_cm(right arm) (SPEC 3); NaN for a box."""
         return self._engine.height_difference()[0]
+
+    def surface_heights(self) -> tuple[float, float]:
+        """Free-surface height (d) of each arm's bed: the mean over unit-wide bins of
+        the highest disc top among the grains connected to the arm's largest cluster
+        (``utube.observables``, docs/model.md); NaN for a box."""
+        from .observables import surface_heights
+
+        return surface_heights(self.positions, self.diameters, arm_ranges(self.scene))
+
+    def surface_height_difference(self) -> float:
+        """dy_surface now: surface height of the left arm minus the right (d)."""
+        left, right = self.surface_heights()
+        return left - right
 
     def arm_counts(self) -> tuple[int, int]:
         _, nl, nr = self._engine.height_difference()
@@ -343,4 +357,5 @@ def _rows_to_series(rows) -> TimeSeries:
     a = list(zip(*rows))
     return TimeSeries(t=np.array(a[0], dtype=float), dy=np.array(a[1], dtype=float),
                       n_left=np.array(a[2], dtype=np.int64), n_right=np.array(a[3], dtype=np.int64),
-                      kinetic_energy=np.array(a[4], dtype=float))
+                      kinetic_energy=np.array(a[4], dtype=float),
+                      dy_surface=np.array(a[5], dtype=float))

@@ -30,11 +30,12 @@ from typing import Iterable, Sequence
 
 import numpy as np
 
-from .scene import Scene
+from .scene import Scene, SceneError
 from .series import TimeSeries
 
 __all__ = ["Job", "JobResult", "Saturation", "Ensemble", "saturation", "ensemble", "run_job",
-           "run_jobs", "write_results", "read_results", "load_results", "DEFAULT_WINDOW"]
+           "run_jobs", "write_results", "read_results", "load_results", "DEFAULT_WINDOW",
+           "Variant", "SweepSpec", "InvalidJob", "load_spec"]
 
 DEFAULT_WINDOW = 0.2
 
@@ -43,7 +44,13 @@ DEFAULT_WINDOW = 0.2
 class Job:
     """One run: fill ``scene`` with ``seed``, settle, shake for ``duration`` (t0)
     sampling every ``sample_interval`` (t0). ``tags`` carry what the job stands for
-    (e.g. ``(("d_t", 5.5),)``) into its result."""
+    (e.g. ``(("d_t", 5.5),)``) into its result. The saturation estimate averages the
+    last ``window`` fraction of the run, or its last ``window_time`` t0 when given.
+
+    ``path``: the run file (utube.io) the job writes as it goes, with checkpoints. A
+    job whose file holds a finished run of the same scene and seed is not run again
+    (its result is read back); an interrupted one continues from its checkpoint; a
+    failed one is reported as failed. Without ``path`` the run stays in memory."""
 
     scene: Scene
     seed: int
@@ -51,6 +58,8 @@ class Job:
     sample_interval: float = 10.0
     window: float = DEFAULT_WINDOW
     tags: tuple = ()
+    window_time: float | None = None
+    path: str | None = None
 
     def __post_init__(self):
         if not isinstance(self.scene, Scene):
@@ -62,6 +71,9 @@ class Job:
                              f"must be > 0 and <= duration = {self.duration!r}")
         if not (0 < self.window <= 1):
             raise ValueError(f"Job.window = {self.window!r} is invalid: must be in (0, 1]")
+        if self.window_time is not None and not (0 < self.window_time <= self.duration):
+            raise ValueError(f"Job.window_time = {self.window_time!r} is invalid: must be > 0 "
+                             f"and <= duration = {self.duration!r} (t0)")
 
     @property
     def tag_dict(self) -> dict:
@@ -84,17 +96,24 @@ class Saturation:
         return abs(self.value)
 
 
-def saturation(series, window: float = DEFAULT_WINDOW) -> Saturation:
+def saturation(series, window: float = DEFAULT_WINDOW, window_time: float | None = None,
+               observable: str = "dy") -> Saturation:
     """The saturation estimate of one run: mean Delta y over its last ``window``
-    fraction of time (see the module docstring)."""
+    fraction of time, or over its last ``window_time`` t0 when given (see the module
+    docstring). ``observable``: ``"dy"`` (centres of mass) or ``"dy_surface"``."""
     from .fits import statistical_inefficiency
 
     if not (0 < window <= 1):
         raise ValueError(f"window = {window!r} is invalid: must be in (0, 1]")
-    t, dy = np.asarray(series.t, dtype=float), np.asarray(series.dy, dtype=float)
+    if observable not in ("dy", "dy_surface"):
+        raise ValueError(f"observable = {observable!r} is invalid: must be 'dy' or 'dy_surface'")
+    t, dy = np.asarray(series.t, dtype=float), np.asarray(getattr(series, observable), dtype=float)
     if len(t) == 0:
         raise ValueError("saturation of an empty series")
-    t_from = t[-1] - window * (t[-1] - t[0])
+    if window_time is not None:
+        t_from = t[-1] - window_time
+    else:
+        t_from = t[-1] - window * (t[-1] - t[0])
     sel = t >= t_from - 1e-9 * max(1.0, abs(t_from))
     x = dy[sel]
     g = statistical_inefficiency(x)
@@ -105,13 +124,31 @@ def saturation(series, window: float = DEFAULT_WINDOW) -> Saturation:
 
 @dataclass(frozen=True)
 class JobResult:
+    """What a job gave. ``status``: "complete", or "failed" (``error`` says why; the
+    series holds what was sampled before, ``saturation`` is None when nothing was).
+    ``kept``: a finished run found in the job's file and read back, not run again.
+    ``wall_time``: seconds the run took (for a kept or resumed run, as its file
+    recorded them). ``particle_steps``: grains times steps of shaking."""
+
     job: Job
     series: TimeSeries
-    saturation: Saturation
+    saturation: Saturation | None
     n_grains: int
     settle_time: float
     settle_converged: bool
     wall_time: float
+    status: str = "complete"
+    error: str | None = None
+    kept: bool = False
+    surface: Saturation | None = None
+
+    @property
+    def ok(self) -> bool:
+        return self.status == "complete"
+
+    @property
+    def particle_steps(self) -> int:
+        return int(self.n_grains) * int(round(self.job.duration / self.job.scene.dt))
 
 
 @dataclass(frozen=True)
@@ -140,18 +177,144 @@ def ensemble(results: Sequence[JobResult]) -> Ensemble:
                     values=tuple(float(v) for v in signed))
 
 
+def _estimates(job: Job, series: TimeSeries):
+    if len(series) == 0:
+        return None, None
+    sat = saturation(series, job.window, job.window_time)
+    surf = (saturation(series, job.window, job.window_time, observable="dy_surface")
+            if np.all(np.isfinite(series.dy_surface)) else None)
+    return sat, surf
+
+
 def run_job(job: Job) -> JobResult:
-    """Run one job in this process."""
+    """Run one job in this process (with ``job.path``: resumably, in its run file)."""
     from .simulation import Simulation
 
+    if job.path is not None:
+        return _run_job_file(job)
     start = time.perf_counter()
     sim = Simulation(job.scene, seed=job.seed)
     settled = sim.settle()
     series = sim.run(job.duration, sample_interval=job.sample_interval, progress=False)
-    return JobResult(job=job, series=series, saturation=saturation(series, job.window),
+    sat, surf = _estimates(job, series)
+    return JobResult(job=job, series=series, saturation=sat, surface=surf,
                      n_grains=sim.n_grains, settle_time=settled.time,
                      settle_converged=settled.converged,
                      wall_time=time.perf_counter() - start)
+
+
+# Seconds of wall time between checkpoints of a sweep's runs.
+SWEEP_CHECKPOINT_WALL = 60.0
+_WALL_ATTR = "utube_wall_seconds"
+
+
+def _file_result(job: Job, status: str, error: str | None = None, kept: bool = False,
+                 extra_wall: float = 0.0) -> JobResult:
+    """The result of a job as its run file holds it."""
+    import h5py
+
+    from . import io
+
+    series = io.read_series(job.path)
+    with h5py.File(job.path, "r", locking=False) as f:
+        wall = float(f.attrs.get(_WALL_ATTR, 0.0)) + extra_wall
+        settle_time = float(f.attrs.get("settle_time", math.nan))
+        converged = bool(f.attrs.get("settle_converged", False))
+        n = int(f["particles/all/diameter"].shape[0]) if "particles/all/diameter" in f else 0
+    sat, surf = _estimates(job, series)
+    return JobResult(job=job, series=series, saturation=sat, surface=surf, n_grains=n,
+                     settle_time=settle_time, settle_converged=converged, wall_time=wall,
+                     status=status, error=error, kept=kept)
+
+
+def _add_wall(path: str, seconds: float) -> None:
+    import h5py
+
+    with h5py.File(path, "a") as f:
+        f.attrs[_WALL_ATTR] = float(f.attrs.get(_WALL_ATTR, 0.0)) + seconds
+
+
+def _check_same_run(job: Job, path: str) -> None:
+    """A file found at a job's path must hold that job's run: same scene (but for the
+    length), seed and sampling. Anything else is refused, never overwritten."""
+    import h5py
+
+    from . import io
+
+    scene, seed = io.read_scene(path)
+    diff = io._scene_difference(scene, job.scene)
+    if diff is None and seed != job.seed:
+        diff = f"seed = {seed} in the file, {job.seed} given"
+    if diff is None:
+        with h5py.File(path, "r", locking=False) as f:
+            if "parameters/run" in f:
+                got = float(f["parameters/run"].attrs["sample_interval"])
+                if got != job.sample_interval:
+                    diff = f"sample_interval = {got!r} in the file, {job.sample_interval!r} given"
+                elif float(f["parameters/run"].attrs["duration"]) > job.duration:
+                    diff = (f"duration = {float(f['parameters/run'].attrs['duration'])!r} in the "
+                            f"file, {job.duration!r} given")
+    if diff is not None:
+        raise io.RunFileError(f"{path} holds another run ({diff}); it is not overwritten: "
+                              "move it away or give the sweep another output folder")
+
+
+def _run_job_file(job: Job) -> JobResult:
+    from . import io
+    from .simulation import Simulation, SimulationError
+
+    path = job.path
+    os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
+    start = time.perf_counter()
+    try:
+        if os.path.exists(path):
+            try:
+                status = io.read_status(path)
+            except (io.RunFileError, OSError, KeyError):
+                status = "unreadable"  # killed before its first flush: start it again
+            if status != "unreadable":
+                _check_same_run(job, path)
+                with _h5(path) as f:
+                    held = float(f["parameters/run"].attrs["duration"]) if "parameters/run" in f else None
+                if status == "complete" and held == job.duration:
+                    return _file_result(job, "complete", kept=True)
+                if status == "failed":
+                    return _file_result(job, "failed", error=io.read_error(path), kept=True)
+                if held is not None:
+                    try:
+                        io.resume(path, job.duration, progress=False,
+                                  checkpoint_wall=SWEEP_CHECKPOINT_WALL)
+                        _add_wall(path, time.perf_counter() - start)
+                        return _file_result(job, "complete")
+                    except io.RunFileError as exc:
+                        if "before shaking began" not in str(exc) and "no checkpoint" not in str(exc):
+                            raise
+            # Stopped while settling (or before): settling is deterministic, redo it.
+        rf = io.RunFile.create(path, overwrite=True)
+        with rf:
+            sim = Simulation(job.scene, seed=job.seed)
+            rf.settle(sim)
+            io.run_to_file(sim, job.duration, job.sample_interval, False, rf,
+                           snapshot_interval=None, checkpoint_wall=SWEEP_CHECKPOINT_WALL)
+        _add_wall(path, time.perf_counter() - start)
+        return _file_result(job, "complete")
+    except SimulationError as exc:
+        _add_wall(path, time.perf_counter() - start)
+        return _file_result(job, "failed", error=str(exc))
+    except (io.RunFileError, OSError, ValueError) as exc:
+        return _failed_result(job, f"{type(exc).__name__}: {exc}")
+
+
+def _h5(path):
+    import h5py
+
+    return h5py.File(path, "r", locking=False)
+
+
+def _failed_result(job: Job, error: str, status: str = "failed") -> JobResult:
+    return JobResult(job=job, series=TimeSeries.empty(), saturation=None, n_grains=0,
+                     settle_time=math.nan, settle_converged=False, wall_time=0.0,
+                     status=status, error=error)
 
 
 def default_workers() -> int:
@@ -354,26 +517,53 @@ def read_results(path: str | os.PathLike) -> list[dict]:
             rec = {k: (v.item() if hasattr(v, "item") else v) for k, v in g.attrs.items()}
             rec["scene"] = Scene.from_toml(rec["scene"])
             rec["series"] = TimeSeries(**{name: g[name][()] for name in
-                                          ("t", "dy", "n_left", "n_right", "kinetic_energy")})
+                                          ("t", "dy", "n_left", "n_right", "kinetic_energy",
+                                           "dy_surface") if name in g})
             out.append(rec)
     return out
 
 
 # ---- sweep files --------------------------------------------------------------------------
 SPEC_KEYS = ("base", "parameter", "values", "seeds", "duration", "sample_interval", "window",
-             "output", "workers", "scheduler", "outer_width")
+             "window_time", "output", "prefix", "runs", "workers", "scheduler", "outer_width",
+             "scene", "variants", "description")
+_NAME_CHARS = set("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_-")
+
+
+@dataclass(frozen=True)
+class Variant:
+    """A named reading: a set of scene changes ``{section: {field: value}}`` applied to
+    the base scene (after the sweep's common ``scene`` changes)."""
+
+    name: str
+    changes: dict
+    description: str = ""
+
+    @property
+    def changes_text(self) -> str:
+        """The changes as one line of TOML-like text: ``walls.model = "soft"; ...``."""
+        parts = []
+        for section, fields_ in self.changes.items():
+            for key, value in fields_.items():
+                v = f'"{value}"' if isinstance(value, str) else repr(value).lower() \
+                    if isinstance(value, bool) else repr(value)
+                parts.append(f"{section}.{key} = {v}")
+        return "; ".join(parts) if parts else "(none)"
 
 
 @dataclass(frozen=True)
 class SweepSpec:
-    """A sweep read from TOML (docs/sweeps.md): the ``base`` scene, the swept
-    ``parameter`` and its ``values``, ``seeds`` per point, run ``duration`` and
-    ``sample_interval`` (t0), saturation ``window``, ``output`` folder, and where to
-    run (``workers``, ``scheduler``)."""
+    """A sweep read from TOML (docs/sweeps.md): the ``base`` scene with the common
+    ``scene`` changes, the ``variants`` (named readings; one unnamed "base" variant
+    when the file has none) crossed with the swept ``parameter``'s ``values`` (if
+    any) and the ``seeds``; run ``duration`` and ``sample_interval`` (t0); the
+    saturation window (``window`` fraction or ``window_time`` t0); where results go
+    (``output``, file-name ``prefix``, run files under ``runs``); where to run
+    (``workers``, ``scheduler``)."""
 
     base: Scene
     base_name: str
-    parameter: str
+    parameter: str | None
     values: tuple
     seeds: tuple
     duration: float
@@ -384,20 +574,96 @@ class SweepSpec:
     scheduler: str | None
     outer_width: str
     text: str = ""
+    variants: tuple = ()
+    window_time: float | None = None
+    prefix: str = ""
+    runs: str = ""
+    description: str = ""
+    common: dict = field(default_factory=dict)
+    runs_explicit: bool = False
 
-    def scene_for(self, value) -> Scene:
-        return _point_scene(self.base, self.parameter, value, self.outer_width)
+    def with_output(self, output: str) -> "SweepSpec":
+        """The same sweep writing into ``output`` (its run files too, unless the file
+        named a ``runs`` folder of its own)."""
+        import dataclasses
 
-    def jobs(self) -> list[Job]:
-        return [Job(self.scene_for(v), seed=s, duration=self.duration,
-                    sample_interval=self.sample_interval, window=self.window,
-                    tags=((self.parameter, float(v)),))
-                for v in self.values for s in self.seeds]
+        runs = self.runs if self.runs_explicit else os.path.join(output, "runs")
+        return dataclasses.replace(self, output=output, runs=runs)
+
+    @property
+    def named_variants(self) -> bool:
+        """True when the file lists readings (otherwise one implicit "base" variant)."""
+        return bool(self.variants) and self.variants[0].name != "" 
+
+    def _variants(self) -> tuple:
+        return self.variants or (Variant("", {}),)
+
+    def scene_for(self, value=None, variant: "Variant | None" = None) -> Scene:
+        scene = self.base
+        if variant is not None and variant.changes:
+            try:
+                scene = scene.replace(**variant.changes)
+            except (SceneError, TypeError) as exc:
+                raise SceneError(f"variant {variant.name!r}: {exc}") from None
+        if self.parameter is None:
+            return scene
+        return _point_scene(scene, self.parameter, value, self.outer_width)
+
+    def points(self) -> list[tuple]:
+        """(variant, value) of every point, in file order (value None without a
+        parameter)."""
+        values = self.values if self.parameter is not None else (None,)
+        return [(v, x) for v in self._variants() for x in values]
+
+    def run_path(self, variant: "Variant", value, seed: int) -> str:
+        parts = [self.runs]
+        if variant.name:
+            parts.append(variant.name)
+        if self.parameter is not None:
+            parts.append(f"{self.parameter}={value!r}")
+        parts.append(f"seed{seed}.h5")
+        return os.path.join(*parts)
+
+    def jobs(self, files: bool = False) -> list[Job]:
+        """Every valid job, in order (variants, then values, then seeds). ``files``:
+        each job writes its run file under ``runs`` (resumable)."""
+        return [j for j in self.job_table(files) if isinstance(j, Job)]
+
+    def job_table(self, files: bool = True) -> list:
+        """Every (variant, value, seed) of the sweep, in order: a Job, or for a variant
+        whose scene does not validate, an ``InvalidJob`` with the reason."""
+        out = []
+        for variant, value in self.points():
+            tags = (("variant", variant.name),)
+            if self.parameter is not None:
+                tags += ((self.parameter, float(value)),)
+            try:
+                scene = self.scene_for(value, variant)
+            except SceneError as exc:
+                out += [InvalidJob(tags=tags, seed=s, error=str(exc)) for s in self.seeds]
+                continue
+            for s in self.seeds:
+                out.append(Job(scene, seed=s, duration=self.duration,
+                               sample_interval=self.sample_interval, window=self.window,
+                               window_time=self.window_time, tags=tags,
+                               path=self.run_path(variant, value, s) if files else None))
+        return out
+
+
+@dataclass(frozen=True)
+class InvalidJob:
+    """A point of a sweep whose scene does not validate: reported, not run."""
+
+    tags: tuple
+    seed: int
+    error: str
+
+    @property
+    def tag_dict(self) -> dict:
+        return dict(self.tags)
 
 
 def _point_scene(base: Scene, parameter: str, value, outer_width: str) -> Scene:
-    from .scene import SceneError
-
     if "." in parameter:
         section, name = parameter.split(".", 1)
         change = {section: {name: value}}
@@ -413,9 +679,26 @@ def _point_scene(base: Scene, parameter: str, value, outer_width: str) -> Scene:
         raise SceneError(f"{parameter} = {value!r}: {exc}") from None
 
 
+def _changes_table(path: str, where: str, table) -> dict:
+    """A table of scene changes {section: {field: value}} (checked for shape here; the
+    fields themselves are checked when the scene is built)."""
+    if not isinstance(table, dict):
+        raise SceneError(f"{path}: {where} must be a table of scene sections")
+    out = {}
+    for section, fields_ in table.items():
+        if not isinstance(fields_, dict):
+            raise SceneError(f"{path}: {where}.{section} must be a table of fields "
+                             f"(e.g. {where}.walls = {{ model = \"soft\" }})")
+        out[section] = dict(fields_)
+    return out
+
+
 def load_spec(path: str | os.PathLike) -> SweepSpec:
     """Read and check a sweep TOML file; every scene of the sweep is built (and so
-    validated) here, before anything runs. Relative paths are relative to the file."""
+    validated) here, before anything runs: a bad key, value or common change is an
+    error; a variant whose scene does not validate is kept as an invalid point
+    (reported in the summary, the rest still runs). Relative paths are relative to
+    the file."""
     import sys
 
     if sys.version_info >= (3, 11):
@@ -423,7 +706,6 @@ def load_spec(path: str | os.PathLike) -> SweepSpec:
     else:  # pragma: no cover
         import tomli as tomllib
     from . import scenes
-    from .scene import SceneError
 
     path = os.fspath(path)
     with open(path, "rb") as fh:
@@ -440,9 +722,13 @@ def load_spec(path: str | os.PathLike) -> SweepSpec:
     for key in data:
         if key not in SPEC_KEYS:
             raise SceneError(f"{path}: unknown key {key!r}; the keys are " + ", ".join(SPEC_KEYS))
-    for key in ("base", "parameter", "values"):
+    required = ("base",) if "variants" in data else ("base", "parameter", "values")
+    for key in required:
         if key not in data:
-            raise SceneError(f"{path}: {key} is missing (the required keys are base, parameter, values)")
+            raise SceneError(f"{path}: {key} is missing (the required keys are "
+                             + ", ".join(required) + ")")
+    if ("parameter" in data) != ("values" in data):
+        raise SceneError(f"{path}: parameter and values go together")
     base_name = data["base"]
     if not isinstance(base_name, str):
         fail("base", base_name, "must be a preset name (" + ", ".join(scenes.PRESETS)
@@ -455,33 +741,64 @@ def load_spec(path: str | os.PathLike) -> SweepSpec:
             fail("base", base_name, "must be a preset name (" + ", ".join(scenes.PRESETS)
                  + ") or the path of an existing scene TOML file")
         base = Scene.from_toml(scene_path)
-    parameter = data["parameter"]
-    if not isinstance(parameter, str) or not parameter:
-        fail("parameter", parameter, "must be a scene field name such as 'd_t' or 'walls.e_w'")
-    values = data["values"]
-    if (not isinstance(values, list) or not values
-            or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values)):
-        fail("values", values, "must be a non-empty list of numbers")
-    if len(set(values)) != len(values):
-        fail("values", values, "must not repeat a value")
+    common = _changes_table(path, "scene", data.get("scene", {}))
+    if common:
+        try:
+            base = base.replace(**common)
+        except (SceneError, TypeError) as exc:
+            raise SceneError(f"{path}: [scene]: {exc}") from None
+    parameter = data.get("parameter")
+    values = data.get("values", [])
+    if parameter is not None:
+        if not isinstance(parameter, str) or not parameter:
+            fail("parameter", parameter, "must be a scene field name such as 'd_t' or 'walls.e_w'")
+        if (not isinstance(values, list) or not values
+                or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values)):
+            fail("values", values, "must be a non-empty list of numbers")
+        if len(set(values)) != len(values):
+            fail("values", values, "must not repeat a value")
+    variants = []
+    table = data.get("variants")
+    if table is not None:
+        if not isinstance(table, dict) or not table:
+            fail("variants", table, "must be a table of named readings, [variants.NAME]")
+        for name, body in table.items():
+            if not name or not set(name) <= _NAME_CHARS:
+                fail(f"variants.{name}", name, "a variant's name may hold letters, digits, "
+                     "'_' and '-' only (it names a folder of run files; a '.' would nest TOML "
+                     "tables)")
+            if not isinstance(body, dict):
+                fail(f"variants.{name}", body, "must be a table of scene changes")
+            body = dict(body)
+            desc = body.pop("description", "")
+            if not isinstance(desc, str):
+                fail(f"variants.{name}.description", desc, "must be a string")
+            variants.append(Variant(name, _changes_table(path, f"variants.{name}", body), desc))
     seeds = data.get("seeds", 1)
     if isinstance(seeds, int) and not isinstance(seeds, bool):
         if seeds < 1:
             fail("seeds", seeds, "must be a count >= 1 or a list of seeds")
         seeds = tuple(range(seeds))
     elif isinstance(seeds, list) and seeds and all(isinstance(s, int) and s >= 0 for s in seeds):
+        if len(set(seeds)) != len(seeds):
+            fail("seeds", seeds, "must not repeat a seed")
         seeds = tuple(seeds)
     else:
         fail("seeds", seeds, "must be a count >= 1 or a non-empty list of integers >= 0")
     duration = data.get("duration", base.output.duration)
     interval = data.get("sample_interval", base.output.sample_interval)
     window = data.get("window", DEFAULT_WINDOW)
+    window_time = data.get("window_time")
     for key, v, ok, allowed in (("duration", duration, lambda x: x > 0, "must be > 0 (t0)"),
                                 ("sample_interval", interval, lambda x: 0 < x <= duration,
                                  "must be > 0 and <= duration (t0)"),
                                 ("window", window, lambda x: 0 < x <= 1, "must be in (0, 1]")):
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not ok(v):
             fail(key, v, allowed)
+    if window_time is not None and (isinstance(window_time, bool)
+                                    or not isinstance(window_time, (int, float))
+                                    or not 0 < window_time <= duration):
+        fail("window_time", window_time, "must be > 0 and <= duration (t0)")
     workers = data.get("workers")
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
         fail("workers", workers, "must be an integer >= 1")
@@ -497,11 +814,31 @@ def load_spec(path: str | os.PathLike) -> SweepSpec:
     output = data.get("output", f"{stem}-results")
     if not isinstance(output, str) or not output:
         fail("output", output, "must be a folder path")
+    output = os.path.join(here, output)
+    prefix = data.get("prefix", "")
+    if not isinstance(prefix, str) or not set(prefix) <= _NAME_CHARS:
+        fail("prefix", prefix, "must be a file-name prefix (letters, digits, '_', '-')")
+    runs = data.get("runs")
+    if runs is not None and (not isinstance(runs, str) or not runs):
+        fail("runs", runs, "must be a folder path")
+    runs_explicit = runs is not None
+    runs = os.path.join(output, "runs") if runs is None else os.path.join(here, runs)
+    description = data.get("description", "")
+    if not isinstance(description, str):
+        fail("description", description, "must be a string")
     spec = SweepSpec(base=base, base_name=base_name, parameter=parameter,
                      values=tuple(values), seeds=seeds, duration=float(duration),
                      sample_interval=float(interval), window=float(window),
-                     output=os.path.join(here, output), workers=workers, scheduler=scheduler,
-                     outer_width=outer, text=raw.decode("utf-8"))
-    for v in spec.values:
-        spec.scene_for(v)
+                     output=output, workers=workers, scheduler=scheduler,
+                     outer_width=outer, text=raw.decode("utf-8"), variants=tuple(variants),
+                     window_time=None if window_time is None else float(window_time),
+                     prefix=prefix, runs=runs, description=description, common=common,
+                     runs_explicit=runs_explicit)
+    if parameter is not None:
+        for v in spec.values:  # the swept values themselves must be valid on the base
+            _point_scene(spec.base, parameter, v, outer)
+    table = spec.job_table(files=False)
+    if not any(isinstance(j, Job) for j in table):
+        raise SceneError(f"{path}: no point of the sweep has a valid scene: "
+                         + next(j.error for j in table))
     return spec
