@@ -352,6 +352,7 @@ class RunFile:
     def settle(self, sim):
         """``sim.settle()``, recorded in the file; a blow-up while settling is
         written down like one while shaking."""
+        self._parameters(sim)
         self.set_status("settling")
         try:
             res = sim.settle()
@@ -370,7 +371,7 @@ class RunFile:
         """Write the scene and provenance and lay out the datasets for ``sim``."""
         f = self.h5
         scene = sim.scene
-        _write_parameters(f, scene, sim.seed)
+        self._parameters(sim)
         run = f["parameters"].create_group("run")
         run.attrs["dt"] = scene.dt
         run.attrs["start_step"] = grid.start
@@ -402,6 +403,13 @@ class RunFile:
                 first = g
         self._segment(sim)
         self.set_status("running")
+
+    def _parameters(self, sim) -> None:
+        """The scene, seed and provenance, written once (before settling, so that a run
+        that fails there still says what it was)."""
+        if "parameters" not in self.h5:
+            _write_parameters(self.h5, sim.scene, sim.seed)
+            self.h5.flush()
 
     def _set_end(self, grid: Grid, duration: float) -> None:
         run = self.h5["parameters/run"]

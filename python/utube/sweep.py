@@ -60,6 +60,7 @@ class Job:
     tags: tuple = ()
     window_time: float | None = None
     path: str | None = None
+    checkpoint_wall: float = 60.0
 
     def __post_init__(self):
         if not isinstance(self.scene, Scene):
@@ -203,8 +204,6 @@ def run_job(job: Job) -> JobResult:
                      wall_time=time.perf_counter() - start)
 
 
-# Seconds of wall time between checkpoints of a sweep's runs.
-SWEEP_CHECKPOINT_WALL = 60.0
 _WALL_ATTR = "utube_wall_seconds"
 
 
@@ -283,7 +282,7 @@ def _run_job_file(job: Job) -> JobResult:
                 if held is not None:
                     try:
                         io.resume(path, job.duration, progress=False,
-                                  checkpoint_wall=SWEEP_CHECKPOINT_WALL)
+                                  checkpoint_wall=job.checkpoint_wall)
                         _add_wall(path, time.perf_counter() - start)
                         return _file_result(job, "complete")
                     except io.RunFileError as exc:
@@ -295,7 +294,7 @@ def _run_job_file(job: Job) -> JobResult:
             sim = Simulation(job.scene, seed=job.seed)
             rf.settle(sim)
             io.run_to_file(sim, job.duration, job.sample_interval, False, rf,
-                           snapshot_interval=None, checkpoint_wall=SWEEP_CHECKPOINT_WALL)
+                           snapshot_interval=None, checkpoint_wall=job.checkpoint_wall)
         _add_wall(path, time.perf_counter() - start)
         return _file_result(job, "complete")
     except SimulationError as exc:
@@ -526,7 +525,7 @@ def read_results(path: str | os.PathLike) -> list[dict]:
 # ---- sweep files --------------------------------------------------------------------------
 SPEC_KEYS = ("base", "parameter", "values", "seeds", "duration", "sample_interval", "window",
              "window_time", "output", "prefix", "runs", "workers", "scheduler", "outer_width",
-             "scene", "variants", "description")
+             "scene", "variants", "description", "checkpoint_wall")
 _NAME_CHARS = set("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_-")
 
 
@@ -581,6 +580,7 @@ class SweepSpec:
     description: str = ""
     common: dict = field(default_factory=dict)
     runs_explicit: bool = False
+    checkpoint_wall: float = 60.0
 
     def with_output(self, output: str) -> "SweepSpec":
         """The same sweep writing into ``output`` (its run files too, unless the file
@@ -646,7 +646,8 @@ class SweepSpec:
                 out.append(Job(scene, seed=s, duration=self.duration,
                                sample_interval=self.sample_interval, window=self.window,
                                window_time=self.window_time, tags=tags,
-                               path=self.run_path(variant, value, s) if files else None))
+                               path=self.run_path(variant, value, s) if files else None,
+                               checkpoint_wall=self.checkpoint_wall))
         return out
 
 
@@ -826,6 +827,10 @@ def load_spec(path: str | os.PathLike) -> SweepSpec:
     description = data.get("description", "")
     if not isinstance(description, str):
         fail("description", description, "must be a string")
+    ckpt = data.get("checkpoint_wall", 60.0)
+    if isinstance(ckpt, bool) or not isinstance(ckpt, (int, float)) or not ckpt > 0:
+        fail("checkpoint_wall", ckpt, "must be > 0 (seconds of wall time between a run's "
+             "checkpoints)")
     spec = SweepSpec(base=base, base_name=base_name, parameter=parameter,
                      values=tuple(values), seeds=seeds, duration=float(duration),
                      sample_interval=float(interval), window=float(window),
@@ -833,7 +838,7 @@ def load_spec(path: str | os.PathLike) -> SweepSpec:
                      outer_width=outer, text=raw.decode("utf-8"), variants=tuple(variants),
                      window_time=None if window_time is None else float(window_time),
                      prefix=prefix, runs=runs, description=description, common=common,
-                     runs_explicit=runs_explicit)
+                     runs_explicit=runs_explicit, checkpoint_wall=float(ckpt))
     if parameter is not None:
         for v in spec.values:  # the swept values themselves must be valid on the base
             _point_scene(spec.base, parameter, v, outer)

@@ -76,8 +76,10 @@ class Progress:
         return done, running, failed, kept
 
     def poll(self) -> None:
-        """Read how far each unfinished run's file has got."""
-        from . import io
+        """Read how far each unfinished run's file has got. The files are opened
+        without HDF5's file lock: a reader's lock would stop a worker from reopening
+        its file to resume it."""
+        import h5py
 
         for k, j in enumerate(self.jobs):
             if k in self.finished or not isinstance(j, Job) or j.path is None:
@@ -85,12 +87,13 @@ class Progress:
             if not os.path.exists(j.path):
                 continue
             try:
-                series = io.read_series(j.path)
-            except Exception:  # a file being created or cut short: look again later
+                with h5py.File(j.path, "r", locking=False) as f:
+                    times = f["observables/delta_y/time"]
+                    last = float(times[times.shape[0] - 1]) if times.shape[0] else 0.0
+            except Exception:  # a file being created, settling or cut short: look later
                 continue
-            if len(series):
-                frac = min(1.0, float(series.t[-1]) / j.duration)
-                self.done_steps[k] = int(frac * self.total[k])
+            if math.isfinite(last):
+                self.done_steps[k] = int(min(1.0, last / j.duration) * self.total[k])
         self._show()
 
     def finish(self, k: int, result: JobResult) -> None:

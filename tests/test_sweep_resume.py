@@ -1,0 +1,211 @@
+"""Sweep files with named readings: resumable after a kill, failures reported without
+stopping the others, the same summary as a sweep never stopped."""
+
+import csv
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+
+import h5py
+import numpy as np
+import pytest
+
+from utube import cli, io
+from utube.sweep import load_spec
+
+SWEEP = """
+    base = "tiny.toml"
+    description = "resume test"
+    seeds = 2
+    duration = {duration}
+    sample_interval = 0.5
+    window_time = 2.0
+    output = "{output}"
+    prefix = "r"
+    workers = 1
+    checkpoint_wall = 0.3
+
+    [variants.rough]
+    description = "the default walls"
+
+    [variants.soft]
+    walls = {{ model = "soft" }}
+    {extra}
+"""
+
+
+def _write(tmp_path, tiny_scene, output, duration=60.0, extra=""):
+    tiny_scene.replace(grains={"height_difference": 2.0}).to_toml(tmp_path / "tiny.toml")
+    path = tmp_path / f"{output}.toml"
+    path.write_text(textwrap.dedent(SWEEP.format(duration=duration, output=output, extra=extra)))
+    return path
+
+
+def _rows(path):
+    with open(path) as fh:
+        return list(csv.DictReader(fh))
+
+
+def test_killed_sweep_resumes_to_the_same_summary(tmp_path, tiny_scene):
+    """SIGKILL the whole sweep (its worker too) once its first run has finished; run it
+    again: the finished run is kept (its file untouched), the interrupted one continues
+    from its checkpoint, and summary.csv is byte for byte that of a sweep never stopped."""
+    whole = _write(tmp_path, tiny_scene, "whole")
+    assert cli.main(["sweep", str(whole), "--no-progress"]) == 0
+
+    killed = _write(tmp_path, tiny_scene, "killed")
+    spec = load_spec(killed)
+    jobs = spec.jobs(files=True)
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(sys.path))
+    proc = subprocess.Popen([sys.executable, "-m", "utube.cli", "sweep", str(killed),
+                             "--no-progress"], env=env, start_new_session=True,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    first, second = jobs[0].path, jobs[1].path
+    deadline = time.monotonic() + 240
+    try:
+        while time.monotonic() < deadline:
+            try:
+                if os.path.exists(first) and io.read_status(first) == "complete" \
+                        and os.path.exists(io.checkpoint_path(second)):
+                    with h5py.File(io.checkpoint_path(second), "r") as c:
+                        if float(c["state"].attrs["time"]) > 0:
+                            break
+            except Exception:
+                pass
+            time.sleep(0.05)
+        else:
+            raise AssertionError("the sweep did not finish its first run in time")
+    finally:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+        for _ in range(200):  # until the worker process is gone too (it held the files)
+            try:
+                os.killpg(proc.pid, 0)
+            except ProcessLookupError:
+                break
+            time.sleep(0.05)
+    assert io.read_status(second) != "complete"  # killed mid-run
+    stamp = os.stat(first).st_mtime_ns
+    ckpt_t = io.load_checkpoint(second).t
+    assert ckpt_t > 0  # the rerun continues from a checkpoint taken while shaking
+
+    out = subprocess.run([sys.executable, "-m", "utube.cli", "sweep", str(killed),
+                          "--no-progress"], env=env, capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0, out.stderr
+    assert "1 finished run(s) found" in out.stdout or "2 finished run(s) found" in out.stdout
+    assert os.stat(first).st_mtime_ns == stamp  # kept, not recomputed or rewritten
+    a = (tmp_path / "whole" / "r_summary.csv").read_bytes()
+    b = (tmp_path / "killed" / "r_summary.csv").read_bytes()
+    assert a == b
+    with h5py.File(tmp_path / "whole" / "r_series.h5") as fa, \
+            h5py.File(tmp_path / "killed" / "r_series.h5") as fb:
+        for key in fa["runs"]:
+            for name in ("t", "dy", "dy_surface", "n_left", "kinetic_energy"):
+                np.testing.assert_array_equal(fa["runs"][key][name][()], fb["runs"][key][name][()])
+    runs = _rows(tmp_path / "killed" / "r_runs.csv")
+    assert runs[0]["kept"] == "1" and all(r["status"] == "complete" for r in runs)
+
+
+def test_invalid_and_failing_variants_do_not_stop_the_others(tmp_path, tiny_scene, capsys):
+    extra = """
+    [variants.typo]
+    walls = { model = "gummy" }
+
+    [variants.blows_up]
+    integrator = { dt = 0.02, check_stability = false }
+    """
+    path = _write(tmp_path, tiny_scene, "mixed", duration=2.0, extra=extra)
+    assert cli.main(["sweep", str(path), "--no-progress"]) == 1
+    out = capsys.readouterr().out
+    assert "skipped (invalid scene): variant 'typo': walls.model = 'gummy'" in out
+    rows = {r["reading"]: r for r in _rows(tmp_path / "mixed" / "r_summary.csv")}
+    assert list(rows) == ["rough", "soft", "typo", "blows_up"]
+    for name in ("rough", "soft"):
+        assert rows[name]["runs"] == "2" and rows[name]["failed"] == "0"
+        assert np.isfinite(float(rows[name]["dy_late_mean"]))
+        assert np.isfinite(float(rows[name]["dy_surface_late_mean"]))
+    assert rows["typo"]["runs"] == "0" and "walls.model = 'gummy'" in rows["typo"]["error"]
+    assert rows["blows_up"]["failed"] == "2"
+    assert "left the container" in rows["blows_up"]["error"] or "runaway" in rows["blows_up"]["error"]
+    # started again, the failed runs are reported again from their files, not rerun
+    assert cli.main(["sweep", str(path), "--no-progress"]) == 1
+    assert "6 finished run(s) found" in capsys.readouterr().out
+
+
+def test_a_changed_reading_is_not_mistaken_for_a_finished_run(tmp_path, tiny_scene):
+    path = _write(tmp_path, tiny_scene, "edit", duration=2.0)
+    assert cli.main(["sweep", str(path), "--no-progress"]) == 0
+    text = path.read_text().replace('walls = { model = "soft" }',
+                                    'walls = { model = "soft", mu = 0.1 }')
+    path.write_text(text)
+    assert cli.main(["sweep", str(path), "--no-progress"]) == 1
+    rows = {r["reading"]: r for r in _rows(tmp_path / "edit" / "r_summary.csv")}
+    assert rows["rough"]["runs"] == "2"
+    assert "holds another run (walls.mu" in rows["soft"]["error"]
+
+
+def test_longer_duration_extends_finished_runs(tmp_path, tiny_scene):
+    short = _write(tmp_path, tiny_scene, "grow", duration=2.0)
+    assert cli.main(["sweep", str(short), "--no-progress"]) == 0
+    short.write_text(short.read_text().replace("duration = 2.0", "duration = 3.0"))
+    assert cli.main(["sweep", str(short), "--no-progress"]) == 0
+    whole = _write(tmp_path, tiny_scene, "direct", duration=3.0)
+    assert cli.main(["sweep", str(whole), "--no-progress"]) == 0
+    a = _rows(tmp_path / "grow" / "r_summary.csv")
+    b = _rows(tmp_path / "direct" / "r_summary.csv")
+    assert a == b
+
+
+def test_local_dask_cluster_and_executor_match_the_pool(tmp_path, tiny_scene):
+    from concurrent.futures import ThreadPoolExecutor
+
+    from utube.sweep_report import summarise
+    from utube.sweep_runner import run_sweep
+
+    path = _write(tmp_path, tiny_scene, "pool", duration=2.0)
+    assert cli.main(["sweep", str(path), "--no-progress"]) == 0
+    spec = load_spec(path)
+    pool = (tmp_path / "pool" / "r_summary.csv").read_bytes()
+
+    dask = spec.with_output(str(tmp_path / "dask"))
+    assert cli.main(["sweep", str(path), "-o", str(tmp_path / "dask"), "--local-cluster", "1",
+                     "--no-progress"]) == 0
+    assert (tmp_path / "dask" / "r_summary.csv").read_bytes() == pool
+    assert os.path.exists(dask.jobs(files=True)[0].path)
+
+    other = spec.with_output(str(tmp_path / "threads"))
+    jobs = other.job_table(files=True)
+    with ThreadPoolExecutor(1) as ex:
+        results = run_sweep(jobs, executor=ex, progress=False)
+    assert summarise(other, jobs, results) == summarise(
+        spec, spec.job_table(files=True), run_sweep(spec.job_table(files=True), progress=False,
+                                                    workers=1))
+
+
+def test_progress_lines_when_not_a_terminal(tmp_path, tiny_scene, capsys):
+    path = _write(tmp_path, tiny_scene, "lines", duration=2.0)
+    assert cli.main(["sweep", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert "[1/4] rough, seed 0: complete, late Delta y = " in out
+    assert "[4/4] soft, seed 1:" in out
+
+
+@pytest.mark.parametrize("body, match", [
+    ('base = "fig2a"\n[variants."a.b"]\n', "variants"),
+    ('base = "fig2a"\n[variants.x]\nwalls = 3\n', "variants.x.walls must be a table"),
+    ('base = "fig2a"\n[scene.walls]\nmodel = "gummy"\n[variants.x]\n', r"\[scene\]"),
+    ('base = "fig2a"\nparameter = "e_w"\n[variants.x]\n', "parameter and values go together"),
+    ('base = "fig2a"\n[variants.x]\nwalls = { model = "gummy" }\n', "no point of the sweep"),
+    ('base = "fig2a"\ncheckpoint_wall = 0\n[variants.x]\n', "checkpoint_wall"),
+    ('base = "fig2a"\nwindow_time = 1e9\n[variants.x]\n', "window_time"),
+])
+def test_variant_file_errors(tmp_path, body, match):
+    from utube.scene import SceneError
+
+    p = tmp_path / "bad.toml"
+    p.write_text(body)
+    with pytest.raises(SceneError, match=match):
+        load_spec(p)
