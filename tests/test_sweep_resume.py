@@ -209,3 +209,24 @@ def test_variant_file_errors(tmp_path, body, match):
     p.write_text(body)
     with pytest.raises(SceneError, match=match):
         load_spec(p)
+
+
+def test_slurm_snippet_of_the_docs_builds_its_cluster():
+    """docs/sweeps.md's SLURM block, run up to its marker: dask-jobqueue builds the
+    cluster object and a job script that asks SLURM for one core per worker (nothing is
+    submitted)."""
+    import pathlib
+    import re
+
+    text = (pathlib.Path(__file__).parents[1] / "docs" / "sweeps.md").read_text()
+    block = re.search(r"```python\n# slurm-snippet.*?\n(.*?)```", text, re.S).group(1)
+    head = block.split("# --- on the cluster ---")[0]
+    scope: dict = {}
+    exec(compile(head, "docs/sweeps.md", "exec"), scope)
+    cluster = scope["cluster"]
+    try:
+        script = cluster.job_script()
+        assert "#SBATCH" in script and "-p normal" in script and "--cpus-per-task=1" in script
+        assert "source ~/venvs/utube/bin/activate" in script
+    finally:
+        cluster.close()
