@@ -185,11 +185,17 @@ def time_window(name: str, sim: utube.Simulation, snap: Snapshot, steps: int, re
 # ---- machine ------------------------------------------------------------------------------
 def machine() -> dict:
     cpu = "unknown"
+    ids = {}
     try:
         with open("/proc/cpuinfo") as fh:
             for line in fh:
-                if line.startswith("model name"):
-                    cpu = line.split(":", 1)[1].strip()
+                key, _, value = line.partition(":")
+                key = key.strip()
+                if key == "model name" and cpu == "unknown":
+                    cpu = value.strip()
+                elif key in ("vendor_id", "cpu family", "model", "stepping") and key not in ids:
+                    ids[key] = value.strip()
+                if not line.strip() and cpu != "unknown":
                     break
     except OSError:
         pass
@@ -205,7 +211,9 @@ def machine() -> dict:
         commit = ""
     return {
         "date": time.strftime("%Y-%m-%d %H:%M:%S %Z"),
-        "cpu": cpu, "isa": isa, "cores": os.cpu_count(), "python": platform.python_version(),
+        "cpu": cpu, "cpu_vendor": ids.get("vendor_id", ""), "cpu_family": ids.get("cpu family", ""),
+        "cpu_model": ids.get("model", ""), "cpu_stepping": ids.get("stepping", ""),
+        "isa": isa, "cores": os.cpu_count(), "python": platform.python_version(),
         "utube": utube.__version__, "engine_avx512": bool(utube._core.avx512),
         "openmp": bool(utube._core.openmp), "commit": commit,
         "load_average": os.getloadavg(),

@@ -1,0 +1,120 @@
+"""Two builds of utube on the same windows of the paper scene, alternated in one run.
+
+    python benchmarks/builds_compare.py --python OLD_VENV/bin/python --python NEW_VENV/bin/python
+    python benchmarks/builds_compare.py ... --readings     # also the new build's readings
+
+Each build runs in its own process (its own installed utube) from the same cached
+states (benchmarks/.cache, made by throughput.py's paper_snapshots with the build this
+script runs under): the compressed window (1 t0 from T + 5.5, about 2 contacts per
+grain) and a full drive period [T, 2T] of the fig2a preset (N = 1610, dt = 1e-4,
+double). Rounds alternate the builds (old, new, old, new, ...), so the machine's noise
+falls on both alike; medians over the rounds, and the ratio of the medians.
+
+``--readings``: with the last build given, the same windows of the same states with
+the scene's readings changed (soft walls at mu = 0.5 and at mu = 0, the rough rule in
+the lab frame, at every contact step, grain-mass dashpots): what each reading costs
+when a scene uses it.
+
+Results: printed, and written to benchmarks/results/builds_compare.json.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import time
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+
+WORKER = r"""
+import json, sys, time
+import numpy as np
+import utube
+d = np.load(sys.argv[1])
+changes = json.loads(sys.argv[2])
+steps = {"compressed": 10000, "period": 128227}
+out = {"utube": utube.__file__}
+for name in ("compressed", "period"):
+    scene = utube.scenes.paper("fig2a")
+    if changes:
+        scene = scene.replace(**changes)
+    sim = utube.Simulation(scene, seed=0, positions=d[name + "_pos"], velocities=d[name + "_vel"])
+    sim._engine.restore(d[name + "_pos"], d[name + "_vel"], d[name + "_force"], d[name + "_ref"],
+                        int(d[name + "_step"]), int(d[name + "_step0"]))
+    sim._engine.drive_enabled = True
+    w = time.perf_counter()
+    sim.step(steps[name])
+    out[name] = sim.n_grains * steps[name] / (time.perf_counter() - w)
+print(json.dumps(out))
+"""
+
+READINGS = {
+    "soft walls, mu = 0.5": {"walls": {"model": "soft"}},
+    "soft walls, mu = 0": {"walls": {"model": "soft", "mu": 0.0}},
+    "rough, lab frame": {"walls": {"frame": "lab"}},
+    "rough, every contact step": {"walls": {"trigger": "contact"}},
+    "grain-mass dashpots": {"contact": {"dashpot_mass": "grain"}},
+}
+
+
+def _run(python: str, snaps: str, changes: dict) -> dict:
+    env = dict(os.environ)
+    env.pop("PYTHONPATH", None)  # each build's own installed utube
+    out = subprocess.run([python, "-c", WORKER, snaps, json.dumps(changes)], capture_output=True,
+                         text=True, env=env, cwd="/", check=True)
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def main() -> None:
+    import numpy as np
+
+    sys.path.insert(0, HERE)
+    import common
+    from throughput import paper_snapshots
+
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--python", action="append", required=True,
+                   help="a Python executable with a utube build installed (give two or more)")
+    p.add_argument("--label", action="append", default=None, help="a name per --python")
+    p.add_argument("--rounds", type=int, default=5)
+    p.add_argument("--readings", action="store_true")
+    args = p.parse_args()
+    labels = args.label or [f"build {k}" for k in range(len(args.python))]
+    paper_snapshots()  # makes the cache if needed
+    snaps = os.path.join(common.CACHE, "fig2a_snapshots.npz")
+    cases = [(lab, py, {}) for lab, py in zip(labels, args.python)]
+    if args.readings:
+        cases += [(f"{labels[-1]}: {name}", args.python[-1], ch) for name, ch in READINGS.items()]
+    rates: dict = {c[0]: {"compressed": [], "period": []} for c in cases}
+    for r in range(args.rounds):
+        for label, py, changes in cases:
+            res = _run(py, snaps, changes)
+            for w in ("compressed", "period"):
+                rates[label][w].append(res[w])
+        print(f"round {r + 1}/{args.rounds} done", flush=True)
+    result = {"machine": common.machine(), "rounds": args.rounds, "cases": {}}
+    base = cases[0][0]
+    for label, _, changes in cases:
+        row = {"changes": changes}
+        for w in ("compressed", "period"):
+            a = np.array(rates[label][w])
+            row[w] = {"median": float(np.median(a)), "min": float(a.min()), "max": float(a.max()),
+                      "ns_per_particle_step": float(1e9 / np.median(a)),
+                      "vs_first": float(np.median(a) / np.median(rates[base][w]))}
+        result["cases"][label] = row
+        print(f"{label:40s} compressed {row['compressed']['median']:.3g} p-steps/s "
+              f"[{row['compressed']['min']:.3g}-{row['compressed']['max']:.3g}] "
+              f"({row['compressed']['vs_first']:.3f}x)   period {row['period']['median']:.3g} "
+              f"[{row['period']['min']:.3g}-{row['period']['max']:.3g}] "
+              f"({row['period']['vs_first']:.3f}x)")
+    os.makedirs(os.path.join(HERE, "results"), exist_ok=True)
+    with open(os.path.join(HERE, "results", "builds_compare.json"), "w") as fh:
+        json.dump(result, fh, indent=1)
+    print("date", time.strftime("%Y-%m-%d %H:%M"), "cpu", result["machine"]["cpu"])
+
+
+if __name__ == "__main__":
+    main()
