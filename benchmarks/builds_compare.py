@@ -4,10 +4,10 @@
     python benchmarks/builds_compare.py ... --readings     # also the new build's readings
 
 Each build runs in its own process (its own installed utube) from the same cached
-states (benchmarks/.cache, made by throughput.py's paper_snapshots with the build this
-script runs under): the compressed window (1 t0 from T + 5.5, about 2 contacts per
-grain) and a full drive period [T, 2T] of the fig2a preset (N = 1610, dt = 1e-4,
-double). Rounds alternate the builds (old, new, old, new, ...), so the machine's noise
+states (benchmarks/.cache, made by throughput.py's paper_snapshots), restored exactly:
+the compressed window (1 t0 from T + 5.5, about 2 contacts per grain) and a full
+drive period [T, 2T] of the fig2a preset (N = 1610, dt = 1e-4, double). Builds with
+the same engine compute the same bits. Rounds alternate the builds (old, new, old, new, ...), so the machine's noise
 falls on both alike; medians over the rounds, and the ratio of the medians.
 
 ``--readings``: with the last build given, the same windows of the same states with
@@ -29,6 +29,9 @@ import time
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 
+# Each build restores the cached state exactly (forces, list and step counters too),
+# through Simulation.set_state; builds from before set_state existed (01424c3 and
+# earlier) only had the engine's own restore, which the fallback calls.
 WORKER = r"""
 import json, sys, time
 import numpy as np
@@ -41,10 +44,16 @@ for name in ("compressed", "period"):
     scene = utube.scenes.paper("fig2a")
     if changes:
         scene = scene.replace(**changes)
-    sim = utube.Simulation(scene, seed=0, positions=d[name + "_pos"], velocities=d[name + "_vel"])
-    sim._engine.restore(d[name + "_pos"], d[name + "_vel"], d[name + "_force"], d[name + "_ref"],
-                        int(d[name + "_step"]), int(d[name + "_step0"]))
-    sim._engine.drive_enabled = True
+    a = {f: d[name + "_" + f] for f in ("pos", "vel", "force", "ref", "step", "step0")}
+    sim = utube.Simulation(scene, seed=0, positions=a["pos"], velocities=a["vel"])
+    if hasattr(sim, "set_state"):
+        sim.set_state(utube.SimState(positions=a["pos"], velocities=a["vel"], forces=a["force"],
+                                     reference_positions=a["ref"], step=int(a["step"]),
+                                     step_origin=int(a["step0"]), drive_enabled=True))
+    else:  # an older build
+        sim._engine.restore(a["pos"], a["vel"], a["force"], a["ref"], int(a["step"]),
+                            int(a["step0"]))
+        sim._engine.drive_enabled = True
     w = time.perf_counter()
     sim.step(steps[name])
     out[name] = sim.n_grains * steps[name] / (time.perf_counter() - w)

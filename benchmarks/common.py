@@ -53,7 +53,7 @@ def settled(scene: utube.Scene, key: str, max_time: float | None = None, seed: i
         sim = utube.Simulation(scene, seed=seed, positions=d["pos"], velocities=d["vel"],
                                threads=threads)
         sim.step(1)  # forces and list of the state, so that snapshots are complete
-        sim._engine.set_time_origin_here()
+        sim.set_time_origin()
         return sim
     sim = utube.Simulation(scene, seed=seed, threads=threads)
     sim.settle(max_time=max_time)
@@ -73,17 +73,21 @@ class Snapshot:
 
     @classmethod
     def take(cls, sim: utube.Simulation) -> "Snapshot":
-        e = sim._engine
-        return cls(np.array(e.positions), np.array(e.velocities), np.array(e.forces),
-                   np.array(e.reference_positions), e.step_count, e.step_origin)
+        st = sim.get_state()
+        return cls(st.positions, st.velocities, st.forces, st.reference_positions, st.step,
+                   st.step_origin)
 
     def put(self, sim: utube.Simulation) -> None:
-        sim._engine.restore(self.pos, self.vel, self.force, self.ref, self.step, self.step0)
+        """Back to this state (the drive as the simulation has it now)."""
+        sim.set_state(utube.SimState(positions=self.pos, velocities=self.vel, forces=self.force,
+                                     reference_positions=self.ref, step=int(self.step),
+                                     step_origin=int(self.step0),
+                                     drive_enabled=sim.drive_enabled))
 
 
 def advance_to(sim: utube.Simulation, t: float, drive: bool = True) -> None:
     """Step (drive on or off) until the time since the start of shaking reaches t."""
-    sim._engine.drive_enabled = drive
+    sim.drive_enabled = drive
     n = int(round((t - sim.t) / sim.dt))
     if n > 0:
         sim.step(n)
@@ -141,7 +145,7 @@ def contact_stats(sim: utube.Simulation, snap: Snapshot, steps: int, samples: in
         sim.step(k)
         done += k
         c.append(len(sim.contacts()) / sim.n_grains)
-        p.append(sim._engine.neighbour_pairs / sim.n_grains)
+        p.append(sim.diagnostics().neighbour_pairs / sim.n_grains)
     return float(np.mean(c)), float(np.mean(p))
 
 
@@ -162,7 +166,7 @@ def time_windows(windows: list, repeats: int, stats: bool = True) -> list:
     timings = [Timing(w.name, w.sim.n_grains, w.steps) for w in windows]
     for _ in range(repeats):
         for w, tm in zip(windows, timings):
-            w.sim._engine.drive_enabled = w.drive
+            w.sim.drive_enabled = w.drive
             w.snap.put(w.sim)
             w0, c0 = time.perf_counter(), time.process_time()
             w.sim.step(w.steps)
@@ -170,7 +174,7 @@ def time_windows(windows: list, repeats: int, stats: bool = True) -> list:
             tm.wall.append(time.perf_counter() - w0)
     if stats:
         for w, tm in zip(windows, timings):
-            w.sim._engine.drive_enabled = w.drive
+            w.sim.drive_enabled = w.drive
             tm.contacts_per_grain, tm.pairs_per_grain = contact_stats(w.sim, w.snap, w.steps)
     return timings
 
@@ -178,7 +182,7 @@ def time_windows(windows: list, repeats: int, stats: bool = True) -> list:
 def time_window(name: str, sim: utube.Simulation, snap: Snapshot, steps: int, repeats: int,
                 stats: bool = True, drive: bool | None = None) -> Timing:
     """Time `steps` steps from `snap`, `repeats` times (the same trajectory each time)."""
-    drive = sim._engine.drive_enabled if drive is None else drive
+    drive = sim.drive_enabled if drive is None else drive
     return time_windows([Window(name, sim, snap, steps, drive)], repeats, stats)[0]
 
 

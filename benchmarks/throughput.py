@@ -88,7 +88,7 @@ def scaling(sizes, repeats):
         sim = settled(scene, f"box{n}_settled", max_time=5.0)
         steps = max(500, int(2e8 / n) // 100 * 100)
         steps = min(steps, 10000)
-        sim._engine.drive_enabled = False
+        sim.drive_enabled = False
         out.append(time_window(f"box settled (drive off)", sim, Snapshot.take(sim), steps, repeats))
         advance_to(sim, PERIOD / 4 - 0.5 * steps * sim.dt)
         out.append(time_window(f"box compressed (t = T/4)", sim, Snapshot.take(sim), steps,
@@ -113,11 +113,11 @@ def memory(n=200000):
     built = rss_bytes()
     sim.step(200)
     stepped = rss_bytes()
-    eng = sim._engine.memory_bytes()
+    eng = sim.diagnostics().memory_bytes
     res = {"N": n, "rss_after_build": built - base, "rss_after_steps": stepped - base,
            "engine_bytes": eng, "rss_per_grain": (stepped - base) / n,
            "engine_bytes_per_grain": eng / n,
-           "list_slots_per_grain": sim._engine.neighbour_slots / n}
+           "list_slots_per_grain": sim.diagnostics().neighbour_slots / n}
     print(f"memory N={n}: RSS growth {res['rss_per_grain']:.0f} B/grain "
           f"({(stepped - base) / 2**20:.1f} MiB), engine buffers "
           f"{res['engine_bytes_per_grain']:.0f} B/grain")

@@ -126,7 +126,7 @@ def settled_overlap(setting: Setting, samples: int = 10):
     scene = setting.apply(BASE)
     sim = utube.Simulation(scene, seed=0)
     sim.settle()
-    sim._engine.drive_enabled = False
+    sim.drive_enabled = False
     n = int(round(0.1 / sim.dt))
     m = []
     for _ in range(samples):
@@ -151,7 +151,7 @@ def elastic_gas(setting: Setting, duration: float):
     n = int(round(duration / sim.dt))
     sim.step(n)
     return {"energy_drift": (sim.total_energy() - e0) / e0,
-            "gas_wall_collisions": sim._engine.wall_collisions}
+            "gas_wall_collisions": sim.diagnostics().wall_collisions}
 
 
 def delta_y_ensemble(setting: Setting, seeds: int, duration: float, sample: float = 5.0):
@@ -160,7 +160,7 @@ def delta_y_ensemble(setting: Setting, seeds: int, duration: float, sample: floa
     for seed in range(seeds):
         sim = utube.Simulation(scene, seed=seed)
         sim.settle()
-        sim._engine.drive_enabled = True
+        sim.drive_enabled = True
         ys = []
         n_sample = int(round(sample / sim.dt))
         for _ in range(int(round(duration / sample))):
@@ -189,7 +189,7 @@ def cost_per_t0(setting: Setting, repeats: int = 2):
     snap = shaken_state()
     sim = utube.Simulation(scene, seed=0, positions=snap.pos, velocities=snap.vel)
     sim.step(1)
-    sim._engine.set_time_origin_here()
+    sim.set_time_origin()
     start = Snapshot.take(sim)
     n = int(round(PERIOD / sim.dt))
     walls, cpus = [], []

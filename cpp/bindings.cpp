@@ -218,6 +218,9 @@ PYBIND11_MODULE(_core, m) {
       .def("memory_bytes", &Simulation::memory_bytes,
            "bytes held by the engine: state, neighbour list, buffers")
       .def("step", &Simulation::step, py::arg("n") = 1, py::call_guard<py::gil_scoped_release>())
+      .def("prepare", [](Simulation& s) { s.step(0); },
+           "forces and neighbour list of the current state, if it is new or was written to "
+           "through the views (what the next step would do first)")
       .def_property_readonly("n", &Simulation::n)
       .def_property_readonly("t", &Simulation::time)
       .def_property_readonly("step_count", &Simulation::step_count)

@@ -45,8 +45,8 @@ def test_threads_give_the_bits_of_one_thread(dashpot):
     for a, b in zip(state(one), state(two)):
         np.testing.assert_array_equal(a, b)
     assert one.peak_overlap() == two.peak_overlap()
-    assert one._engine.wall_collisions == two._engine.wall_collisions > 0
-    assert one._engine.neighbour_builds == two._engine.neighbour_builds
+    assert one.diagnostics().wall_collisions == two.diagnostics().wall_collisions > 0
+    assert one.diagnostics().neighbour_builds == two.diagnostics().neighbour_builds
 
 
 def test_thread_count_may_change_mid_run():
@@ -103,7 +103,7 @@ def test_compiled_out_paths_match_the_general_kernel(mu, gamma_s):
 def test_polydisperse_runs_the_general_kernel():
     scene = small_utube(grains={"polydispersity": 0.1})
     sim = utube.Simulation(scene, seed=2)
-    assert not sim._engine.monodisperse
+    assert not sim.diagnostics().monodisperse
     sim.settle(max_time=1.0)
     sim.step(1000)
     assert np.all(np.isfinite(sim.positions)) and sim.max_overlap() < 0.02
@@ -137,7 +137,7 @@ def test_mixed_short_run_tracks_double():
                                            velocities=start.velocities)
         sims[precision].step(2000)
     d, m = sims["double"], sims["mixed"]
-    assert d._engine.wall_collisions == m._engine.wall_collisions > 0
+    assert d.diagnostics().wall_collisions == m.diagnostics().wall_collisions > 0
     assert np.abs(d.positions - m.positions).max() < 1e-8
     assert np.abs(d.velocities - m.velocities).max() < 1e-6
 

@@ -62,7 +62,7 @@ def gas_energy_drift(dt, T=20.0, seed=3, g=1.0):
     sim = utube.Simulation(scene, positions=pos, velocities=vel, seed=seed)
     e0 = sim.total_energy()
     sim.step(int(round(T / dt)))
-    return (sim.total_energy() - e0) / e0, sim._engine.wall_collisions
+    return (sim.total_energy() - e0) / e0, sim.diagnostics().wall_collisions
 
 
 def test_elastic_gas_energy_shrinks_with_dt():

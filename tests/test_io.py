@@ -53,7 +53,7 @@ def test_checkpoint_round_trip_is_bit_identical(settled, tmp_path):
     resumed.run(2.0, progress=False)
     # The second half is shaken and hits the rough walls: forces carried over and
     # the random stream keyed by (seed, step) both matter.
-    assert resumed._engine.wall_collisions > 0
+    assert resumed.diagnostics().wall_collisions > 0
     assert _state(resumed) == _state(whole)
 
 
@@ -117,7 +117,7 @@ def test_checkpoint_write_is_atomic(settled, tmp_path, monkeypatch):
     def broken(*args, **kwargs):
         raise OSError("disk full (simulated)")
 
-    monkeypatch.setattr(io, "_write_parameters", broken)
+    monkeypatch.setattr(utube.files, "write_parameters", broken)
     with pytest.raises(OSError, match="simulated"):
         sim.save_checkpoint(path)
     assert path.read_bytes() == before  # the old checkpoint is untouched

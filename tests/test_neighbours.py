@@ -86,16 +86,16 @@ def test_contacts_equal_brute_force(poly, seed):
                                rtol=1e-10, atol=1e-9)
     # Grains touching walls and corners are all among the wall candidates.
     touching = brute_wall_touches(sim)
-    cand = {tuple(p) for p in sim._engine.wall_candidates().tolist()}
+    cand = {tuple(p) for p in sim.wall_candidates().tolist()}
     assert touching and touching <= cand
 
     # As grains move the list stays exact: within the skin without a rebuild
     # (monodisperse: nobody moves skin/2), or rebuilt when wall put-backs of the
     # larger polydisperse discs move them further.
-    builds = sim._engine.neighbour_builds
+    builds = sim.diagnostics().neighbour_builds
     sim.step(10)
     if poly == 0.0:
-        assert sim._engine.neighbour_builds == builds
+        assert sim.diagnostics().neighbour_builds == builds
     moved = sim.positions.copy()
     found = {tuple(p) for p in sim.contacts().tolist()}
     assert found == brute_contacts(moved, diam)
@@ -120,6 +120,6 @@ def test_grains_at_the_partition_corners_are_found():
     touching = brute_wall_touches(sim)
     n_seg = len(sim.container.arrays()[1])
     assert {w for _, w in touching} >= {n_seg, n_seg + 1}
-    cand = {tuple(p) for p in sim._engine.wall_candidates().tolist()}
+    cand = {tuple(p) for p in sim.wall_candidates().tolist()}
     assert touching <= cand
     assert {tuple(p) for p in sim.contacts().tolist()} == brute_contacts(pos, sim.diameters)

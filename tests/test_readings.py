@@ -83,7 +83,7 @@ def test_soft_walls_hold_a_shaken_bed():
     worst = 0.0
     for _ in range(20):
         sim.run(1.0, progress=False)
-        worst = max(worst, sim._engine.max_wall_overlap())
+        worst = max(worst, sim.max_wall_overlap())
         pos = np.array(sim.positions)
         assert np.all(sim.container.inside(pos))
     assert 0 < worst < 0.05  # fraction of the radius; the bed's pair overlaps are alike
@@ -328,7 +328,7 @@ def test_every_scene_field_reaches_the_engine():
         integrator={"dt": 2e-4, "skin": 0.25, "max_overlap": 0.4, "precision": "mixed",
                     "dashpot_velocity": "predicted"})
     sim = utube.Simulation(scene, seed=7)
-    cfg = sim._engine.config
+    cfg = sim.engine_config
     c = cfg.contact
     assert (c.k_n, c.gamma_n, c.gamma_s, c.mu) == (21000.0, 21.0, 19.0, 0.4)
     assert c.dashpot_mass == _core.DashpotMass.grain

@@ -18,7 +18,7 @@ def test_same_seed_bit_identical():
     assert a.step_count == b.step_count
     assert np.array_equal(a.positions, b.positions)
     assert np.array_equal(a.velocities, b.velocities)
-    assert a._engine.wall_collisions == b._engine.wall_collisions > 0
+    assert a.diagnostics().wall_collisions == b.diagnostics().wall_collisions > 0
 
 
 def test_other_seed_differs():

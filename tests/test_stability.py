@@ -56,12 +56,12 @@ def test_table1_corner_runs_settled_and_shaken(mass, k_n, gamma, e_w, d_t):
     sim = utube.Simulation(scene, seed=0)
     sim.settle(max_time=2.0)
     # At rest under plain gravity the system only dissipates: no energy growth.
-    sim._engine.drive_enabled = False
+    sim.drive_enabled = False
     e0 = sim.total_energy()
     sim.step(5000)
     assert sim.total_energy() <= e0 + 1e-9 * abs(e0)
     # Shaken for a drive period: finite, overlaps bounded, kinetic energy bounded.
-    sim._engine.drive_enabled = True
+    sim.drive_enabled = True
     sim.peak_overlap(reset=True)
     ke_max = 0.0
     for _ in range(13):

@@ -95,4 +95,4 @@ def test_no_disc_ends_a_step_inside_a_wall_under_load():
         sim.step(1)
         worst = min(worst, float(np.min(sim.container.clearance(sim.positions) - radius)))
     assert worst > -1e-12
-    assert sim._engine.wall_put_backs > 10000  # the walls were loaded all along
+    assert sim.diagnostics().wall_put_backs > 10000  # the walls were loaded all along

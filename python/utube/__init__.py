@@ -42,7 +42,9 @@ from .scene import (
     Walls,
 )
 from .series import TimeSeries
-from .simulation import SettleResult, Simulation, SimulationError
+from .simulation import Diagnostics, SettleResult, Simulation, SimulationError
+from .state import SimState
+from . import writers
 
 __all__ = [
     "__version__",
@@ -60,7 +62,10 @@ __all__ = [
     "Simulation",
     "SimulationError",
     "SettleResult",
+    "SimState",
+    "Diagnostics",
     "TimeSeries",
+    "writers",
     "contact_time",
     "restitution",
     "contact_time_paper",

@@ -109,9 +109,9 @@ def _new(args) -> int:
                        scene.output.snapshot_interval,
                        names={"duration": "output.duration" if args.duration is None else "--duration",
                               "sample_interval": "output.sample_interval",
-                              "snapshot_interval": "output.snapshot_interval"})
-        if args.checkpoint_every is not None:
-            io.whole_steps(args.checkpoint_every, scene.dt, "--checkpoint-every")
+                              "snapshot_interval": "output.snapshot_interval",
+                              "checkpoint_every": "--checkpoint-every"},
+                       checkpoint_every=args.checkpoint_every)
     except ValueError as exc:
         raise CLIError(str(exc)) from None
     rf = io.RunFile.create(args.output, overwrite=args.overwrite)
@@ -121,7 +121,10 @@ def _new(args) -> int:
               f"shaking {duration:g} t0 ({grid.end - grid.start} steps) -> {args.output}", flush=True)
         wall = time.perf_counter()
         try:
-            res = rf.settle(sim)
+            res = rf.settle(sim, planned={"duration": duration,
+                                          "sample_interval": scene.output.sample_interval,
+                                          "snapshot_interval": scene.output.snapshot_interval,
+                                          "checkpoint_every": args.checkpoint_every})
         except _simulation_error() as exc:
             raise _simulation_error()(f"{exc} (while settling; {args.output} holds the failed "
                                       "state under /failure)") from None

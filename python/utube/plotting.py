@@ -34,7 +34,7 @@ def _pyplot():
 
 
 def _scene_and_container(sim_or_scene):
-    if hasattr(sim_or_scene, "_engine"):
+    if hasattr(sim_or_scene, "positions"):
         return sim_or_scene.scene, sim_or_scene.container
     from .fill import make_container
 
@@ -84,7 +84,7 @@ def draw_tube(sim_or_scene, positions=None, diameters=None, color_by: str = "arm
 
     plt = _pyplot()
     scene, container = _scene_and_container(sim_or_scene)
-    if hasattr(sim_or_scene, "_engine"):
+    if hasattr(sim_or_scene, "positions"):
         positions = sim_or_scene.positions if positions is None else positions
         diameters = sim_or_scene.diameters if diameters is None else diameters
         velocities = sim_or_scene.velocities if velocities is None else velocities

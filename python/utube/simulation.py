@@ -1,19 +1,71 @@
-"""utube.Simulation: the facade over the C++ engine (SPEC 5)."""
+"""utube.Simulation: the facade over the C++ engine (SPEC 5), and the package's one
+time loop (``Simulation.run``, which hands samples, snapshots and checkpoint moments
+to writers, ``utube.writers``).
+
+Nothing here knows about run files: ``utube.io`` registers the writer that
+``run(out=path)`` uses (``register_output``), and depends on this module, never the
+reverse. Checkpoints are ``utube.checkpoint``'s plain state files.
+"""
 
 from __future__ import annotations
 
+import math
+import numbers
 import time
 from dataclasses import dataclass
 
 import numpy as np
 
-from . import _core
+from . import _core, checkpoint
 from .fill import arm_ranges, make_container, make_fill
-from .progress import Chunker, Progress
+from .files import WriteError
+from .progress import Chunker
 from .scene import Scene
 from .series import TimeSeries
+from .signals import RunInterrupted, StopOnSignal
+from .state import SimState
+from .timing import Grid, plan
+from .writers import ProgressWriter, RunInfo, Sample, SeriesWriter, Writer, rows_to_series
 
 SimulationError = _core.SimulationError
+
+__all__ = ["Simulation", "SimulationError", "SettleResult", "Diagnostics", "engine_config",
+           "register_output"]
+
+# run(out=...) -> a Writer; registered by utube.io (the file layer depends on this
+# module, not the other way round).
+_OUTPUT_FACTORY = None
+
+
+def register_output(factory) -> None:
+    """``factory(out, sim)`` -> the Writer that ``Simulation.run(out=...)`` writes with."""
+    global _OUTPUT_FACTORY
+    _OUTPUT_FACTORY = factory
+
+
+@dataclass(frozen=True)
+class SettleResult:
+    time: float  # t0 spent settling
+    kinetic_energy_per_grain: float
+    converged: bool
+
+
+@dataclass(frozen=True)
+class Diagnostics:
+    """Counters of the engine since it was built (they do not affect the trajectory and
+    are not carried by checkpoints): rough/specular wall collisions (velocity changes)
+    and put-backs, neighbour-list builds, listed pairs and list slots now, the
+    engine's memory (bytes), and which compiled paths it runs."""
+
+    wall_collisions: int
+    wall_put_backs: int
+    neighbour_builds: int
+    neighbour_pairs: int
+    neighbour_slots: int
+    memory_bytes: int
+    monodisperse: bool
+    friction: bool
+    soft_walls: bool
 
 
 def engine_config(scene: Scene, seed: int, specialise: bool = True) -> "_core.Config":
@@ -39,21 +91,6 @@ def engine_config(scene: Scene, seed: int, specialise: bool = True) -> "_core.Co
         precision=_core.Precision.__members__[scene.integrator.precision],
         specialise=bool(specialise), seed=int(seed),
     )
-
-
-@dataclass(frozen=True)
-class SettleResult:
-    time: float  # t0 spent settling
-    kinetic_energy_per_grain: float
-    converged: bool
-
-
-def _steps_for(duration: float, dt: float, name: str) -> int:
-    """Whole number of steps in `duration`; refuses intervals that are not multiples of dt."""
-    n = int(round(duration / dt))
-    if abs(n * dt - duration) > 1e-9 * max(duration, dt):
-        raise ValueError(f"{name} = {duration!r} is not a whole number of time steps dt = {dt!r}")
-    return n
 
 
 class Simulation:
@@ -166,27 +203,85 @@ class Simulation:
     def container(self):
         return self._container
 
+    @property
+    def drive_enabled(self) -> bool:
+        """Whether the tube is shaken (settling switches it off for its duration)."""
+        return self._engine.drive_enabled
+
+    @drive_enabled.setter
+    def drive_enabled(self, on: bool) -> None:
+        self._engine.drive_enabled = bool(on)
+
+    def set_time_origin(self) -> None:
+        """Make now t = 0 (the start of shaking; ``settle()`` ends with it)."""
+        self._engine.set_time_origin_here()
+
+    @property
+    def engine_config(self):
+        """The configuration the engine runs with (``utube._core.Config``, read-only):
+        every engine field as the Scene set it."""
+        return self._engine.config
+
+    def diagnostics(self) -> Diagnostics:
+        e = self._engine
+        return Diagnostics(wall_collisions=e.wall_collisions, wall_put_backs=e.wall_put_backs,
+                           neighbour_builds=e.neighbour_builds, neighbour_pairs=e.neighbour_pairs,
+                           neighbour_slots=e.neighbour_slots, memory_bytes=e.memory_bytes(),
+                           monodisperse=e.monodisperse, friction=e.friction,
+                           soft_walls=e.soft_walls)
+
+    def wall_candidates(self) -> np.ndarray:
+        """(K, 2) (grain, wall id) pairs the walls are checked for until the next
+        neighbour-list build (wall ids: segments, then corners)."""
+        return self._engine.wall_candidates()
+
+    # ---- the state as plain arrays ---------------------------------------------------
+    def get_state(self) -> SimState:
+        """A copy of the full dynamical state. Forces and the neighbour list are
+        brought up to date first (a state new or written to through the views gets
+        them as the next step would), so ``set_state`` continues bit-identically."""
+        e = self._engine
+        e.prepare()
+        return SimState(positions=np.array(e.positions), velocities=np.array(e.velocities),
+                        forces=np.array(e.forces), reference_positions=np.array(e.reference_positions),
+                        step=e.step_count, step_origin=e.step_origin,
+                        drive_enabled=e.drive_enabled)
+
+    def set_state(self, state: SimState) -> None:
+        """Put a state from ``get_state`` back (of this scene's N grains)."""
+        if not isinstance(state, SimState):
+            raise TypeError("set_state takes a utube.SimState (from get_state)")
+        if state.n_grains != self.n_grains:
+            raise ValueError(f"the state holds {state.n_grains} grains, this simulation "
+                             f"{self.n_grains}")
+        e = self._engine
+        e.restore(state.positions, state.velocities, state.forces, state.reference_positions,
+                  state.step, state.step_origin)
+        e.drive_enabled = state.drive_enabled
+
     # ---- stepping --------------------------------------------------------------------
     def step(self, n: int = 1) -> None:
         """Advance n time steps (native loop, GIL released)."""
-        if n < 0:
-            raise ValueError(f"n = {n} must be >= 0")
+        if isinstance(n, bool) or not isinstance(n, numbers.Integral) or n < 0:
+            raise ValueError(f"n = {n!r} is invalid: must be a whole number of steps >= 0")
         self._engine.step(int(n))
 
     def settle(self, max_time: float | None = None, ke_per_grain: float | None = None) -> SettleResult:
         """Let the grains come to rest under plain gravity (drive off), then set t = 0.
 
-        Stops when the kinetic energy per grain falls below ``ke_per_grain`` (default
-        ``scene.settle.ke_per_grain``) after at least ``settle.min_time``, or at
-        ``max_time``. Hard rough walls keep the grains pressed against them jiggling
-        at about |F| dt / m, so "at rest" is a floor, not zero.
+        Stops when the kinetic energy per grain falls below ``ke_per_grain`` (m0 g d;
+        default ``scene.settle.ke_per_grain``) after at least ``settle.min_time``, or at
+        ``max_time`` (t0; default ``settle.max_time``). Hard rough walls keep the
+        grains pressed against them jiggling at about |F| dt / m, so "at rest" is a
+        floor, not zero.
         """
         cfg = self.scene.settle
-        max_time = cfg.max_time if max_time is None else max_time
-        tol = cfg.ke_per_grain if ke_per_grain is None else ke_per_grain
+        max_time = cfg.max_time if max_time is None else _positive("max_time", max_time, "t0")
+        tol = cfg.ke_per_grain if ke_per_grain is None else _positive("ke_per_grain", ke_per_grain,
+                                                                       "m0 g d")
         chunk = max(1, int(round(cfg.check_interval / self.dt)))
         min_steps = int(round(cfg.min_time / self.dt))
-        max_steps = int(round(max_time / self.dt))
+        max_steps = max(1, int(round(max_time / self.dt)))
         eng = self._engine
         drive = eng.drive_enabled
         eng.drive_enabled = False
@@ -206,66 +301,151 @@ class Simulation:
         return SettleResult(time=done * self.dt, kinetic_energy_per_grain=ke, converged=ke < tol)
 
     def run(self, duration: float, sample_interval: float = 1.0, progress: bool = True,
-            out=None) -> TimeSeries:
+            out=None, *, writers=(), snapshot_interval=None,
+            checkpoint_every: float | None = None) -> TimeSeries:
         """Shake for ``duration`` (t0), sampling every ``sample_interval`` (t0).
 
         Returns the TimeSeries of the samples at t_start, t_start + sample_interval,
         ..., t_start + duration. ``progress`` shows a tqdm bar on a terminal.
-        ``out``: an HDF5 file to write the run to as it goes, with snapshots and
-        checkpoints (``utube.io.run_to_file``, docs/output.md).
+        ``writers``: more ``utube.writers.Writer`` objects to hand the run to.
+        ``out``: an HDF5 run file to write the run to as it goes, with snapshots every
+        ``snapshot_interval`` t0 (default the scene's ``output.snapshot_interval``) and
+        checkpoints (every ``checkpoint_every`` t0, else every two minutes of wall
+        time), see docs/output.md. Every interval must be a whole number of steps;
+        errors name the argument before any work starts.
         """
-        if not (duration >= 0):
-            raise ValueError(f"duration = {duration!r} must be >= 0")
-        if not (sample_interval > 0):
-            raise ValueError(f"sample_interval = {sample_interval!r} must be > 0")
+        writers = list(writers)
+        for w in writers:
+            if not isinstance(w, Writer):
+                raise TypeError(f"writers must be utube.writers.Writer objects, got {type(w).__name__}")
+        if out is not None and snapshot_interval is None:
+            snapshot_interval = self.scene.output.snapshot_interval
+        grid = plan(self.dt, self.step_count, duration, sample_interval, snapshot_interval,
+                    checkpoint_every)
         if out is not None:
-            from .io import run_to_file
+            if _OUTPUT_FACTORY is None:  # pragma: no cover - utube/__init__ imports utube.io
+                from . import io  # noqa: F401  (registers the run-file writer)
+            writers.append(_OUTPUT_FACTORY(out, self))
+        info = RunInfo(grid=grid, t_start=self.t, duration=float(duration),
+                       sample_interval=float(sample_interval),
+                       snapshot_interval=None if snapshot_interval is None else float(snapshot_interval))
+        series = SeriesWriter()
+        self.run_grid(grid, info, [series, ProgressWriter(progress)] + writers)
+        return series.series
 
-            return run_to_file(self, duration, sample_interval, progress, out)
-        n_total = _steps_for(duration, self.dt, "duration")
-        n_sample = _steps_for(sample_interval, self.dt, "sample_interval")
-        t_start = self.t
-        rows = [self._sample()]
-        bar = Progress(duration, progress)
-        chunker = Chunker()
-        done = since_sample = 0
-        try:
-            while done < n_total:
-                k = chunker.next(min(n_sample - since_sample, n_total - done))
-                wall = time.perf_counter()
-                self._engine.step(k)
-                chunker.record(k, time.perf_counter() - wall)
-                done += k
-                since_sample += k
-                if since_sample == n_sample or done == n_total:
-                    rows.append(self._sample())
-                    since_sample = 0
-                bar.update(self.t - t_start, k, rows[-1][1])
-        finally:
-            bar.close()
-        return _rows_to_series(rows)
+    def run_grid(self, grid: Grid, info: RunInfo, writers) -> None:
+        """The time loop itself, for a run whose plan is made (``run`` makes it;
+        ``utube.io.resume`` continues a run file's). Steps the engine in chunks of a
+        fraction of a second and calls the writers (``utube.writers``) at the plan's
+        moments. A SimulationError (a blow-up) ends the writers with "failed" and is
+        raised; a WriteError of a writer stops the run, ends the writers with
+        "write-failed" and is raised; SIGINT/SIGTERM, when a writer handles them, stop
+        it at the end of the chunk with a checkpoint and raise RunInterrupted."""
+        ws = list(writers)
+        eng = self._engine
+        step = self.step_count
+        if not grid.start <= step <= grid.end:
+            raise ValueError(f"the run's plan spans steps {grid.start}..{grid.end}, the "
+                             f"simulation is at step {step}")
+        snap_ws = [w for w in ws if w.snapshots]
+        walls = [w.checkpoint_wall for w in ws if w.checkpoint_wall is not None]
+        ckpt_wall = min(walls) if walls else None
+        status, error = "interrupted", None
+        with StopOnSignal(any(w.handles_signals for w in ws)) as stop:
+            try:
+                for w in ws:
+                    w.begin(self, info)
+                if not info.resumed:
+                    self._emit_sample(ws)
+                    for w in snap_ws:
+                        w.snapshot(self)
+                    for w in ws:  # a start to resume from
+                        w.checkpoint(self)
+                next_sample = grid.next_sample(step)
+                next_snap = grid.next_snapshot(step) if snap_ws else grid.end
+                next_ckpt = grid.next_checkpoint(step)
+                last_ckpt = time.monotonic()
+                chunker = Chunker()
+                while step < grid.end and stop.signum is None:
+                    target = min(next_sample, next_snap, grid.end,
+                                 grid.end if next_ckpt is None else next_ckpt)
+                    k = chunker.next(target - step)
+                    wall = time.perf_counter()
+                    eng.step(k)
+                    chunker.record(k, time.perf_counter() - wall)
+                    step = eng.step_count
+                    if step == next_sample:
+                        self._emit_sample(ws)
+                        next_sample = grid.next_sample(step)
+                    if snap_ws and step == next_snap:
+                        if step < grid.end:
+                            for w in snap_ws:
+                                w.snapshot(self)
+                        next_snap = grid.next_snapshot(step)
+                    if step < grid.end:
+                        due = next_ckpt == step or (next_ckpt is None and ckpt_wall is not None
+                                                    and time.monotonic() - last_ckpt >= ckpt_wall)
+                        if next_ckpt == step:
+                            next_ckpt = grid.next_checkpoint(step)
+                        if due:
+                            for w in ws:
+                                w.checkpoint(self)
+                            last_ckpt = time.monotonic()
+                    for w in ws:
+                        w.tick(self)
+                status = "complete" if step == grid.end else "interrupted"
+            except SimulationError as exc:
+                status, error = "failed", exc
+                raise
+            except WriteError as exc:
+                status, error = "write-failed", exc
+                raise
+            except BaseException as exc:  # a second Ctrl-C, or a writer's own error
+                status, error = "interrupted", exc
+                raise
+            finally:
+                _end_all(self, ws, status, error)
+        if stop.signum is not None:
+            # Also when the signal came during the last chunk: the caller asked to stop.
+            path = next((w.path for w in ws if getattr(w, "path", None)), "")
+            ckpt = next((w.checkpoint_path for w in ws if getattr(w, "checkpoint_path", None)), "")
+            raise RunInterrupted(path, self.t, self.step_count, stop.signum, ckpt)
+
+    def _emit_sample(self, writers) -> None:
+        row = self._sample_row()
+        for w in writers:
+            w.sample(self, row)
+
+    def _sample_row(self) -> Sample:
+        dy, nl, nr = self._engine.height_difference()
+        return Sample(self.step_count, self.t, dy, nl, nr, self._engine.kinetic_energy(),
+                      self.surface_height_difference())
 
     # ---- checkpoints ------------------------------------------------------------------
     def save_checkpoint(self, path) -> None:
         """Write the full dynamical state to ``path`` (HDF5, written to a temporary
         file and renamed, so ``path`` always holds a whole checkpoint).
         ``Simulation.load_checkpoint(path)`` continues bit-identically."""
-        from .io import save_checkpoint
-
-        save_checkpoint(self, path)
+        checkpoint.write_checkpoint(path, self.scene, self.seed, self.get_state(),
+                                    self.diameters, self.masses)
 
     @classmethod
     def load_checkpoint(cls, path) -> "Simulation":
         """The Simulation saved by ``save_checkpoint(path)`` (or the checkpoint that
-        ``utube run`` keeps beside its output, ``run.h5.ckpt``)."""
-        from .io import load_checkpoint
+        ``utube run`` keeps beside its output, ``run.h5.ckpt``; the run file's path
+        works too)."""
+        from .files import RunFileError
 
-        return load_checkpoint(path)
+        scene, seed, state, diameters, masses, _, where = checkpoint.read_checkpoint(path)
+        sim = cls(scene, seed=seed, positions=state.positions, velocities=state.velocities,
+                  diameters=diameters)
+        if not np.array_equal(sim.masses, masses):
+            raise RunFileError(f"{where}: the masses do not follow from the scene's grains.density")
+        sim.set_state(state)
+        return sim
 
     def _sample(self) -> tuple:
-        dy, nl, nr = self._engine.height_difference()
-        return (self.t, dy, nl, nr, self._engine.kinetic_energy(),
-                self.surface_height_difference())
+        return tuple(self._sample_row())[1:]
 
     # ---- observables ------------------------------------------------------------------
     def height_difference(self) -> float:
@@ -305,6 +485,11 @@ class Simulation:
     def max_overlap(self) -> float:
         """Largest overlap now, as a fraction of the pair's contact distance."""
         return self._engine.max_overlap()
+
+    def max_wall_overlap(self) -> float:
+        """Largest soft-wall overlap now, as a fraction of the grain's radius (0 with
+        hard walls, which put grains back)."""
+        return self._engine.max_wall_overlap()
 
     def peak_overlap(self, reset: bool = False) -> float:
         """Largest overlap (fraction of the contact distance) any pair reached in any
@@ -354,8 +539,25 @@ def _check_threads(threads) -> int:
 
 
 def _rows_to_series(rows) -> TimeSeries:
-    a = list(zip(*rows))
-    return TimeSeries(t=np.array(a[0], dtype=float), dy=np.array(a[1], dtype=float),
-                      n_left=np.array(a[2], dtype=np.int64), n_right=np.array(a[3], dtype=np.int64),
-                      kinetic_energy=np.array(a[4], dtype=float),
-                      dy_surface=np.array(a[5], dtype=float))
+    """TimeSeries of (t, dy, n_left, n_right, kinetic_energy, dy_surface) rows."""
+    return rows_to_series([(0,) + tuple(r) for r in rows])
+
+
+def _positive(name: str, value, unit: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value) \
+            or not value > 0:
+        raise ValueError(f"{name} = {value!r} is invalid: must be a finite number > 0 ({unit})")
+    return float(value)
+
+
+def _end_all(sim, writers, status: str, error) -> None:
+    """End every writer; the first writer's own error while ending is raised after all
+    have been ended (unless an error is already on its way)."""
+    first = None
+    for w in writers:
+        try:
+            w.end(sim, status, error)
+        except Exception as exc:  # noqa: BLE001 - keep ending the others
+            first = first or exc
+    if first is not None and error is None:
+        raise first

@@ -241,7 +241,7 @@ def _check_same_run(job: Job, path: str) -> None:
     from . import io
 
     scene, seed = io.read_scene(path)
-    diff = io._scene_difference(scene, job.scene)
+    diff = io.scene_difference(scene, job.scene)
     if diff is None and seed != job.seed:
         diff = f"seed = {seed} in the file, {job.seed} given"
     if diff is None:
@@ -260,41 +260,38 @@ def _check_same_run(job: Job, path: str) -> None:
 
 def _run_job_file(job: Job) -> JobResult:
     from . import io
-    from .simulation import Simulation, SimulationError
+    from .simulation import SimulationError
 
     path = job.path
     os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
     start = time.perf_counter()
     try:
+        status = None
         if os.path.exists(path):
             try:
                 status = io.read_status(path)
             except (io.RunFileError, OSError, KeyError):
-                status = "unreadable"  # killed before its first flush: start it again
-            if status != "unreadable":
+                status = None  # killed before its first flush: start it again
+        if status is not None and status != "created":
+            try:
                 _check_same_run(job, path)
-                with _h5(path) as f:
-                    held = float(f["parameters/run"].attrs["duration"]) if "parameters/run" in f else None
-                if status == "complete" and held == job.duration:
-                    return _file_result(job, "complete", kept=True)
-                if status == "failed":
-                    return _file_result(job, "failed", error=io.read_error(path), kept=True)
-                if held is not None:
-                    try:
-                        io.resume(path, job.duration, progress=False,
-                                  checkpoint_wall=job.checkpoint_wall)
-                        _add_wall(path, time.perf_counter() - start)
-                        return _file_result(job, "complete")
-                    except io.RunFileError as exc:
-                        if "before shaking began" not in str(exc) and "no checkpoint" not in str(exc):
-                            raise
-            # Stopped while settling (or before): settling is deterministic, redo it.
-        rf = io.RunFile.create(path, overwrite=True)
-        with rf:
-            sim = Simulation(job.scene, seed=job.seed)
-            rf.settle(sim)
-            io.run_to_file(sim, job.duration, job.sample_interval, False, rf,
-                           snapshot_interval=None, checkpoint_wall=job.checkpoint_wall)
+            except io.RunFileError as exc:
+                if "stopped before its scene was written" not in str(exc) and \
+                        "with its scene" not in str(exc):
+                    raise
+                status = None
+        if status is not None and status != "created":
+            with _h5(path) as f:
+                held = float(f["parameters/run"].attrs["duration"]) if "parameters/run" in f else None
+            if status == "complete" and held == job.duration:
+                return _file_result(job, "complete", kept=True)
+            if status == "failed":
+                return _file_result(job, "failed", error=io.read_error(path), kept=True)
+            # interrupted, killed, or stopped while settling: resume (settling is redone)
+            io.resume(path, job.duration, progress=False, checkpoint_wall=job.checkpoint_wall)
+        else:
+            io.new_run(path, job.scene, job.seed, job.duration, job.sample_interval,
+                       overwrite=True, checkpoint_wall=job.checkpoint_wall)
         _add_wall(path, time.perf_counter() - start)
         return _file_result(job, "complete")
     except SimulationError as exc:

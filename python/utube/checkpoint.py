@@ -1,0 +1,79 @@
+"""Checkpoints: a Simulation's full dynamical state in a small HDF5 file.
+
+Written to a temporary file in the same directory, fsynced and renamed over the old
+one (``utube.files.atomic_h5``), so the path always holds a whole checkpoint: a run
+killed, or a disk that fills up, while one is written leaves the previous one valid.
+The file holds the scene and seed (as a run file does), the state of
+``Simulation.get_state()``, the masses and diameters, and for a run file's checkpoint
+the counts of the rows the run file held when it was taken.
+"""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+
+from . import files
+from .files import CHECKPOINT_FORMAT, FORMAT_VERSION, RUN_FORMAT, RunFileError
+from .scene import Scene
+from .state import SimState
+
+__all__ = ["write_checkpoint", "read_checkpoint", "checkpoint_path", "CHECKPOINT_SUFFIX"]
+
+CHECKPOINT_SUFFIX = ".ckpt"
+
+
+def checkpoint_path(run_path) -> str:
+    """Where the checkpoint of a run file lives: beside it, ``<run>.ckpt``."""
+    return os.fspath(run_path) + CHECKPOINT_SUFFIX
+
+
+def write_checkpoint(path, scene: Scene, seed: int, state: SimState, diameters, masses,
+                     attrs: dict | None = None) -> None:
+    """Write a checkpoint atomically; ``attrs`` go on the root (a run file's row
+    counts). A failed write raises ``files.WriteError`` and leaves the old file. The
+    state's time since the start of shaking (t0) is kept beside its step counters."""
+    arrays = {"position": state.positions, "velocity": state.velocities,
+              "force": state.forces, "reference_position": state.reference_positions,
+              "diameter": np.asarray(diameters, dtype=np.float64),
+              "mass": np.asarray(masses, dtype=np.float64)}
+
+    def write(f):
+        f.attrs["utube_format"] = CHECKPOINT_FORMAT
+        f.attrs["utube_format_version"] = FORMAT_VERSION
+        files.write_parameters(f, scene, seed)
+        st = f.create_group("state")
+        st.attrs["step"] = np.uint64(state.step)
+        st.attrs["step_origin"] = np.uint64(state.step_origin)
+        st.attrs["time"] = float(state.time_step_count * scene.dt)
+        st.attrs["drive_enabled"] = bool(state.drive_enabled)
+        for name, a in arrays.items():
+            st.create_dataset(name, data=a, chunks=a.shape, fletcher32=True)
+        for key, value in (attrs or {}).items():
+            f.attrs[key] = value
+
+    files.atomic_h5(path, write)
+
+
+def read_checkpoint(path) -> tuple[Scene, int, SimState, np.ndarray, np.ndarray, dict, str]:
+    """(scene, seed, state, diameters, masses, root attributes, path read) of a
+    checkpoint; the path of a run file reads that run's checkpoint."""
+    path = os.fspath(path)
+    with files.open_read(path) as f:
+        if f.attrs.get("utube_format") == RUN_FORMAT:
+            path = checkpoint_path(path)
+    with files.open_read(path) as f:
+        files.require(f, path, CHECKPOINT_FORMAT)
+        try:
+            scene, seed = files.read_parameters(f, path)
+            st = f["state"]
+            a = {name: st[name][()] for name in st}
+            state = SimState(positions=a["position"], velocities=a["velocity"],
+                             forces=a["force"], reference_positions=a["reference_position"],
+                             step=int(st.attrs["step"]), step_origin=int(st.attrs["step_origin"]),
+                             drive_enabled=bool(st.attrs["drive_enabled"]))
+            attrs = {k: (v.item() if hasattr(v, "item") else v) for k, v in f.attrs.items()}
+        except (KeyError, OSError) as exc:
+            raise RunFileError(f"{path} is corrupt: {files.h5_reason(exc)}") from None
+    return scene, seed, state, a["diameter"], a["mass"], attrs, path

@@ -1,0 +1,212 @@
+"""What every utube HDF5 file shares: format names, provenance, the scene as stored,
+opening for reading with errors that say what is wrong, and atomic whole-file writes.
+
+The run files (``utube.io``) and the checkpoints (``utube.checkpoint``) are built on
+this module; it depends on the Scene only.
+"""
+
+from __future__ import annotations
+
+import errno
+import functools
+import getpass
+import os
+import subprocess
+import uuid
+
+import h5py
+import numpy as np
+
+from ._core import __version__
+from .scene import Scene, SceneError
+
+__all__ = ["RUN_FORMAT", "CHECKPOINT_FORMAT", "FORMAT_VERSION", "RunFileError", "WriteError",
+           "git_revision", "open_read", "require", "read_parameters", "write_parameters",
+           "atomic_h5", "fsync", "h5_reason"]
+
+RUN_FORMAT = "utube-run"
+CHECKPOINT_FORMAT = "utube-checkpoint"
+FORMAT_VERSION = 1
+
+
+class RunFileError(ValueError):
+    """A file that cannot be used as asked: not a utube run or checkpoint, truncated or
+    corrupt, a run of another scene, a run that cannot be resumed, an output that
+    cannot be written."""
+
+
+class WriteError(RunFileError, OSError):
+    """Writing a run file or checkpoint failed (disk full, file too large, I/O error,
+    permission): the message names the file and the cause. What was written before
+    stays readable, and the last checkpoint that was written whole stays valid. Both a
+    RunFileError and an OSError."""
+
+    def __init__(self, path, cause: BaseException):
+        self.path = os.fspath(path)
+        self.cause = cause
+        RunFileError.__init__(self, f"cannot write {self.path}: {h5_reason(cause)}")
+
+    def __str__(self) -> str:
+        return self.args[0]
+
+
+# ---- provenance ------------------------------------------------------------------------
+@functools.lru_cache(maxsize=None)
+def git_revision() -> str:
+    """``git rev-parse HEAD`` of the source tree this package was imported from, with
+    ``-dirty`` if tracked files differ from it; for an installed copy, the revision
+    recorded at build time (``utube._build_info``) if it was built from a clone;
+    ``unknown`` otherwise."""
+    pkg = os.path.dirname(os.path.realpath(__file__))
+
+    def git(*args):
+        out = subprocess.run(["git", "-C", pkg, *args], capture_output=True, text=True, timeout=10)
+        if out.returncode != 0:
+            raise OSError(out.stderr)
+        return out.stdout.strip()
+
+    try:
+        top = git("rev-parse", "--show-toplevel")
+        # A wheel installed into a virtual environment that sits inside some other
+        # checkout would otherwise report that checkout's revision.
+        if os.path.realpath(os.path.join(top, "python", "utube")) == pkg:
+            rev = git("rev-parse", "HEAD")
+            if git("status", "--porcelain", "--untracked-files=no"):
+                rev += "-dirty"
+            return rev
+    except (OSError, subprocess.SubprocessError):
+        pass
+    try:
+        from ._build_info import GIT_REVISION
+    except ImportError:
+        return "unknown"
+    return GIT_REVISION or "unknown"
+
+
+def author() -> str:
+    try:
+        return getpass.getuser()
+    except (KeyError, OSError):
+        return "unknown"
+
+
+def write_parameters(f: h5py.Group, scene: Scene, seed: int) -> None:
+    """The scene (as TOML and as attributes), the seed and the provenance, under
+    /parameters."""
+    p = f.create_group("parameters")
+    p.attrs["scene_toml"] = scene.to_toml()
+    p.attrs["seed"] = np.uint64(seed)
+    p.attrs["utube_version"] = __version__
+    p.attrs["git_revision"] = git_revision()
+    sc = p.create_group("scene")
+    for name, section in scene.to_dict().items():
+        g = sc.create_group(name)
+        for key, value in section.items():
+            if value is not None:  # as in the TOML: a field that is not set is absent
+                g.attrs[key] = value
+
+
+def read_parameters(f: h5py.File, path: str) -> tuple[Scene, int]:
+    p = f["parameters"]
+    text = p.attrs["scene_toml"]
+    try:
+        scene = Scene.from_toml(text.decode() if isinstance(text, bytes) else str(text))
+    except SceneError as exc:
+        raise RunFileError(f"{path}: its scene is not valid here: {exc}") from None
+    return scene, int(p.attrs["seed"])
+
+
+# ---- reading -----------------------------------------------------------------------------
+def h5_reason(exc: BaseException) -> str:
+    """One line saying why HDF5 (or the OS) refused a file."""
+    if isinstance(exc, OSError) and exc.errno in (errno.ENOSPC, errno.EFBIG, errno.EIO,
+                                                  errno.EACCES, errno.EPERM, errno.EROFS,
+                                                  errno.EDQUOT):
+        return f"{os.strerror(exc.errno)} ({errno.errorcode[exc.errno]})"
+    text = str(exc)
+    low = text.lower()
+    if "truncated file" in low:
+        return ("the file is truncated (shorter than its HDF5 header says: cut off by a crash, "
+                "a full disk or an interrupted copy)")
+    if "unable to lock file" in low or "file locking" in low or "resource temporarily unavailable" in low:
+        return "it is open in another process (is a run still writing it?)"
+    if "file signature not found" in low:
+        return "not an HDF5 file"
+    if ("bad object header" in low or "bad local heap" in low or "bad symbol table" in low
+            or "wrong b-tree signature" in low or "checksum" in low or "corrupt" in low
+            or "addr overflow" in low or "unable to load" in low):
+        return "the file is corrupt (HDF5 cannot read its structure)"
+    if isinstance(exc, OSError) and exc.errno:
+        return os.strerror(exc.errno)  # h5py's own text is a paragraph of HDF5 internals
+    return text.splitlines()[0] if text else type(exc).__name__
+
+
+def open_read(path, live: bool = False) -> h5py.File:
+    """Open a utube file to read. ``live``: a file that a running run holds locked is
+    opened without the lock, to watch it; what it shows is the state of its last flush."""
+    path = os.fspath(path)
+    if not os.path.exists(path):
+        raise FileNotFoundError(f"{path} does not exist")
+    if os.path.isdir(path):
+        raise RunFileError(f"{path} is a directory, not a utube file")
+    try:
+        return h5py.File(path, "r")
+    except OSError as exc:
+        if live and "open in another process" in h5_reason(exc):
+            try:
+                return h5py.File(path, "r", locking=False)
+            except OSError as exc2:
+                exc = exc2
+        raise RunFileError(f"cannot read {path}: {h5_reason(exc)}") from None
+
+
+def require(f: h5py.File, path: str, kind: str) -> None:
+    fmt = f.attrs.get("utube_format")
+    if fmt != kind:
+        what = "a utube run file" if kind == RUN_FORMAT else "a utube checkpoint"
+        raise RunFileError(f"{path} is not {what}" + (f" (it is a {fmt} file)" if fmt else ""))
+    version = int(f.attrs.get("utube_format_version", 0))
+    if version > FORMAT_VERSION:
+        raise RunFileError(f"{path} has format version {version}; this utube reads up to "
+                           f"{FORMAT_VERSION}: update utube")
+
+
+# ---- writing -----------------------------------------------------------------------------
+def fsync(path: str) -> None:
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def atomic_h5(path, write) -> None:
+    """Write an HDF5 file through ``write(h5file)`` so that ``path`` is replaced in one
+    rename: a reader, or a run killed at any moment, sees the old file whole or the new
+    one whole. A failure leaves the old file and no temporary; an OSError of the write
+    comes out as a WriteError naming ``path``."""
+    path = os.fspath(path)
+    directory = os.path.dirname(os.path.abspath(path))
+    tmp = os.path.join(directory, f".{os.path.basename(path)}.{uuid.uuid4().hex[:12]}.tmp")
+    try:
+        # Created by hand rather than with mkstemp, so that the umask sets its mode as
+        # for any other output file (mkstemp's is 0600).
+        os.close(os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666))
+        with h5py.File(tmp, "w") as f:
+            write(f)
+        fsync(tmp)
+        os.replace(tmp, path)
+        dfd = os.open(directory, os.O_RDONLY)
+        try:
+            os.fsync(dfd)  # makes the rename itself durable
+        finally:
+            os.close(dfd)
+    except BaseException as exc:
+        if os.path.exists(tmp):
+            try:
+                os.unlink(tmp)
+            except OSError:
+                pass
+        if isinstance(exc, OSError) and not isinstance(exc, FileNotFoundError):
+            raise WriteError(path, exc) from None
+        raise

@@ -1,0 +1,71 @@
+"""Run files and checkpoints in HDF5 (the layout is documented in docs/output.md).
+
+The file layer of the package, split by job:
+
+* ``utube.files``: format names, provenance, opening and atomic writes (shared);
+* ``utube.checkpoint``: a Simulation's state in a small file, written atomically;
+* ``utube.io.runfile``: the run file, a writer of ``Simulation.run``;
+* ``utube.io.readers``: reading run files back (only rows written whole);
+* ``utube.io.runs``: runs into files, and resuming them from any moment.
+
+It depends on ``utube.simulation``, never the reverse: importing it registers the
+run-file writer that ``Simulation.run(out=path)`` uses.
+"""
+
+from __future__ import annotations
+
+from .. import simulation as _simulation
+from ..checkpoint import CHECKPOINT_SUFFIX, checkpoint_path
+from ..files import (CHECKPOINT_FORMAT, FORMAT_VERSION, RUN_FORMAT, RunFileError, WriteError,
+                     git_revision)
+from ..signals import RunInterrupted
+from ..timing import Grid
+from .readers import read_error, read_scene, read_series, read_snapshots, read_status
+from .runfile import CHECKPOINT_WALL, FLUSH_INTERVAL, RunFile
+from .runs import new_run, plan, resume, run_to_file, scene_difference, whole_steps
+
+__all__ = [
+    "RUN_FORMAT",
+    "CHECKPOINT_FORMAT",
+    "FORMAT_VERSION",
+    "CHECKPOINT_SUFFIX",
+    "RunFileError",
+    "WriteError",
+    "RunInterrupted",
+    "RunFile",
+    "Grid",
+    "run_to_file",
+    "new_run",
+    "resume",
+    "save_checkpoint",
+    "load_checkpoint",
+    "checkpoint_path",
+    "read_series",
+    "read_scene",
+    "read_snapshots",
+    "read_status",
+    "read_error",
+    "git_revision",
+    "plan",
+    "whole_steps",
+    "scene_difference",
+    "FLUSH_INTERVAL",
+    "CHECKPOINT_WALL",
+]
+
+
+def save_checkpoint(sim, path) -> None:
+    """``sim.save_checkpoint(path)``."""
+    sim.save_checkpoint(path)
+
+
+def load_checkpoint(path):
+    """``Simulation.load_checkpoint(path)`` (a run file's path loads its checkpoint)."""
+    return _simulation.Simulation.load_checkpoint(path)
+
+
+def _output(out, sim):
+    return out if isinstance(out, RunFile) else RunFile.create(out)
+
+
+_simulation.register_output(_output)

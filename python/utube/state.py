@@ -1,0 +1,52 @@
+"""The dynamical state of a Simulation as plain arrays (``Simulation.get_state``)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["SimState"]
+
+
+@dataclass(frozen=True)
+class SimState:
+    """Everything that determines how a run goes on, as copies: positions and
+    velocities ((N, 2), d and d/t0), the contact forces of the last step ((N, 2),
+    m0 g), the neighbour list's reference positions ((N, 2), d), the
+    step counter, the step at which t = 0 (``step_origin``) and whether the drive is
+    on. ``Simulation.set_state`` puts it back; stepping on is then bit-identical."""
+
+    positions: np.ndarray
+    velocities: np.ndarray
+    forces: np.ndarray
+    reference_positions: np.ndarray
+    step: int
+    step_origin: int
+    drive_enabled: bool
+
+    def __post_init__(self):
+        for name in ("positions", "velocities", "forces", "reference_positions"):
+            a = np.array(getattr(self, name), dtype=np.float64)
+            if a.ndim != 2 or a.shape[1] != 2:
+                raise ValueError(f"SimState.{name} must have shape (N, 2), got {a.shape}")
+            a.setflags(write=False)
+            object.__setattr__(self, name, a)
+        n = {getattr(self, k).shape[0] for k in ("positions", "velocities", "forces",
+                                                 "reference_positions")}
+        if len(n) != 1:
+            raise ValueError("SimState arrays disagree in the number of grains")
+        if int(self.step) < 0 or int(self.step_origin) < 0:
+            raise ValueError("SimState.step and step_origin must be >= 0")
+        object.__setattr__(self, "step", int(self.step))
+        object.__setattr__(self, "step_origin", int(self.step_origin))
+        object.__setattr__(self, "drive_enabled", bool(self.drive_enabled))
+
+    @property
+    def n_grains(self) -> int:
+        return self.positions.shape[0]
+
+    @property
+    def time_step_count(self) -> int:
+        """Steps since t = 0 (negative while settling)."""
+        return self.step - self.step_origin
