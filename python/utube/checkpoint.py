@@ -53,6 +53,8 @@ def write_checkpoint(path, scene: Scene, seed: int, state: SimState, diameters, 
         for key, value in (attrs or {}).items():
             f.attrs[key] = value
 
+    # The new file is written whole beside the old one: it must fit as a whole.
+    files.ensure_room(path, sum(a.nbytes for a in arrays.values()) + (64 << 10), whole_file=True)
     files.atomic_h5(path, write)
 
 
@@ -60,20 +62,17 @@ def read_checkpoint(path) -> tuple[Scene, int, SimState, np.ndarray, np.ndarray,
     """(scene, seed, state, diameters, masses, root attributes, path read) of a
     checkpoint; the path of a run file reads that run's checkpoint."""
     path = os.fspath(path)
-    with files.open_read(path) as f:
+    with files.reading(path) as f:
         if f.attrs.get("utube_format") == RUN_FORMAT:
             path = checkpoint_path(path)
-    with files.open_read(path) as f:
+    with files.reading(path) as f:
         files.require(f, path, CHECKPOINT_FORMAT)
-        try:
-            scene, seed = files.read_parameters(f, path)
-            st = f["state"]
-            a = {name: st[name][()] for name in st}
-            state = SimState(positions=a["position"], velocities=a["velocity"],
-                             forces=a["force"], reference_positions=a["reference_position"],
-                             step=int(st.attrs["step"]), step_origin=int(st.attrs["step_origin"]),
-                             drive_enabled=bool(st.attrs["drive_enabled"]))
-            attrs = {k: (v.item() if hasattr(v, "item") else v) for k, v in f.attrs.items()}
-        except (KeyError, OSError) as exc:
-            raise RunFileError(f"{path} is corrupt: {files.h5_reason(exc)}") from None
+        scene, seed = files.read_parameters(f, path)
+        st = f["state"]
+        a = {name: st[name][()] for name in st}
+        state = SimState(positions=a["position"], velocities=a["velocity"],
+                         forces=a["force"], reference_positions=a["reference_position"],
+                         step=int(st.attrs["step"]), step_origin=int(st.attrs["step_origin"]),
+                         drive_enabled=bool(st.attrs["drive_enabled"]))
+        attrs = {k: (v.item() if hasattr(v, "item") else v) for k, v in f.attrs.items()}
     return scene, seed, state, a["diameter"], a["mass"], attrs, path

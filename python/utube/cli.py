@@ -30,13 +30,15 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    from .files import RunFileError
     from .simulation import SimulationError
 
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
         return int(args.func(args) or 0)
-    except (CLIError, SceneError, FileNotFoundError, PermissionError, IsADirectoryError) as exc:
+    except (CLIError, SceneError, RunFileError, FileNotFoundError, PermissionError,
+            IsADirectoryError) as exc:
         print(f"utube {args.command}: error: {exc}", file=sys.stderr)
         return 2
     except SimulationError as exc:
@@ -48,4 +50,8 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    # As `python -m utube.cli` this file runs as __main__, a second copy of the module:
+    # the subcommands raise the package's CLIError, which only the package's main catches.
+    from utube.cli import main as _main
+
+    sys.exit(_main())

@@ -114,17 +114,18 @@ def _new(args) -> int:
                        checkpoint_every=args.checkpoint_every)
     except ValueError as exc:
         raise CLIError(str(exc)) from None
-    rf = io.RunFile.create(args.output, overwrite=args.overwrite)
+    planned = {"duration": duration, "sample_interval": scene.output.sample_interval,
+               "snapshot_interval": scene.output.snapshot_interval,
+               "checkpoint_every": args.checkpoint_every}
+    rf = io.RunFile.create(args.output, overwrite=args.overwrite, scene=scene, seed=seed,
+                           planned=planned)
     with rf:
         sim = Simulation(scene, seed=seed)
         print(f"utube run: {args.scene}: N = {sim.n_grains} grains, dt = {scene.dt:g} t0; "
               f"shaking {duration:g} t0 ({grid.end - grid.start} steps) -> {args.output}", flush=True)
         wall = time.perf_counter()
         try:
-            res = rf.settle(sim, planned={"duration": duration,
-                                          "sample_interval": scene.output.sample_interval,
-                                          "snapshot_interval": scene.output.snapshot_interval,
-                                          "checkpoint_every": args.checkpoint_every})
+            res = rf.settle(sim)
         except _simulation_error() as exc:
             raise _simulation_error()(f"{exc} (while settling; {args.output} holds the failed "
                                       "state under /failure)") from None

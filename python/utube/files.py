@@ -22,7 +22,7 @@ from .scene import Scene, SceneError
 
 __all__ = ["RUN_FORMAT", "CHECKPOINT_FORMAT", "FORMAT_VERSION", "RunFileError", "WriteError",
            "git_revision", "open_read", "require", "read_parameters", "write_parameters",
-           "atomic_h5", "fsync", "h5_reason"]
+           "atomic_h5", "fsync", "h5_reason", "ensure_room", "reading"]
 
 RUN_FORMAT = "utube-run"
 CHECKPOINT_FORMAT = "utube-checkpoint"
@@ -122,7 +122,8 @@ def h5_reason(exc: BaseException) -> str:
     if isinstance(exc, OSError) and exc.errno in (errno.ENOSPC, errno.EFBIG, errno.EIO,
                                                   errno.EACCES, errno.EPERM, errno.EROFS,
                                                   errno.EDQUOT):
-        return f"{os.strerror(exc.errno)} ({errno.errorcode[exc.errno]})"
+        detail = exc.strerror if exc.strerror and exc.strerror != os.strerror(exc.errno) else ""
+        return (f"{detail or os.strerror(exc.errno)} ({errno.errorcode[exc.errno]})")
     text = str(exc)
     low = text.lower()
     if "truncated file" in low:
@@ -133,8 +134,9 @@ def h5_reason(exc: BaseException) -> str:
     if "file signature not found" in low:
         return "not an HDF5 file"
     if ("bad object header" in low or "bad local heap" in low or "bad symbol table" in low
-            or "wrong b-tree signature" in low or "checksum" in low or "corrupt" in low
-            or "addr overflow" in low or "unable to load" in low):
+            or "signature" in low or "checksum" in low or "corrupt" in low
+            or "addr overflow" in low or "unable to load" in low or "can't synchronously read" in low
+            or "bad value" in low or "unable to decode" in low):
         return "the file is corrupt (HDF5 cannot read its structure)"
     if isinstance(exc, OSError) and exc.errno:
         return os.strerror(exc.errno)  # h5py's own text is a paragraph of HDF5 internals
@@ -160,6 +162,29 @@ def open_read(path, live: bool = False) -> h5py.File:
         raise RunFileError(f"cannot read {path}: {h5_reason(exc)}") from None
 
 
+class reading:
+    """``with files.reading(path) as f:`` a utube file opened to read, in which any HDF5
+    error (a damaged file) comes out as a RunFileError saying what is wrong."""
+
+    def __init__(self, path, live: bool = False):
+        self.path = os.fspath(path)
+        self.live = live
+
+    def __enter__(self) -> h5py.File:
+        self.f = open_read(self.path, self.live)
+        return self.f
+
+    def __exit__(self, exc_type, exc, tb):
+        try:
+            self.f.close()
+        except Exception:  # noqa: BLE001 - a damaged file may not close cleanly either
+            pass
+        if exc_type is not None and issubclass(exc_type, (OSError, KeyError, RuntimeError)) \
+                and not issubclass(exc_type, (RunFileError, FileNotFoundError)):
+            raise RunFileError(f"cannot read {self.path}: {h5_reason(exc)}") from None
+        return False
+
+
 def require(f: h5py.File, path: str, kind: str) -> None:
     fmt = f.attrs.get("utube_format")
     if fmt != kind:
@@ -172,6 +197,38 @@ def require(f: h5py.File, path: str, kind: str) -> None:
 
 
 # ---- writing -----------------------------------------------------------------------------
+# Room kept free beyond what a write itself needs: HDF5 allocates whole chunks and
+# metadata blocks, and the status of a run that stops for want of room must still fit.
+ROOM_MARGIN = 1 << 20  # bytes
+
+
+def ensure_room(path, payload: int, whole_file: bool = False) -> None:
+    """Refuse, before writing, a write of about ``payload`` bytes to ``path`` that the
+    file system (free space) or the process (RLIMIT_FSIZE) could not take, with room to
+    spare: a write that fails half way leaves an HDF5 file whose header points past its
+    end (unreadable), so a run stops while its file is still whole. ``whole_file``: the
+    payload is the file's whole size (a new file), else it is added to the present size.
+    Raises WriteError with ENOSPC or EFBIG."""
+    import resource
+
+    path = os.fspath(path)
+    need = 4 * int(payload) + ROOM_MARGIN
+    directory = os.path.dirname(os.path.abspath(path))
+    st = os.statvfs(directory)
+    free = st.f_bavail * st.f_frsize
+    if need > free:
+        raise WriteError(path, OSError(errno.ENOSPC, f"{os.strerror(errno.ENOSPC)} "
+                                       f"({free} bytes free on the file system, a write here "
+                                       f"needs about {need})"))
+    soft, _ = resource.getrlimit(resource.RLIMIT_FSIZE)
+    if soft != resource.RLIM_INFINITY:
+        size = 0 if whole_file or not os.path.exists(path) else os.path.getsize(path)
+        if size + need > soft:
+            raise WriteError(path, OSError(errno.EFBIG, f"{os.strerror(errno.EFBIG)} (the "
+                                           f"process may write files of at most {soft} bytes, "
+                                           f"this one would need about {size + need})"))
+
+
 def fsync(path: str) -> None:
     fd = os.open(path, os.O_RDONLY)
     try:

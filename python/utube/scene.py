@@ -282,6 +282,12 @@ class Drive(_Section):
         _choice(self._name, self, "waveform", ("sine", "none"))
         _number(self._name, self, "amplitude", lo=0)
         _number(self._name, self, "omega", lo=0)
+        if self.waveform != "none":
+            for name in ("amplitude", "omega"):
+                if getattr(self, name) == 0:
+                    _fail(f"{self._name}.{name}", getattr(self, name),
+                          f"must be > 0 with drive.waveform = {self.waveform!r} (a zero would "
+                          "switch the drive off unseen; for no drive set drive.waveform = 'none')")
 
     @property
     def enabled(self) -> bool:

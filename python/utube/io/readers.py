@@ -42,12 +42,9 @@ def rows_held(datasets, committed=None) -> int:
 
 def _reading(path, fn):
     """Run ``fn(h5file)`` on a run file opened to read; HDF5 errors inside say so."""
-    with files.open_read(path, live=True) as f:
+    with files.reading(path, live=True) as f:
         files.require(f, os.fspath(path), RUN_FORMAT)
-        try:
-            return fn(f)
-        except (OSError, KeyError) as exc:
-            raise RunFileError(f"cannot read {os.fspath(path)}: {files.h5_reason(exc)}") from None
+        return fn(f)
 
 
 def read_series(path) -> TimeSeries:
@@ -81,7 +78,7 @@ def read_snapshots(path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 def read_scene(path):
     """(scene, seed) of a run file or a checkpoint."""
-    with files.open_read(path, live=True) as f:
+    with files.reading(path, live=True) as f:
         fmt = f.attrs.get("utube_format")
         if fmt not in (RUN_FORMAT, files.CHECKPOINT_FORMAT) or "parameters" not in f:
             raise RunFileError(f"{path} is not a utube run file or checkpoint"

@@ -132,17 +132,19 @@ class RunFile(Writer):
     # ---- opening ----
     @classmethod
     def create(cls, path, overwrite: bool = False, flush_interval: float = FLUSH_INTERVAL,
-               checkpoint_wall: float | None = CHECKPOINT_WALL) -> "RunFile":
+               checkpoint_wall: float | None = CHECKPOINT_WALL, *, scene=None, seed=None,
+               planned: dict | None = None) -> "RunFile":
+        """A new run file. With ``scene`` and ``seed`` (and the run's ``planned``
+        duration and intervals, t0) the file holds them from its first moment, so that
+        a run killed at any moment, even before settling, can be resumed from it."""
         path = os.fspath(path)
         _check_writable(path, overwrite)
-        try:
-            h5 = h5py.File(path, "w" if overwrite else "w-")
-        except (OSError, ValueError) as exc:
-            raise RunFileError(f"cannot create {path}: {files.h5_reason(exc)}") from None
-        if overwrite and os.path.exists(ckpt.checkpoint_path(path)):
-            os.unlink(ckpt.checkpoint_path(path))  # it belongs to the run being replaced
-        rf = cls(path, h5, flush_interval, checkpoint_wall)
-        with rf._writing():
+
+        def header(h5):
+            if scene is not None:
+                files.write_parameters(h5, scene, int(seed or 0))
+            for key, value in (planned or {}).items():
+                h5.attrs[f"planned_{key}"] = math.nan if value is None else float(value)
             h5.attrs["utube_format"] = files.RUN_FORMAT
             h5.attrs["utube_format_version"] = files.FORMAT_VERSION
             h5.attrs["utube_run_id"] = uuid.uuid4().hex
@@ -153,8 +155,20 @@ class RunFile(Writer):
             creator = md.create_group("creator")
             creator.attrs["name"] = "utube"
             creator.attrs["version"] = __version__
-            h5.flush()
-        return rf
+
+        # The header is written beside the path and renamed onto it: a run killed at
+        # any moment leaves either no file or one that opens.
+        try:
+            files.ensure_room(path, 64 << 10, whole_file=True)
+            files.atomic_h5(path, header)
+            h5 = h5py.File(path, "a")
+        except WriteError:
+            raise
+        except (OSError, ValueError) as exc:
+            raise RunFileError(f"cannot create {path}: {files.h5_reason(exc)}") from None
+        if overwrite and os.path.exists(ckpt.checkpoint_path(path)):
+            os.unlink(ckpt.checkpoint_path(path))  # it belongs to the run being replaced
+        return cls(path, h5, flush_interval, checkpoint_wall)
 
     @classmethod
     def reopen(cls, path, flush_interval: float = FLUSH_INTERVAL,
@@ -298,6 +312,7 @@ class RunFile(Writer):
     def flush(self) -> None:
         """Append the buffered rows and flush the file to the operating system."""
         with self._writing():
+            files.ensure_room(self.path, 8 * len(SERIES) * len(self._rows) + (64 << 10))
             if self._rows:
                 obs = self.h5["observables"]
                 cols = list(zip(*self._rows))
@@ -313,6 +328,7 @@ class RunFile(Writer):
 
     def snapshot(self, sim) -> None:
         with self._writing():
+            files.ensure_room(self.path, 32 * sim.n_grains + (64 << 10))
             part = self.h5["particles/all"]
             _append(part["position/step"], [sim.step_count])
             _append(part["position/time"], [sim.t])

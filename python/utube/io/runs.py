@@ -85,12 +85,13 @@ def new_run(path, scene: Scene, seed: int, duration, sample_interval, snapshot_i
     from ..simulation import Simulation
 
     timing.plan(scene.dt, 0, duration, sample_interval, snapshot_interval, checkpoint_every)
-    rf = RunFile.create(path, overwrite=overwrite, checkpoint_wall=checkpoint_wall)
+    planned = {"duration": duration, "sample_interval": sample_interval,
+               "snapshot_interval": snapshot_interval, "checkpoint_every": checkpoint_every}
+    rf = RunFile.create(path, overwrite=overwrite, checkpoint_wall=checkpoint_wall, scene=scene,
+                        seed=seed, planned=planned)
     with rf:
         sim = Simulation(scene, seed=seed)
-        res = rf.settle(sim, planned={"duration": duration, "sample_interval": sample_interval,
-                                      "snapshot_interval": snapshot_interval,
-                                      "checkpoint_every": checkpoint_every})
+        res = rf.settle(sim)
         if on_settled is not None:
             on_settled(sim, res)
         series = run_to_file(sim, duration, sample_interval, progress, rf,
@@ -140,7 +141,7 @@ def _check_resumable(path: str, duration, scene, seed, checkpoint_every):
     stopped before shaking began, ("restart", scene, seed, plan)."""
     from ..simulation import Simulation
 
-    with files.open_read(path) as f:
+    with files.reading(path) as f:
         files.require(f, path, RUN_FORMAT)
         status = str(f.attrs["utube_status"])
         run_id = str(f.attrs["utube_run_id"])
@@ -151,14 +152,17 @@ def _check_resumable(path: str, duration, scene, seed, checkpoint_every):
             raise RunFileError(f"{path} was stopped before its scene was written (status "
                                f"{status}): start it again")
         file_scene, file_seed = files.read_parameters(f, path)
-        started = "observables" in f and "parameters/run" in f
+        # Killed after laying out the run but before its first checkpoint counts as
+        # stopped before shaking: nothing of the shaking can be continued.
+        started = ("observables" in f and "parameters/run" in f
+                   and os.path.exists(ckpt.checkpoint_path(path)))
         if started:
             run = dict(f["parameters/run"].attrs)
-        else:
-            planned = {k: _planned(f, k) for k in ("duration", "sample_interval",
-                                                   "snapshot_interval", "checkpoint_every")}
+        planned = {k: _planned(f, k) for k in ("duration", "sample_interval",
+                                               "snapshot_interval", "checkpoint_every")}
         version, revision = (str(f["parameters"].attrs["utube_version"]),
                              str(f["parameters"].attrs["git_revision"]))
+        f_keys = set(f.keys())
     if scene is not None:
         diff = scene_difference(file_scene, scene)
         if diff is not None:
@@ -172,8 +176,10 @@ def _check_resumable(path: str, duration, scene, seed, checkpoint_every):
                       stacklevel=4)
     if not started:
         if planned["sample_interval"] is None:
-            raise RunFileError(f"{path} was stopped before shaking began (status {status}) and "
-                               "does not record its plan: start it again")
+            what = ("has no checkpoint " + ckpt.checkpoint_path(path) if "observables" in f_keys
+                    else f"was stopped before shaking began (status {status})")
+            raise RunFileError(f"{path} {what} and does not record its plan: it cannot be "
+                               "resumed; start it again")
         if duration is None:
             duration = planned["duration"]
         if checkpoint_every is None:
@@ -187,7 +193,7 @@ def _check_resumable(path: str, duration, scene, seed, checkpoint_every):
     ckpt_file = ckpt.checkpoint_path(path)
     if not os.path.exists(ckpt_file):
         raise RunFileError(f"{path} has no checkpoint {ckpt_file}: it cannot be resumed")
-    with files.open_read(ckpt_file) as c:
+    with files.reading(ckpt_file) as c:
         files.require(c, ckpt_file, files.CHECKPOINT_FORMAT)
         if str(c.attrs.get("run_id", "")) != run_id:
             raise RunFileError(f"{ckpt_file} is not the checkpoint of {path} (another run's)")

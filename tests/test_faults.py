@@ -1,0 +1,279 @@
+"""Faults a run meets: a full disk or a file-size limit while writing, SIGKILL at any
+moment (settling included), truncated and corrupt files, inputs that used to pass
+silently. Every one ends with one clear line, a file that still opens with only the
+rows that were written, and a run that resumes to the bits of one never stopped."""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import random
+import shutil
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+import utube
+from utube import cli, io
+
+from io_scenes import small_scene
+
+LIMITED = r"""
+import resource, signal, sys
+signal.signal(signal.SIGXFSZ, signal.SIG_IGN)   # the write then fails with EFBIG
+lim = int(sys.argv[1])
+resource.setrlimit(resource.RLIMIT_FSIZE, (lim, lim))
+from utube.cli import main
+sys.exit(main(sys.argv[2:]))
+"""
+
+
+def _env():
+    return dict(os.environ, PYTHONPATH=os.pathsep.join(sys.path))
+
+
+def _bits(a) -> bytes:
+    return np.ascontiguousarray(a).tobytes()
+
+
+@pytest.fixture(scope="module")
+def scene_file(tmp_path_factory):
+    path = tmp_path_factory.mktemp("faults") / "s.toml"
+    small_scene(output={"duration": 30.0, "sample_interval": 0.1, "snapshot_interval": 1.0}).to_toml(path)
+    return path
+
+
+@pytest.fixture(scope="module")
+def reference(scene_file, tmp_path_factory):
+    out = tmp_path_factory.mktemp("ref") / "ref.h5"
+    assert cli.main(["run", str(scene_file), "-o", str(out), "--no-progress"]) == 0
+    return out
+
+
+def _same_run(path, reference) -> None:
+    a, b = io.read_series(path), io.read_series(reference)
+    assert len(a) == len(b)
+    for name, col in b.to_dict().items():
+        assert _bits(getattr(a, name)) == _bits(col), name
+    for x, y in zip(io.read_snapshots(path), io.read_snapshots(reference)):
+        assert _bits(x) == _bits(y)
+    assert io.read_status(path) == "complete"
+
+
+def _check_stopped_cleanly(out, proc) -> None:
+    err = proc.stderr.strip()
+    assert proc.returncode == 2, (proc.returncode, err)
+    assert err.count("\n") == 0 and "Traceback" not in err and "Exception ignored" not in err, err
+    assert err.startswith(f"utube run: error: cannot write {out}"), err
+    series = io.read_series(out)  # the file opens ...
+    assert io.read_status(out) == "write-failed"
+    assert len(series) > 10 and np.all(np.diff(series.t) > 0) and np.all(np.isfinite(series.dy))
+    t, pos, vel = io.read_snapshots(out)  # ... with only rows that were written
+    assert len(t) >= 1 and np.all(np.isfinite(pos)) and np.all(np.isfinite(vel))
+    assert utube.Simulation.load_checkpoint(out).t <= series.t[-1]  # the checkpoint is whole
+
+
+def test_file_size_limit_stops_the_run_cleanly_and_it_resumes(scene_file, reference, tmp_path):
+    """RLIMIT_FSIZE in a child (EFBIG): one line naming the file and the cause, exit 2,
+    no traceback, no crash; the file opens and says write-failed; resumed once the
+    limit is gone, the run is the uninterrupted one bit for bit."""
+    out = tmp_path / "run.h5"
+    proc = subprocess.run([sys.executable, "-c", LIMITED, "1500000", "run", str(scene_file),
+                           "-o", str(out), "--no-progress"], capture_output=True, text=True,
+                          env=_env(), timeout=300)
+    _check_stopped_cleanly(out, proc)
+    assert "File too large" in proc.stderr and "EFBIG" in proc.stderr
+    assert cli.main(["run", "--resume", str(out), "--no-progress"]) == 0
+    _same_run(out, reference)
+
+
+def _tmpfs(path, size) -> bool:
+    os.makedirs(path, exist_ok=True)
+    return subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(path)],
+                          capture_output=True).returncode == 0
+
+
+def test_a_full_disk_stops_the_run_cleanly_and_it_resumes(scene_file, reference, tmp_path):
+    """Where the tests run as root: a small tmpfs, filled up but for 1.75 MB, fills up
+    (ENOSPC) while the run writes; the same clean stop; resumed once the filler is gone
+    (space is back), the uninterrupted run's bits. Elsewhere the file-size limit test
+    above covers the same path."""
+    mnt = tmp_path / "tiny"
+    if os.geteuid() != 0 or not _tmpfs(mnt, "8m"):
+        return  # not root here: the file-size limit test (EFBIG) covers the same path
+    try:
+        st = os.statvfs(mnt)
+        with open(mnt / "filler", "wb") as fh:
+            fh.write(b"\0" * (st.f_bavail * st.f_frsize - 1_750_000))
+        out = mnt / "run.h5"
+        long = ["--duration", "150"]  # a file of about 1.5 MB, more than the room left
+        proc = subprocess.run([sys.executable, "-m", "utube.cli", "run", str(scene_file), "-o",
+                               str(out), "--no-progress"] + long, capture_output=True, text=True,
+                              env=_env(), timeout=300)
+        _check_stopped_cleanly(out, proc)
+        assert "No space left on device" in proc.stderr and "ENOSPC" in proc.stderr
+        os.unlink(mnt / "filler")
+        assert cli.main(["run", "--resume", str(out), "--no-progress"]) == 0
+        ref = tmp_path / "ref150.h5"
+        assert cli.main(["run", str(scene_file), "-o", str(ref), "--no-progress"] + long) == 0
+        _same_run(out, ref)
+    finally:
+        subprocess.run(["umount", str(mnt)], capture_output=True)
+
+
+# ---- SIGKILL at random moments, settling included ---------------------------------------
+KILL_SCENE = dict(settle={"min_time": 10.0, "max_time": 10.0},  # a settling worth hitting
+                  output={"duration": 8.0, "sample_interval": 0.1, "snapshot_interval": 0.5})
+
+
+def test_sigkill_at_random_moments_every_file_opens_and_resumes_exactly(tmp_path):
+    """20 kills at random moments of `utube run` (while settling, while shaking, inside
+    a flush or a checkpoint): every file that exists opens, and every resume gives the
+    bits of the uninterrupted run."""
+    scene = tmp_path / "k.toml"
+    small_scene(**KILL_SCENE).to_toml(scene)
+    ref = tmp_path / "ref.h5"
+    argv = ["run", str(scene), "--checkpoint-every", "1.0", "--no-progress"]
+    t0 = time.monotonic()
+    assert cli.main(argv + ["-o", str(ref)]) == 0
+    span = time.monotonic() - t0
+    rng = random.Random(1)
+    outcomes = {"settling": 0, "shaking": 0, "no file": 0}
+    for k in range(20):
+        out = tmp_path / f"kill{k}.h5"
+        proc = subprocess.Popen([sys.executable, "-m", "utube.cli"] + argv + ["-o", str(out)],
+                                env=_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                text=True)
+        proc.stdout.readline()  # the first line: the engine is built, settling begins
+        time.sleep(rng.uniform(0.0, 1.1 * span))
+        proc.kill()
+        proc.communicate()
+        if not out.exists():
+            outcomes["no file"] += 1
+            continue
+        status = io.read_status(out)  # opens
+        outcomes["settling" if status in ("created", "settling") else "shaking"] += 1
+        assert cli.main(["run", "--resume", str(out), "--no-progress"]) == 0, status
+        _same_run(out, ref)
+    assert outcomes["settling"] >= 2 and outcomes["shaking"] >= 5, outcomes
+
+
+# ---- damaged files ----------------------------------------------------------------------
+def _damaged(reference, tmp_path, how: str):
+    out = tmp_path / f"{how}.h5"
+    shutil.copy(reference, out)
+    shutil.copy(io.checkpoint_path(reference), io.checkpoint_path(out))
+    target = io.checkpoint_path(out) if how == "checkpoint" else out
+    size = os.path.getsize(target)
+    with open(target, "r+b") as fh:
+        if how in ("truncated", "checkpoint"):
+            fh.truncate(size // 2)
+        else:
+            rng = random.Random(0)
+            for off in range(2048, size, 4096):
+                fh.seek(off)
+                fh.write(bytes(rng.randrange(256) for _ in range(64)))
+    return out
+
+
+@pytest.mark.parametrize("how, word", [("truncated", "truncated"), ("corrupt", "corrupt")])
+def test_damaged_run_files_are_reported_as_such(reference, tmp_path, how, word):
+    out = _damaged(reference, tmp_path, how)
+    for read in (io.read_series, io.read_snapshots, io.read_status, io.read_scene,
+                 lambda p: io.resume(p, progress=False)):
+        with pytest.raises(io.RunFileError, match=word) as e:
+            read(out)
+        assert "another process" not in str(e.value)
+
+
+def test_a_truncated_checkpoint_is_reported_as_such(reference, tmp_path, capsys):
+    out = _damaged(reference, tmp_path, "checkpoint")
+    with pytest.raises(io.RunFileError, match="truncated"):
+        utube.Simulation.load_checkpoint(io.checkpoint_path(out))
+    assert cli.main(["run", "--resume", str(out), "--duration", "40", "--no-progress"]) == 2
+    assert "truncated" in capsys.readouterr().err
+
+
+def test_a_locked_file_is_reported_as_open_elsewhere(reference, tmp_path):
+    out = tmp_path / "busy.h5"
+    shutil.copy(reference, out)
+    shutil.copy(io.checkpoint_path(reference), io.checkpoint_path(out))
+    holder = subprocess.Popen([sys.executable, "-c", "import sys, time, h5py\n"
+                               "f = h5py.File(sys.argv[1], 'a'); print('held', flush=True)\n"
+                               "time.sleep(60)", str(out)], stdout=subprocess.PIPE, text=True)
+    try:
+        assert holder.stdout.readline().strip() == "held"
+        with pytest.raises(io.RunFileError, match="open in another process"):
+            io.resume(out, duration=40.0, progress=False)
+    finally:
+        holder.kill()
+        holder.wait()
+
+
+# ---- inputs that used to pass silently ---------------------------------------------------
+def test_a_sine_drive_with_zero_frequency_or_amplitude_is_an_error():
+    for field in ("omega", "amplitude"):
+        with pytest.raises(utube.SceneError, match=rf"drive.{field} = 0.0 .*waveform = 'none'"):
+            utube.scenes.paper("fig2a").replace(drive={field: 0.0})
+    assert not utube.scenes.paper("fig2a").replace(drive={"waveform": "none", "omega": 0.0}).drive.enabled
+
+
+@pytest.mark.parametrize("args, match", [
+    ((float("inf"),), r"duration = inf is invalid: must be a finite number"),
+    (("10",), r"duration = '10' is invalid: must be a number"),
+    ((-1.0,), r"duration = -1.0 is invalid: must be >= 0"),
+    ((1.0, 0.0), r"sample_interval = 0.0 is invalid: must be > 0"),
+    ((1.0, float("nan")), r"sample_interval = nan is invalid: must be a finite number"),
+    ((1.00005,), r"duration = 1.00005 is not a whole number of time steps"),
+])
+def test_run_durations_are_checked_with_their_name(args, match):
+    sim = utube.Simulation(small_scene(), seed=0)
+    with pytest.raises(ValueError, match=match):
+        sim.run(*args, progress=False)
+    assert sim.step_count == 0  # before any work
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    ({"max_time": -1}, r"max_time = -1 is invalid: must be a finite number > 0"),
+    ({"max_time": float("inf")}, r"max_time = inf is invalid"),
+    ({"ke_per_grain": 0.0}, r"ke_per_grain = 0.0 is invalid"),
+])
+def test_settle_arguments_are_checked(kwargs, match):
+    sim = utube.Simulation(small_scene(), seed=0)
+    with pytest.raises(ValueError, match=match):
+        sim.settle(**kwargs)
+    assert sim.step_count == 0
+
+
+def test_step_counts_are_checked():
+    sim = utube.Simulation(small_scene(), seed=0)
+    for bad in (-1, 2.5, "3", True):
+        with pytest.raises(ValueError, match="n = "):
+            sim.step(bad)
+
+
+def test_second_ctrl_c_leaves_a_readable_file(scene_file, tmp_path):
+    """SIGINT twice in a row: the first asks for a clean stop, the second interrupts at
+    once; the file still opens and resumes."""
+    out = tmp_path / "int.h5"
+    proc = subprocess.Popen([sys.executable, "-m", "utube.cli", "run", str(scene_file), "-o",
+                             str(out), "--duration", "300", "--no-progress"], env=_env(),
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline:
+        with contextlib.suppress(Exception):
+            if len(io.read_series(out)) > 20:
+                break
+        time.sleep(0.02)
+    proc.send_signal(signal.SIGINT)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode in (130, 128 + signal.SIGINT), err
+    assert "Traceback" not in err
+    assert io.read_status(out) in ("interrupted", "running")
+    assert len(io.read_series(out)) > 0
+    assert cli.main(["run", "--resume", str(out), "--no-progress"]) == 0
