@@ -52,7 +52,7 @@ enum class DashpotVelocity : int { HalfStep = 0, Predicted = 1 };
 // double positions and velocities, so precision does not degrade far from the origin.
 enum class Precision : int { Double = 0, Mixed = 1 };
 
-struct Arms {  // the two arms of a U-tube, for Delta y (SPEC 3)
+struct Arms {  // the two arms of a U-tube, for Delta y (docs/model.md)
   bool defined;
   double left_x0, left_x1, right_x0, right_x1, y0;
 };

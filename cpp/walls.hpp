@@ -6,7 +6,7 @@
 // tangent t. Reflex vertices of the outline between two walls (the partition's lower
 // corners in the U-tube) are real corners: a disc touches the corner point itself.
 //
-// Collision rule (paper, SPEC 2): a disc i touches a wall when its centre is closer
+// Collision rule (paper; docs/model.md): a disc i touches a wall when its centre is closer
 // than d_i/2; if it moves into the wall its velocity becomes
 //     v' = e_w |v| (cos(theta) t + sin(theta) n),  theta uniform in [0, pi]
 // ("rough"), or v'_n = -e_w v_n with v_t kept ("specular"); in both cases it is put
@@ -120,7 +120,7 @@ struct Container {
     return from_outline({{0, 0}, {L_x, 0}, {L_x, L_y}, {0, L_y}}, {true, true, true, true});
   }
 
-  // U-tube (SPEC 2): arms [0, d_t] and [L_x - d_t, L_x], bottom channel y in [0, h_b],
+  // U-tube (docs/model.md): arms [0, d_t] and [L_x - d_t, L_x], bottom channel y in [0, h_b],
   // partition block [d_t, L_x - d_t] x [h_b, L_y]; lid at L_y over both arms if `lid`.
   static Container utube(double L_x, double L_y, double d_t, double h_b, bool lid) {
     std::vector<Vec2> o = {{0, 0},          {L_x, 0},       {L_x, L_y},

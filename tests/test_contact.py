@@ -1,4 +1,4 @@
-"""Two-disc collisions against the analytic results of the contact law (SPEC 1)."""
+"""Two-disc collisions against the analytic results of the contact law (docs/model.md)."""
 
 import math
 
@@ -30,7 +30,7 @@ def test_head_on_restitution_and_contact_time(dashpot):
 
 
 def test_half_step_dashpot_bias_is_first_order_and_predicted_is_second():
-    """Which velocity the dashpot sees (SPEC 1). The dashpot force jumps from 0 to
+    """Which velocity the dashpot sees (docs/model.md). The dashpot force jumps from 0 to
     gamma_n m_r |v_n| at contact entry, so one collision's restitution error is O(dt)
     with a sign set by the entry phase; averaged over equispaced entry phases that part
     cancels and leaves the bias: O(dt) for the half-step velocity, O(dt^2) predicted."""

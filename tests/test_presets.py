@@ -1,4 +1,4 @@
-"""The paper's presets (SPEC 4): the fill, the settled state, Delta y before shaking."""
+"""The paper's presets (docs/reproduction.md): the fill, the settled state, Delta y before shaking."""
 
 import numpy as np
 import pytest

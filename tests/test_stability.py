@@ -1,4 +1,4 @@
-"""Stability at the extremes of the paper's Table 1 (SPEC 6).
+"""Stability at the extremes of the paper's Table 1 (docs/performance.md).
 
 Every corner (mass 0.25 and 2.5; k_n 7989 and 199992; gamma_n = gamma_s 7.98 and 1974;
 e_w 0.05 and 1; d_t 5.5 and 16.67) at the paper's dt = 1e-4: a short U-tube column

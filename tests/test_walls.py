@@ -1,4 +1,4 @@
-"""Rough walls (SPEC 2): speed e_w |v|, outgoing angle uniform in [0, pi], put-back."""
+"""Rough walls (docs/model.md): speed e_w |v|, outgoing angle uniform in [0, pi], put-back."""
 
 import numpy as np
 import pytest

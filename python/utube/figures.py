@@ -1,4 +1,4 @@
-"""One function per paper figure (SPEC 4): run what it needs, write the PNG and the
+"""One function per paper figure (docs/reproduction.md): run what it needs, write the PNG and the
 data behind it, and set the paper's statements beside our numbers.
 
 ``figure2(preset, outdir)`` ... ``figure5(preset, outdir)``, or ``make(n, ...)``;

@@ -1,4 +1,4 @@
-"""Fits of Delta y(t) with scipy (SPEC 3, paper section 3).
+"""Fits of Delta y(t) with scipy (docs/model.md, paper section 3).
 
 Three models, each fitted by ``scipy.optimize.curve_fit``:
 
@@ -15,7 +15,7 @@ Each takes ``(t, dy)`` arrays, a ``TimeSeries``, or the path of a run file (read
 Sign. Delta y is signed (left arm minus right arm) and the fits work on the signed
 data: Delta y_sat comes out with the sign of the arm that gained grains, so a run that
 accumulates on the right has Delta y_sat < 0. Ensemble averages (``utube.sweep``, the
-figures) use |Delta y_sat| of each run (SPEC 3). Pass ``t`` as time since the start
+figures) use |Delta y_sat| of each run (docs/model.md). Pass ``t`` as time since the start
 of shaking: the models have their start at t = 0.
 
 Errors. Without ``sigma`` the noise is estimated from the residuals, as curve_fit does

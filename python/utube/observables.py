@@ -1,6 +1,6 @@
 """Observables of a state beyond the engine's own: the free surface of each arm.
 
-Delta y (SPEC 3) compares the arms' centres of mass. ``dy_surface`` compares the
+Delta y (docs/model.md) compares the arms' centres of mass. ``dy_surface`` compares the
 tops of their columns, which is what one reads off a picture of the tube and what
 the paper's fill height L_y/2 refers to.
 

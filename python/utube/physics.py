@@ -1,4 +1,4 @@
-"""Analytic results of the contact model (SPEC 1), and the explicit stability limit.
+"""Analytic results of the contact model (docs/model.md), and the explicit stability limit.
 
 Units: d = g = m0 = 1, t0 = sqrt(d/g). The contact force's dashpot multiplies the
 reduced mass, F_n = k_n delta - gamma_n m_r v_n, so the relative coordinate of a

@@ -1,4 +1,4 @@
-"""Scenes: frozen, validated descriptions of one simulation (SPEC 5).
+"""Scenes: frozen, validated descriptions of one simulation (the public API, README).
 
 A Scene is a set of sections, each a frozen dataclass that checks its own fields;
 the Scene checks what involves several sections (grains fit the container, dt below
@@ -102,11 +102,11 @@ class _Section:
 
 @dataclass(frozen=True)
 class Container(_Section):
-    """The container, in units of d. ``kind = "utube"``: SPEC 2 geometry (L_x outer
+    """The container, in units of d. ``kind = "utube"``: docs/model.md geometry (L_x outer
     width, L_y height, d_t arm width, h_b bottom-channel height, default d_t, lid
     closing both arms at L_y). ``kind = "box"``: the closed rectangle [0,L_x]x[0,L_y].
 
-    ``bottom`` (U-tube): ``"flat"``, the rectangular channel of height h_b (SPEC 2), or
+    ``bottom`` (U-tube): ``"flat"``, the rectangular channel of height h_b (docs/model.md), or
     ``"round"``, a bend of constant width: the outer wall a half circle of radius
     L_x/2 and the partition's bottom one of radius L_x/2 - d_t about (L_x/2, L_x/2),
     both polylines whose chords stay within ``bend_sagitta`` (d) of the circle; the
@@ -145,7 +145,7 @@ class Container(_Section):
 
     @property
     def bottom_height(self) -> float:
-        """Where the arms begin: h_b (default d_t, SPEC 2) for a flat bottom, the bend's
+        """Where the arms begin: h_b (default d_t, docs/model.md) for a flat bottom, the bend's
         top L_x/2 for a round one."""
         if self.bottom == "round":
             return self.L_x / 2

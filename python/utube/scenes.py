@@ -1,4 +1,4 @@
-"""Preset scenes with the paper's parameters (SPEC 4, paper Table 1 and captions).
+"""Preset scenes with the paper's parameters (docs/reproduction.md, paper Table 1 and captions).
 
 ``paper("fig2a")``: N about 1700 grains (derived from the fill to L_y/2), L_x = 35.7,
 d_t = 11, rho = 1.27, k_n = 20000, gamma_n = gamma_s = 20, mu = 0.5, e_w = 0.9,

@@ -1,4 +1,4 @@
-"""The Delta y time series a run returns (SPEC 3)."""
+"""The Delta y time series a run returns (docs/model.md)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""utube.Simulation: the facade over the C++ engine (SPEC 5), and the package's one
+"""utube.Simulation: the facade over the C++ engine (the public API, README), and the package's one
 time loop (``Simulation.run``, which hands samples, snapshots and checkpoint moments
 to writers, ``utube.writers``).
 
@@ -96,7 +96,7 @@ def engine_config(scene: Scene, seed: int, specialise: bool = True) -> "_core.Co
 class Simulation:
     """One simulation of a scene.
 
-    ``Simulation(scene, seed=0)`` fills the container (SPEC 2); ``positions=`` and
+    ``Simulation(scene, seed=0)`` fills the container (docs/model.md); ``positions=`` and
     ``velocities=`` ((N, 2) arrays) place the grains instead, with ``diameters=``
     (default: all ``grains.diameter``). The seed drives the fill's jitter and the
     wall-collision random stream; the same scene and seed give the same bits.
@@ -449,7 +449,7 @@ class Simulation:
 
     # ---- observables ------------------------------------------------------------------
     def height_difference(self) -> float:
-        """Delta y now: y_cm(left arm) - y_cm(right arm) (SPEC 3); NaN for a box."""
+        """Delta y now: y_cm(left arm) - y_cm(right arm) (docs/model.md); NaN for a box."""
         return self._engine.height_difference()[0]
 
     def surface_heights(self) -> tuple[float, float]:

@@ -13,7 +13,7 @@ the signed Delta y over the last ``window`` fraction of the run (default the las
 fifth, i.e. t >= 24000 t0 of a 30000 t0 run, after the paper's "saturated by
 t = 23400 t0"), with the standard error of that mean corrected for the correlation of
 successive samples (``utube.fits.statistical_inefficiency``). An ensemble averages
-|Delta y_sat| over its runs (SPEC 3: accumulation happens in either arm); its error is
+|Delta y_sat| over its runs (docs/model.md: accumulation happens in either arm); its error is
 the standard error of that mean over the runs (one run: the run's own error). For a
 run too short to saturate the same number is simply the late-time mean |Delta y|;
 note that |mean| of pure noise is biased above zero by about its standard error.
