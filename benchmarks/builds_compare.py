@@ -7,7 +7,8 @@ Each build runs in its own process (its own installed utube) from the same cache
 states (benchmarks/.cache, made by throughput.py's paper_snapshots), restored exactly:
 the compressed window (1 t0 from T + 5.5, about 2 contacts per grain) and a full
 drive period [T, 2T] of the fig2a preset (N = 1610, dt = 1e-4, double). Builds with
-the same engine compute the same bits. Rounds alternate the builds (old, new, old, new, ...), so the machine's noise
+the same engine compute the same bits. A third window times the Python loop around the
+engine: ``Simulation.run`` over 12.8 t0 from the period's state, sampled every 1 t0. Rounds alternate the builds (old, new, old, new, ...), so the machine's noise
 falls on both alike; medians over the rounds, and the ratio of the medians.
 
 ``--readings``: with the last build given, the same windows of the same states with
@@ -57,6 +58,18 @@ for name in ("compressed", "period"):
     w = time.perf_counter()
     sim.step(steps[name])
     out[name] = sim.n_grains * steps[name] / (time.perf_counter() - w)
+# The Python time loop around the engine: a shaken stretch through Simulation.run,
+# sampled every 1 t0 (what a user's run costs, samples included).
+scene = utube.scenes.paper("fig2a")
+if changes:
+    scene = scene.replace(**changes)
+a = {f: d["period_" + f] for f in ("pos", "vel")}
+sim = utube.Simulation(scene, seed=0, positions=a["pos"], velocities=a["vel"])
+if hasattr(sim, "surface_height_difference"):
+    sim.surface_height_difference()  # scipy's first import is not the loop's cost
+w = time.perf_counter()
+sim.run(12.8, sample_interval=1.0, progress=False)
+out["run"] = sim.n_grains * 128000 / (time.perf_counter() - w)
 print(json.dumps(out))
 """
 
@@ -97,18 +110,19 @@ def main() -> None:
     cases = [(lab, py, {}) for lab, py in zip(labels, args.python)]
     if args.readings:
         cases += [(f"{labels[-1]}: {name}", args.python[-1], ch) for name, ch in READINGS.items()]
-    rates: dict = {c[0]: {"compressed": [], "period": []} for c in cases}
+    windows = ("compressed", "period", "run")
+    rates: dict = {c[0]: {w: [] for w in windows} for c in cases}
     for r in range(args.rounds):
         for label, py, changes in cases:
             res = _run(py, snaps, changes)
-            for w in ("compressed", "period"):
+            for w in windows:
                 rates[label][w].append(res[w])
         print(f"round {r + 1}/{args.rounds} done", flush=True)
     result = {"machine": common.machine(), "rounds": args.rounds, "cases": {}}
     base = cases[0][0]
     for label, _, changes in cases:
         row = {"changes": changes}
-        for w in ("compressed", "period"):
+        for w in windows:
             a = np.array(rates[label][w])
             row[w] = {"median": float(np.median(a)), "min": float(a.min()), "max": float(a.max()),
                       "ns_per_particle_step": float(1e9 / np.median(a)),
@@ -118,7 +132,8 @@ def main() -> None:
               f"[{row['compressed']['min']:.3g}-{row['compressed']['max']:.3g}] "
               f"({row['compressed']['vs_first']:.3f}x)   period {row['period']['median']:.3g} "
               f"[{row['period']['min']:.3g}-{row['period']['max']:.3g}] "
-              f"({row['period']['vs_first']:.3f}x)")
+              f"({row['period']['vs_first']:.3f}x)   run() {row['run']['median']:.3g} "
+              f"({row['run']['vs_first']:.3f}x)")
     os.makedirs(os.path.join(HERE, "results"), exist_ok=True)
     with open(os.path.join(HERE, "results", "builds_compare.json"), "w") as fh:
         json.dump(result, fh, indent=1)
