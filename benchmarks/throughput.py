@@ -89,9 +89,9 @@ def scaling(sizes, repeats):
         steps = max(500, int(2e8 / n) // 100 * 100)
         steps = min(steps, 10000)
         sim.drive_enabled = False
-        out.append(time_window(f"box settled (drive off)", sim, Snapshot.take(sim), steps, repeats))
+        out.append(time_window("box settled (drive off)", sim, Snapshot.take(sim), steps, repeats))
         advance_to(sim, PERIOD / 4 - 0.5 * steps * sim.dt)
-        out.append(time_window(f"box compressed (t = T/4)", sim, Snapshot.take(sim), steps,
+        out.append(time_window("box compressed (t = T/4)", sim, Snapshot.take(sim), steps,
                                repeats))
     return out
 

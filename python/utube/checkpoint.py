@@ -15,7 +15,7 @@ import os
 import numpy as np
 
 from . import files
-from .files import CHECKPOINT_FORMAT, FORMAT_VERSION, RUN_FORMAT, RunFileError
+from .files import CHECKPOINT_FORMAT, FORMAT_VERSION, RUN_FORMAT
 from .scene import Scene
 from .state import SimState
 

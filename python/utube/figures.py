@@ -36,6 +36,7 @@ import numpy as np
 from . import scenes
 from .fits import FitError, fit_decay, fit_growth, fit_relaxation
 from .sweep import DEFAULT_WINDOW, Job, ensemble, group_by_value, run_jobs, write_results
+from .timing import steps_near
 
 __all__ = ["Plan", "plan", "FigureResult", "figure2", "figure3", "figure4", "figure5", "make",
            "PRESETS", "FIGURES"]
@@ -93,7 +94,7 @@ def _sample_interval(scene, duration: float) -> float:
     dt = scene.dt
     period = 2 * math.pi / scene.drive.omega
     target = min(period / 4, duration / 10)
-    return max(1, int(round(target / dt))) * dt
+    return steps_near(target, dt, minimum=1) * dt
 
 
 def plan(figure: int, preset: str = "quick", duration: float | None = None,

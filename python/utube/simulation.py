@@ -24,7 +24,7 @@ from .scene import Scene
 from .series import TimeSeries
 from .signals import RunInterrupted, StopOnSignal
 from .state import SimState
-from .timing import Grid, plan
+from .timing import Grid, plan, steps_near
 from .writers import ProgressWriter, RunInfo, Sample, SeriesWriter, Writer, rows_to_series
 
 SimulationError = _core.SimulationError
@@ -279,9 +279,9 @@ class Simulation:
         max_time = cfg.max_time if max_time is None else _positive("max_time", max_time, "t0")
         tol = cfg.ke_per_grain if ke_per_grain is None else _positive("ke_per_grain", ke_per_grain,
                                                                        "m0 g d")
-        chunk = max(1, int(round(cfg.check_interval / self.dt)))
-        min_steps = int(round(cfg.min_time / self.dt))
-        max_steps = max(1, int(round(max_time / self.dt)))
+        chunk = steps_near(cfg.check_interval, self.dt, minimum=1)
+        min_steps = steps_near(cfg.min_time, self.dt)
+        max_steps = steps_near(max_time, self.dt, minimum=1)
         eng = self._engine
         drive = eng.drive_enabled
         eng.drive_enabled = False

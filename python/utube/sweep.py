@@ -65,11 +65,16 @@ class Job:
     def __post_init__(self):
         if not isinstance(self.scene, Scene):
             raise TypeError("Job.scene must be a utube.Scene")
-        if not (self.duration > 0):
+        from . import timing
+
+        if not (isinstance(self.duration, (int, float)) and self.duration > 0):
             raise ValueError(f"Job.duration = {self.duration!r} is invalid: must be > 0")
         if not (0 < self.sample_interval <= self.duration):
             raise ValueError(f"Job.sample_interval = {self.sample_interval!r} is invalid: "
                              f"must be > 0 and <= duration = {self.duration!r}")
+        dt = self.scene.dt
+        timing.steps(self.duration, dt, "Job.duration", positive=True)
+        timing.steps(self.sample_interval, dt, "Job.sample_interval", positive=True)
         if not (0 < self.window <= 1):
             raise ValueError(f"Job.window = {self.window!r} is invalid: must be in (0, 1]")
         if self.window_time is not None and not (0 < self.window_time <= self.duration):
@@ -149,7 +154,9 @@ class JobResult:
 
     @property
     def particle_steps(self) -> int:
-        return int(self.n_grains) * int(round(self.job.duration / self.job.scene.dt))
+        from .timing import steps
+
+        return int(self.n_grains) * steps(self.job.duration, self.job.scene.dt, "duration")
 
 
 @dataclass(frozen=True)

@@ -24,7 +24,7 @@ import time
 
 import numpy as np
 
-from .sweep import InvalidJob, Job, JobResult, SweepSpec, ensemble
+from .sweep import Job, JobResult, SweepSpec, ensemble
 
 __all__ = ["summarise", "write_sweep", "plot_readings", "SUMMARY_COLUMNS"]
 

@@ -23,6 +23,7 @@ import sys
 import time
 
 from .sweep import InvalidJob, Job, JobResult, _failed_result, default_workers, run_job
+from .timing import steps
 
 __all__ = ["run_sweep", "Progress", "grains_of"]
 
@@ -53,7 +54,7 @@ class Progress:
                 key = (j.scene.container, j.scene.grains)
                 if key not in cache:
                     cache[key] = grains_of(j.scene)
-                self.total[k] = cache[key] * int(round(j.duration / j.scene.dt))
+                self.total[k] = cache[key] * steps(j.duration, j.scene.dt, "duration")
         self.grand = sum(self.total.values())
         self.done_steps: dict[int, int] = {}
         self.finished: dict[int, JobResult] = {}

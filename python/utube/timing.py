@@ -12,7 +12,7 @@ import math
 import numbers
 from dataclasses import dataclass
 
-__all__ = ["steps", "Grid", "plan"]
+__all__ = ["steps", "steps_near", "Grid", "plan"]
 
 
 def steps(value, dt: float, name: str, *, positive: bool = False) -> int:
@@ -35,6 +35,13 @@ def steps(value, dt: float, name: str, *, positive: bool = False) -> int:
     if positive and n < 1:
         raise ValueError(f"{name} = {value!r} is shorter than one time step dt = {dt!r}")
     return n
+
+
+def steps_near(value: float, dt: float, minimum: int = 0) -> int:
+    """The whole number of steps nearest to ``value`` t0 (at least ``minimum``), for
+    limits that need not fall on a step (settling's check interval and time limits)
+    and for choosing an interval that does (``steps_near(x, dt) * dt``)."""
+    return max(int(minimum), int(round(float(value) / dt)))
 
 
 @dataclass(frozen=True)
