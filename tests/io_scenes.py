@@ -12,6 +12,7 @@ SMALL = dict(
     grains={"fill_height": 10.0, "height_difference": 2.0},
     settle={"max_time": 2.0, "min_time": 0.5},
     output={"duration": 4.0, "sample_interval": 0.1},
+    integrator={"dt": 1e-4, "dashpot_velocity": "half_step"},  # the paper's dt
 )
 
 

@@ -97,16 +97,28 @@ def draw_tube(sim_or_scene, positions=None, diameters=None, color_by: str = "arm
     if positions is not None and len(positions):
         coll = _grain_collection(ax, scene, positions, diameters, color_by, velocities)
         if color_by == "speed" and colorbar:
-            ax.figure.colorbar(coll, ax=ax, label="speed (sqrt(g d))")
+            ax.figure.colorbar(coll, ax=ax, label=r"speed / $\sqrt{g d}$", shrink=0.8)
     lo, hi = segs[:, :4].reshape(-1, 2).min(0), segs[:, :4].reshape(-1, 2).max(0)
     ax.set_xlim(lo[0] - 1, hi[0] + 1)
     ax.set_ylim(lo[1] - 1, hi[1] + 1)
     ax.set_aspect("equal")
-    ax.set_xlabel("x / d")
-    ax.set_ylabel("y / d")
+    ax.set_xlabel(r"$x$ / $d$")
+    ax.set_ylabel(r"$y$ / $d$")
     if title:
         ax.set_title(title)
     return ax
+
+
+def arm_legend(ax, loc: str = "upper right"):
+    """The legend of ``draw_tube(..., color_by="arm")``: which grains count in Delta y
+    (those whose centres lie in an arm above its lower end) and which do not."""
+    from matplotlib.patches import Patch
+
+    cmap = _pyplot().get_cmap("coolwarm")
+    handles = [Patch(color=cmap(0.0), label=r"left arm (in $\Delta y$)"),
+               Patch(color=cmap(1.0), label=r"right arm (in $\Delta y$)"),
+               Patch(color=cmap(0.5), label="channel (not counted)")]
+    return ax.legend(handles=handles, loc=loc, fontsize="small", framealpha=0.9)
 
 
 def plot_series(series, ax=None, fit=None, label: str | None = None, title: str | None = None,
@@ -127,8 +139,8 @@ def plot_series(series, ax=None, fit=None, label: str | None = None, title: str 
         else:
             ax.plot(f[0], f[1], styles[k % 3], color="k", label="fit")
     ax.axhline(0.0, color="0.6", lw=0.5)
-    ax.set_xlabel("t / t0")
-    ax.set_ylabel("Δy / d")
+    ax.set_xlabel(r"$t$ / $t_0$")
+    ax.set_ylabel(r"$\Delta y$ / $d$")
     if title:
         ax.set_title(title)
     ax.legend(loc="best", fontsize="small")
