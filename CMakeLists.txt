@@ -50,3 +50,21 @@ endif()
 target_compile_definitions(_core PRIVATE UTUBE_VERSION="${SKBUILD_PROJECT_VERSION}")
 
 install(TARGETS _core DESTINATION utube)
+
+# The git revision of the source tree, when built from a clone, for the provenance
+# every output file records (utube.files.git_revision reads it in an installed copy).
+set(UTUBE_GIT_REVISION "")
+find_package(Git QUIET)
+if(GIT_FOUND AND EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/.git")
+  execute_process(COMMAND "${GIT_EXECUTABLE}" -C "${CMAKE_CURRENT_SOURCE_DIR}" rev-parse HEAD
+                  OUTPUT_VARIABLE UTUBE_GIT_REVISION OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
+  execute_process(COMMAND "${GIT_EXECUTABLE}" -C "${CMAKE_CURRENT_SOURCE_DIR}" status --porcelain
+                          --untracked-files=no
+                  OUTPUT_VARIABLE UTUBE_GIT_DIRTY OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
+  if(UTUBE_GIT_REVISION AND UTUBE_GIT_DIRTY)
+    string(APPEND UTUBE_GIT_REVISION "-dirty")
+  endif()
+endif()
+file(WRITE "${CMAKE_CURRENT_BINARY_DIR}/_build_info.py"
+     "\"\"\"Written at build time by CMakeLists.txt.\"\"\"\n\nGIT_REVISION = \"${UTUBE_GIT_REVISION}\"\n")
+install(FILES "${CMAKE_CURRENT_BINARY_DIR}/_build_info.py" DESTINATION utube)
