@@ -19,7 +19,13 @@ class CLIError(Exception):
 def build_parser() -> argparse.ArgumentParser:
     from . import __version__
 
-    p = argparse.ArgumentParser(prog="utube", description=__doc__.splitlines()[0])
+    p = argparse.ArgumentParser(
+        prog="utube",
+        description="Grains in a vertically vibrated 2D U-tube (soft-disc DEM, C++ engine): "
+                    "run scenes, regenerate the paper's figures, sweep readings and "
+                    "parameters. Units: grain diameter d, gravity g, mass m0; times in "
+                    "t0 = sqrt(d/g). `utube COMMAND --help` for each command; the docs are "
+                    "in docs/ of the source tree.")
     p.add_argument("--version", action="version", version=f"utube {__version__}")
     sub = p.add_subparsers(dest="command", required=True)
     import importlib

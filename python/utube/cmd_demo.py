@@ -66,7 +66,7 @@ def run(args) -> int:
     print("It starts unbalanced (the left arm higher, Delta y_0 = 6 d): does the height "
           "difference relax, and how fast? (the paper's fig. 2b, in small)")
     t0 = time.perf_counter()
-    res = sim.settle()
+    res = sim.settle(progress=not args.no_progress)
     print(f"settled in {res.time:g} t0 (kinetic energy per grain {res.kinetic_energy_per_grain:.2g}); "
           f"Delta y_0 = {sim.height_difference():.3f} d")
     period = 2 * math.pi / scene.drive.omega

@@ -14,21 +14,28 @@ def add_parser(sub) -> None:
                     "than the paper's runs; --preset paper is the paper's protocol "
                     "(30000 t0 per run, ten runs per point: hundreds of CPU-hours).")
     p.add_argument("number", type=int, choices=(2, 3, 4, 5), help="the paper's figure number")
-    p.add_argument("--preset", choices=("quick", "paper"), default="quick")
-    p.add_argument("-o", "--outdir", default=".", help="output folder (default: here)")
-    p.add_argument("--duration", type=float, default=None,
+    p.add_argument("--preset", choices=("quick", "paper"), default="quick",
+                   help="quick (default: short runs, minutes) or paper (the paper's protocol)")
+    p.add_argument("-o", "--outdir", default=".", metavar="DIR",
+                   help="output folder (default: the current folder); the runs' files go to "
+                        "DIR/figN_runs/, so a stopped figure resumes")
+    p.add_argument("--duration", type=float, default=None, metavar="T",
                    help="shaking time per run in t0 (default: the preset's)")
-    p.add_argument("--runs", type=int, default=None, help="seeds per point (default: the preset's)")
-    p.add_argument("--values", default=None,
-                   help="comma-separated values of the swept parameter (figures 3-5)")
-    p.add_argument("--workers", type=int, default=None,
+    p.add_argument("--runs", type=int, default=None, metavar="K",
+                   help="seeds per point (default: the preset's)")
+    p.add_argument("--values", default=None, metavar="V1,V2,...",
+                   help="comma-separated values of the swept parameter, in its unit "
+                        "(figures 3-5: d_t in d, density in m0/d^2, e_w; default: the paper's)")
+    p.add_argument("--workers", type=int, default=None, metavar="W",
                    help="local worker processes (default: one per core)")
-    p.add_argument("--scheduler", default=None,
-                   help="a Dask scheduler address (tcp://host:port) to run on instead")
+    p.add_argument("--scheduler", default=None, metavar="ADDR",
+                   help="a Dask scheduler address (tcp://host:port) to run on instead "
+                        "(default: local processes)")
     p.add_argument("--replot", default=None, metavar="FIGN_SERIES_H5",
                    help="draw the figure again from the runs of an earlier figN_series.h5")
     p.add_argument("--dry-run", action="store_true",
-                   help="print the runs and their cost in particle-steps, run nothing")
+                   help="print the runs and their cost (particle-steps, and core-hours at a "
+                        "speed measured here in half a second), run nothing")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
 
@@ -91,5 +98,26 @@ def _print_cost(p) -> None:
         cost = n * p.runs * (job.duration + job.scene.settle.max_time) / job.scene.dt
         total += cost
         print(f"{v:18g} {n:6d} {p.runs:5d} {job.duration:9g} {cost:15.3g}")
+    rate = measured_rate(jobs_for(p)[0].scene)
     print(f"total {total:.3g} particle-steps (settling counted at its maximum, "
-          f"settle.max_time): {total / 4e7 / 3600:.3g} core-hours at 4e7 particle-steps/s")
+          f"settle.max_time): {total / rate / 3600:.3g} core-hours at {rate:.3g} "
+          "particle-steps/s, measured here just now (a short shaken window of the first run's "
+          "scene, one core)")
+
+
+def measured_rate(scene, seconds: float = 0.5) -> float:
+    """Particle-steps per second of ``scene`` on this machine: its fill, shaken for
+    about ``seconds`` of wall time after a short warm-up (one core)."""
+    import time as _time
+
+    from .simulation import Simulation
+
+    sim = Simulation(scene, seed=0)
+    sim.step(200)  # lists built, forces in place
+    n, wall = 200, 0.0
+    while wall < seconds:
+        n *= 2
+        t = _time.perf_counter()
+        sim.step(n)
+        wall = _time.perf_counter() - t
+    return n * sim.n_grains / wall

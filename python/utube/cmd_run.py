@@ -24,11 +24,13 @@ def add_parser(sub) -> None:
                        description=__doc__.split("\n\n")[0])
     p.add_argument("scene", nargs="?", metavar="SCENE.toml",
                    help="the scene (with --resume: optional, checked against the run's)")
-    p.add_argument("-o", "--output", metavar="RUN.h5", help="the run file to write")
+    p.add_argument("-o", "--output", metavar="RUN.h5",
+                   help="the run file to write (its checkpoint goes beside it, RUN.h5.ckpt)")
     p.add_argument("--duration", type=float, metavar="T",
                    help="shaking time in t0 (default: output.duration of the scene; "
                         "with --resume: the run's)")
-    p.add_argument("--seed", type=int, metavar="S", help="random seed (default 0)")
+    p.add_argument("--seed", type=int, metavar="S",
+                   help="random seed of the fill's jitter and the rough walls' angles (default 0)")
     p.add_argument("--checkpoint-every", type=float, metavar="T",
                    help="checkpoint every T t0 of simulated time (default: every "
                         "2 minutes of wall time)")
@@ -125,7 +127,7 @@ def _new(args) -> int:
               f"shaking {duration:g} t0 ({grid.end - grid.start} steps) -> {args.output}", flush=True)
         wall = time.perf_counter()
         try:
-            res = rf.settle(sim)
+            res = rf.settle(sim, progress=not args.no_progress)
         except _simulation_error() as exc:
             raise _simulation_error()(f"{exc} (while settling; {args.output} holds the failed "
                                       "state under /failure)") from None

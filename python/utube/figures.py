@@ -35,7 +35,7 @@ import numpy as np
 
 from . import scenes
 from .fits import FitError, fit_decay, fit_growth, fit_relaxation
-from .sweep import DEFAULT_WINDOW, Job, ensemble, group_by_value, run_jobs, write_results
+from .sweep import DEFAULT_WINDOW, Job, ensemble, group_by_value, write_results
 from .timing import steps_near
 
 __all__ = ["Plan", "plan", "FigureResult", "figure2", "figure3", "figure4", "figure5", "make",
@@ -134,9 +134,13 @@ def _scene(figure: int, value: float):
     return scenes.paper_point(f"fig{figure}", value)
 
 
-def jobs_for(p: Plan) -> list[Job]:
+def jobs_for(p: Plan, run_dir: str | None = None) -> list[Job]:
+    """The runs of a figure's plan; with ``run_dir`` each writes its run file there
+    (``<parameter>=<value>/seed<k>.h5``), so a stopped figure resumes (docs/sweeps.md)."""
     return [Job(_scene(p.figure, v), seed=s, duration=p.duration,
-                sample_interval=p.sample_interval, window=p.window, tags=((p.parameter, v),))
+                sample_interval=p.sample_interval, window=p.window, tags=((p.parameter, v),),
+                path=None if run_dir is None else
+                os.path.join(run_dir, f"{p.parameter}={v!r}", f"seed{s}.h5"))
             for v in p.values for s in range(p.runs)]
 
 
@@ -269,7 +273,7 @@ def figure2(preset: str = "quick", outdir: str = ".", duration: float | None = N
     turned so that its late-time Delta y is positive for (a). ``replot``: the
     ``fig2_series.h5`` of an earlier run of this figure, drawn again without running."""
     p, results = _plan_and_results(2, preset, duration, runs, None, workers, scheduler, progress,
-                                   replot)
+                                   replot, outdir=outdir)
     groups = dict(group_by_value(results, p.parameter))
     fig = _new_figure((11, 4.6))
     axes = fig.subplots(1, 2, sharey=False)
@@ -382,10 +386,20 @@ def _fig2_comparison(groups, fits, p: Plan):
 
 # ---- figs. 3-5 ------------------------------------------------------------------------------
 def _plan_and_results(figure, preset, duration, runs, values, workers, scheduler, progress,
-                      replot):
+                      replot, outdir="."):
     if replot is None:
+        from .sweep_runner import run_sweep
+
         p = plan(figure, preset, duration, runs, values)
-        return p, run_jobs(jobs_for(p), workers=workers, scheduler=scheduler, progress=progress)
+        # Each run in its own file under figN_runs/: progress in grain-steps read from
+        # the files, and a stopped figure continues where it was (finished runs kept).
+        jobs = jobs_for(p, os.path.join(outdir, f"fig{figure}_runs"))
+        results = run_sweep(jobs, workers=workers, scheduler=scheduler, progress=progress)
+        failed = [r for r in results if not r.ok]
+        if failed:
+            raise RuntimeError(f"{len(failed)} run(s) of figure {figure} failed, the first: "
+                               f"{failed[0].error}")
+        return p, results
     from .sweep import load_results
 
     results = load_results(replot)
@@ -409,7 +423,7 @@ def _plan_and_results(figure, preset, duration, runs, values, workers, scheduler
 def _sweep_figure(figure: int, preset, outdir, duration, runs, workers, scheduler, progress,
                   values=None, replot=None) -> FigureResult:
     p, results = _plan_and_results(figure, preset, duration, runs, values, workers, scheduler,
-                                   progress, replot)
+                                   progress, replot, outdir=outdir)
     groups = group_by_value(results, p.parameter)
     x = np.array([v for v, _ in groups])
     ens = [ensemble(rs) for _, rs in groups]

@@ -266,14 +266,16 @@ class Simulation:
             raise ValueError(f"n = {n!r} is invalid: must be a whole number of steps >= 0")
         self._engine.step(int(n))
 
-    def settle(self, max_time: float | None = None, ke_per_grain: float | None = None) -> SettleResult:
+    def settle(self, max_time: float | None = None, ke_per_grain: float | None = None,
+               progress: bool = False) -> SettleResult:
         """Let the grains come to rest under plain gravity (drive off), then set t = 0.
 
         Stops when the kinetic energy per grain falls below ``ke_per_grain`` (m0 g d;
         default ``scene.settle.ke_per_grain``) after at least ``settle.min_time``, or at
         ``max_time`` (t0; default ``settle.max_time``). Hard rough walls keep the
         grains pressed against them jiggling at about |F| dt / m, so "at rest" is a
-        floor, not zero.
+        floor, not zero. ``progress``: a tqdm bar of the settling time against
+        ``max_time`` with the kinetic energy per grain (on a terminal).
         """
         cfg = self.scene.settle
         max_time = cfg.max_time if max_time is None else _positive("max_time", max_time, "t0")
@@ -287,16 +289,28 @@ class Simulation:
         eng.drive_enabled = False
         done = 0
         ke = eng.kinetic_energy() / self.n_grains
+        bar = None
+        if progress:
+            from tqdm.auto import tqdm
+
+            bar = tqdm(total=max_steps * self.dt, unit="t0", disable=None, desc="settling",
+                       dynamic_ncols=True, bar_format="{desc}: {n:.1f}/{total:.0f} t0 at most "
+                       "[{elapsed}{postfix}]")
         try:
             while done < max_steps:
                 k = min(chunk, max_steps - done)
                 eng.step(k)
                 done += k
                 ke = eng.kinetic_energy() / self.n_grains
+                if bar is not None:
+                    bar.set_postfix_str(f"KE/N = {ke:.2g} (at rest below {tol:.2g})", refresh=False)
+                    bar.update(done * self.dt - bar.n)
                 if done >= min_steps and ke < tol:
                     break
         finally:
             eng.drive_enabled = drive
+            if bar is not None:
+                bar.close()
         eng.set_time_origin_here()
         return SettleResult(time=done * self.dt, kinetic_energy_per_grain=ke, converged=ke < tol)
 

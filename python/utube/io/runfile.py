@@ -216,7 +216,7 @@ class RunFile(Writer):
                 self.h5.flush()
 
     # ---- settling (before the run) ----
-    def settle(self, sim, planned: dict | None = None):
+    def settle(self, sim, planned: dict | None = None, progress: bool = False):
         """``sim.settle()``, recorded in the file. ``planned``: the run's plan (duration,
         sample_interval, snapshot_interval, checkpoint_every in t0) kept on the root, so
         that a run killed while settling can be started again from its file alone. A
@@ -230,7 +230,7 @@ class RunFile(Writer):
                     self.h5.attrs[f"planned_{key}"] = math.nan if value is None else float(value)
         self.set_status("settling")
         try:
-            res = sim.settle()
+            res = sim.settle(progress=progress)
         except SimulationError as exc:
             self.record_failure(sim, exc)
             self.close()
