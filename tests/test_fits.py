@@ -28,7 +28,7 @@ def test_growth_recovers_parameters(seed):
     assert 0.8 < res.reduced_chi2 < 1.2
     assert 0.0 < res.r2 < 1.0
     assert abs(res.noise - 1.0) < 0.1
-    assert "Δy_sat" in res.label and "τ₁" in res.label
+    assert r"$\Delta y_{sat}$" in res.label and r"$\tau_1$" in res.label  # mathtext
     np.testing.assert_allclose(res.curve(np.array([0.0, 1e9])), [0.0, res.dy_sat], atol=1e-12)
 
 
@@ -46,7 +46,7 @@ def test_decay_recovers_parameters(seed):
     res = fit_decay(T, dy)
     _within(res, {"dy_sat": 10.43, "tau": 1000.0})
     assert res.dy_0 == pytest.approx(2 * res.dy_sat)
-    assert "τ₂" in res.label
+    assert r"$\tau_2$" in res.label
 
 
 @pytest.mark.parametrize("seed", [0, 1])

@@ -55,8 +55,8 @@ _FIG2_STARTS = (0.0, 20.86)  # Delta y_0 of fig. 2a and 2b
 _PAPER_SAYS = {3: "peak near d_t = 11 d, ~0 at d_t = 5.5 and 16.7 (ten runs per point)",
                4: "decreases with increasing density (d_t = 11, ten runs per point)",
                5: "small for low e_w, almost constant above e_w ~ 0.6"}
-_XLABEL = {"d_t": "tube width d_t / d", "density": "grain density ρ / ρ0",
-           "e_w": "grain-wall restitution e_w"}
+_XLABEL = {"d_t": r"tube width $d_t$ / $d$", "density": r"grain density $\rho$ / $\rho_0$",
+           "e_w": r"grain-wall restitution $e_w$"}
 
 
 @dataclass(frozen=True)
@@ -300,15 +300,18 @@ def figure2(preset: str = "quick", outdir: str = ".", duration: float | None = N
                 _plot(ax, lines, f"{panel}/fit_{model}", tt, res.curve(tt), style, color="k",
                       lw=1.4, label=res.label)
             else:
-                refusals.append(textwrap.fill(f"{model} fit refused: {res}", 70))
+                why = res.split(": ", 1)[1] if res.startswith(f"{model} fit: ") else res
+                refusals.append(textwrap.fill(f"{model} fit refused: {why}", 80))
         if refusals:
-            ax.text(0.02, 0.02, "\n".join(refusals), transform=ax.transAxes, fontsize=6.5,
-                    color="firebrick", va="bottom")
+            # Below the axes, where it cannot cover the curves.
+            ax.text(0.0, -0.16, "\n".join(refusals), transform=ax.transAxes, fontsize=6.5,
+                    color="firebrick", va="top", ha="left")
         ax.axhline(0.0, color="0.6", lw=0.5)
-        ax.set_xlabel("t / t0")
-        ax.set_ylabel("Δy / d")
+        ax.set_xlabel(r"$t$ / $t_0$")
+        ax.set_ylabel(r"$\Delta y$ / $d$")
         ax.set_title(f"({panel}) " + ("leveled start" if panel == "a" else
-                                       f"unbalanced start, Δy_0 = {start:g} d"), fontsize="medium")
+                                       rf"unbalanced start, $\Delta y_0$ = {start:g} d"),
+                     fontsize="medium")
         ax.legend(loc="upper right", fontsize="x-small")
     comparison = _fig2_comparison(groups, fits, p)
     paths = _finish(fig, p, outdir, "fig2", lines, comparison, results)
@@ -437,12 +440,13 @@ def _sweep_figure(figure: int, preset, outdir, duration, runs, workers, schedule
     if p.runs > 1:
         _plot(ax, lines, "runs", rx, ry, "o", ms=3, color="0.6", label="single runs")
     _plot(ax, lines, "mean", x, mean, fmt="o-", yerr=err, capsize=3, lw=1,
-          label=f"mean |Δy| over the last {p.window:.0%} of each run")
+          label=rf"mean $|\Delta y|$ over the last {p.window:.0%} of each run")
     ax.axhline(0.0, color="0.6", lw=0.5)
     ax.set_xlabel(_XLABEL[p.parameter])
-    ax.set_ylabel("|Δy_sat| / d")
-    ax.set_title(f"Fig. {figure}: " + {3: "Δy_sat vs tube width", 4: "Δy_sat vs grain density",
-                                       5: "Δy_sat vs grain-wall restitution"}[figure],
+    ax.set_ylabel(r"$|\Delta y_{sat}|$ / $d$")
+    ax.set_title(f"Fig. {figure}: " + {3: r"$\Delta y_{sat}$ vs tube width",
+                                       4: r"$\Delta y_{sat}$ vs grain density",
+                                       5: r"$\Delta y_{sat}$ vs grain-wall restitution"}[figure],
                  fontsize="medium")
     ax.text(0.98, 0.02, "paper: " + _PAPER_SAYS[figure], transform=ax.transAxes, ha="right",
             va="bottom", fontsize="x-small", color="0.3")

@@ -110,8 +110,8 @@ class FitResult:
     @property
     def label(self) -> str:
         e = self.errors
-        return (f"{self.model} fit: Δy_sat = {_pm(self.dy_sat, e['dy_sat'])} d, "
-                f"{self.tau_symbol} = {_pm(self.tau, e['tau'])} t0")
+        return (f"{self.model} fit: $\\Delta y_{{sat}}$ = {_pm(self.dy_sat, e['dy_sat'])} $d$, "
+                f"{self.tau_symbol} = {_pm(self.tau, e['tau'])} $t_0$")
 
     def __str__(self) -> str:
         parts = [f"{k} = {_pm(v, self.errors[k])}" for k, v in self.params.items()]
@@ -275,6 +275,10 @@ def _fit(model: str, t, dy, p0, *, sigma=None, max_tau_over_span: float = 1.0,
         raise FitError(f"{model} fit: {what}: the change of Delta y, {amplitude:.4g} ± "
                        f"{amp_err:.2g} d, is within 2 standard errors of zero{hint}")
 
+    if tau >= 0.99 * upper[itau]:
+        raise FitError(f"{model} fit: tau ran to the fit's upper bound ({upper[itau]:.4g} t0, 100 x "
+                       "the span of the data): it is not an estimate; the data show no "
+                       "saturation")
     if tau <= 1.01 * lower[itau] or not (tau_err < tau):
         raise FitError(f"{model} fit: tau is not resolved: tau = {tau:.4g} ± {tau_err:.2g} t0 "
                        f"with samples every {dt_min:.4g} t0 over {span:.4g} t0")
@@ -329,7 +333,7 @@ def fit_growth(t, dy=None, *, sigma=None, max_tau_over_span: float = 1.0,
     t, dy = _as_arrays(t, dy, observable)
     sat = _tail_mean(t, dy) if len(t) else 0.0
     return _fit("growth", t, dy, [sat, _tau_guess(t, dy, 0.0, sat) if len(t) else 1.0],
-                sigma=sigma, max_tau_over_span=max_tau_over_span, tau_symbol="τ₁")
+                sigma=sigma, max_tau_over_span=max_tau_over_span, tau_symbol=r"$\tau_1$")
 
 
 def fit_decay(t, dy=None, *, sigma=None, max_tau_over_span: float = 1.0,
@@ -343,7 +347,7 @@ def fit_decay(t, dy=None, *, sigma=None, max_tau_over_span: float = 1.0,
     t, dy = _as_arrays(t, dy, observable)
     sat = _tail_mean(t, dy) if len(t) else 0.0
     return _fit("decay", t, dy, [sat, _tau_guess(t, dy, 2 * sat, sat) if len(t) else 1.0],
-                sigma=sigma, max_tau_over_span=max_tau_over_span, tau_symbol="τ₂")
+                sigma=sigma, max_tau_over_span=max_tau_over_span, tau_symbol=r"$\tau_2$")
 
 
 def fit_relaxation(t, dy=None, *, sigma=None, max_tau_over_span: float = 1.0,
@@ -359,4 +363,4 @@ def fit_relaxation(t, dy=None, *, sigma=None, max_tau_over_span: float = 1.0,
     sat = _tail_mean(t, dy)
     start = float(np.mean(dy[: max(1, len(dy) // 20)]))
     return _fit("relaxation", t, dy, [sat, start, _tau_guess(t, dy, start, sat)], sigma=sigma,
-                max_tau_over_span=max_tau_over_span, tau_symbol="τ")
+                max_tau_over_span=max_tau_over_span, tau_symbol=r"$\tau$")

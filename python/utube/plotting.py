@@ -158,7 +158,7 @@ def plot_sweep(values, means, errors, ax=None, xlabel: str = "", label: str = "t
     ax.errorbar(np.asarray(values, dtype=float), np.asarray(means, dtype=float),
                 yerr=np.asarray(errors, dtype=float), label=label, **kw)
     ax.set_xlabel(xlabel)
-    ax.set_ylabel("|Δy_sat| / d")
+    ax.set_ylabel(r"$|\Delta y_{sat}|$ / $d$")
     ax.axhline(0.0, color="0.6", lw=0.5)
     if title:
         ax.set_title(title)
