@@ -95,11 +95,12 @@ def _kill_with_rows_after_its_checkpoint(proc, out, timeout=60.0) -> None:
         ckpt, flushed = _checkpoint_time(out), _flushed_time(out)
         if ckpt >= 40.0 and flushed > ckpt:
             proc.kill()
-            proc.wait()
+            proc.communicate()  # reaps it and closes its pipes
             return
         proc.send_signal(signal.SIGCONT)
         time.sleep(0.02)
     proc.kill()
+    proc.communicate()
     pytest.fail("timed out waiting for rows after a checkpoint")
 
 

@@ -211,7 +211,7 @@ def test_a_locked_file_is_reported_as_open_elsewhere(reference, tmp_path):
             io.resume(out, duration=40.0, progress=False)
     finally:
         holder.kill()
-        holder.wait()
+        holder.communicate()
 
 
 # ---- inputs that used to pass silently ---------------------------------------------------
