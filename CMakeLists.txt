@@ -28,6 +28,9 @@ find_package(Eigen3 3.3 CONFIG REQUIRED NO_MODULE HINTS ${UTUBE_EIGEN_HINTS})
 message(STATUS "Eigen3 from ${Eigen3_DIR}")
 
 option(UTUBE_NATIVE "Compile for the build machine's CPU (-march=native)" ON)
+# AddressSanitizer + UndefinedBehaviorSanitizer build of the engine, for the
+# engine-facing tests (README, "Checking the engine with sanitizers").
+option(UTUBE_SANITIZE "Build with ASan and UBSan (-O1 -g)" OFF)
 option(UTUBE_OPENMP "Threads in the time loop (Simulation(..., threads=))" ON)
 
 pybind11_add_module(_core cpp/bindings.cpp)
@@ -38,6 +41,12 @@ target_link_libraries(_core PRIVATE Eigen3::Eigen)
 target_compile_options(_core PRIVATE -O3 -Wall -Wextra -fno-math-errno -ffp-contract=off)
 if(UTUBE_NATIVE)
   target_compile_options(_core PRIVATE -march=native)
+endif()
+if(UTUBE_SANITIZE)
+  # Later options win: -O1 replaces -O3 for useful reports at a bearable speed.
+  target_compile_options(_core PRIVATE -O1 -g -fno-omit-frame-pointer
+                         -fsanitize=address,undefined -fno-sanitize-recover=undefined)
+  target_link_options(_core PRIVATE -fsanitize=address,undefined)
 endif()
 if(UTUBE_OPENMP)
   find_package(OpenMP COMPONENTS CXX)

@@ -85,8 +85,14 @@ READINGS = {
 def _run(python: str, snaps: str, changes: dict) -> dict:
     env = dict(os.environ)
     env.pop("PYTHONPATH", None)  # each build's own installed utube
-    out = subprocess.run([python, "-c", WORKER, snaps, json.dumps(changes)], capture_output=True,
-                         text=True, env=env, cwd="/", check=True)
+    out = subprocess.run(
+        [python, "-c", WORKER, snaps, json.dumps(changes)],
+        capture_output=True,
+        text=True,
+        env=env,
+        cwd="/",
+        check=True,
+    )
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
@@ -98,8 +104,12 @@ def main() -> None:
     from throughput import paper_snapshots
 
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--python", action="append", required=True,
-                   help="a Python executable with a utube build installed (give two or more)")
+    p.add_argument(
+        "--python",
+        action="append",
+        required=True,
+        help="a Python executable with a utube build installed (give two or more)",
+    )
     p.add_argument("--label", action="append", default=None, help="a name per --python")
     p.add_argument("--rounds", type=int, default=5)
     p.add_argument("--readings", action="store_true")
@@ -124,16 +134,22 @@ def main() -> None:
         row = {"changes": changes}
         for w in windows:
             a = np.array(rates[label][w])
-            row[w] = {"median": float(np.median(a)), "min": float(a.min()), "max": float(a.max()),
-                      "ns_per_particle_step": float(1e9 / np.median(a)),
-                      "vs_first": float(np.median(a) / np.median(rates[base][w]))}
+            row[w] = {
+                "median": float(np.median(a)),
+                "min": float(a.min()),
+                "max": float(a.max()),
+                "ns_per_particle_step": float(1e9 / np.median(a)),
+                "vs_first": float(np.median(a) / np.median(rates[base][w])),
+            }
         result["cases"][label] = row
-        print(f"{label:40s} compressed {row['compressed']['median']:.3g} p-steps/s "
-              f"[{row['compressed']['min']:.3g}-{row['compressed']['max']:.3g}] "
-              f"({row['compressed']['vs_first']:.3f}x)   period {row['period']['median']:.3g} "
-              f"[{row['period']['min']:.3g}-{row['period']['max']:.3g}] "
-              f"({row['period']['vs_first']:.3f}x)   run() {row['run']['median']:.3g} "
-              f"({row['run']['vs_first']:.3f}x)")
+        print(
+            f"{label:40s} compressed {row['compressed']['median']:.3g} p-steps/s "
+            f"[{row['compressed']['min']:.3g}-{row['compressed']['max']:.3g}] "
+            f"({row['compressed']['vs_first']:.3f}x)   period {row['period']['median']:.3g} "
+            f"[{row['period']['min']:.3g}-{row['period']['max']:.3g}] "
+            f"({row['period']['vs_first']:.3f}x)   run() {row['run']['median']:.3g} "
+            f"({row['run']['vs_first']:.3f}x)"
+        )
     os.makedirs(os.path.join(HERE, "results"), exist_ok=True)
     with open(os.path.join(HERE, "results", "builds_compare.json"), "w") as fh:
         json.dump(result, fh, indent=1)

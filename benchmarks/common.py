@@ -38,20 +38,23 @@ def wide_box(n: int, **integrator) -> utube.Scene:
     fill = 120.5 / 2
     width = n / (fill * 2 / (math.sqrt(3) * 1.001**2)) + 1.0
     base = utube.scenes.paper("fig2a")
-    scene = base.replace(container={"kind": "box", "L_x": round(width, 2), "L_y": 120.5},
-                         grains={"n": int(n)})
+    scene = base.replace(
+        container={"kind": "box", "L_x": round(width, 2), "L_y": 120.5}, grains={"n": int(n)}
+    )
     return scene.replace(integrator=integrator) if integrator else scene
 
 
-def settled(scene: utube.Scene, key: str, max_time: float | None = None, seed: int = 0,
-            threads: int = 1) -> utube.Simulation:
+def settled(
+    scene: utube.Scene, key: str, max_time: float | None = None, seed: int = 0, threads: int = 1
+) -> utube.Simulation:
     """A Simulation of `scene` settled under plain gravity (cached by `key`)."""
     os.makedirs(CACHE, exist_ok=True)
     path = os.path.join(CACHE, f"{key}.npz")
     if os.path.exists(path):
         d = np.load(path)
-        sim = utube.Simulation(scene, seed=seed, positions=d["pos"], velocities=d["vel"],
-                               threads=threads)
+        sim = utube.Simulation(
+            scene, seed=seed, positions=d["pos"], velocities=d["vel"], threads=threads
+        )
         sim.step(1)  # forces and list of the state, so that snapshots are complete
         sim.set_time_origin()
         return sim
@@ -72,17 +75,25 @@ class Snapshot:
     step0: int
 
     @classmethod
-    def take(cls, sim: utube.Simulation) -> "Snapshot":
+    def take(cls, sim: utube.Simulation) -> Snapshot:
         st = sim.get_state()
-        return cls(st.positions, st.velocities, st.forces, st.reference_positions, st.step,
-                   st.step_origin)
+        return cls(
+            st.positions, st.velocities, st.forces, st.reference_positions, st.step, st.step_origin
+        )
 
     def put(self, sim: utube.Simulation) -> None:
         """Back to this state (the drive as the simulation has it now)."""
-        sim.set_state(utube.SimState(positions=self.pos, velocities=self.vel, forces=self.force,
-                                     reference_positions=self.ref, step=int(self.step),
-                                     step_origin=int(self.step0),
-                                     drive_enabled=sim.drive_enabled))
+        sim.set_state(
+            utube.SimState(
+                positions=self.pos,
+                velocities=self.vel,
+                forces=self.force,
+                reference_positions=self.ref,
+                step=int(self.step),
+                step_origin=int(self.step0),
+                drive_enabled=sim.drive_enabled,
+            )
+        )
 
 
 def advance_to(sim: utube.Simulation, t: float, drive: bool = True) -> None:
@@ -109,15 +120,22 @@ class Timing:
         return self.n_grains * self.steps / t
 
     def summary(self) -> dict:
-        out = {"name": self.name, "N": self.n_grains, "steps": self.steps,
-               "contacts_per_grain": self.contacts_per_grain,
-               "pairs_per_grain": self.pairs_per_grain, **self.extra}
+        out = {
+            "name": self.name,
+            "N": self.n_grains,
+            "steps": self.steps,
+            "contacts_per_grain": self.contacts_per_grain,
+            "pairs_per_grain": self.pairs_per_grain,
+            **self.extra,
+        }
         for which in ("wall", "cpu"):
             r = self.rates(which)
             ns = 1e9 / r
             out[which] = {
-                "rate_median": float(np.median(r)), "rate_min": float(r.min()),
-                "rate_max": float(r.max()), "ns_per_particle_step": float(np.median(ns)),
+                "rate_median": float(np.median(r)),
+                "rate_min": float(r.min()),
+                "rate_max": float(r.max()),
+                "ns_per_particle_step": float(np.median(ns)),
                 "ns_per_particle_step_min": float(ns.min()),
                 "ns_per_particle_step_max": float(ns.max()),
                 "ns_per_contact": float(np.median(ns) / self.contacts_per_grain),
@@ -127,11 +145,13 @@ class Timing:
     def line(self) -> str:
         s = self.summary()
         w, c = s["wall"], s["cpu"]
-        return (f"{self.name:34s} N={self.n_grains:7d}  wall {w['rate_median']:.3g} p-steps/s "
-                f"[{w['rate_min']:.3g}-{w['rate_max']:.3g}] = {w['ns_per_particle_step']:.2f} ns "
-                f"({w['ns_per_contact']:.2f} ns/contact)  cpu {c['rate_median']:.3g} "
-                f"[{c['rate_min']:.3g}-{c['rate_max']:.3g}]  contacts/grain "
-                f"{self.contacts_per_grain:.2f}")
+        return (
+            f"{self.name:34s} N={self.n_grains:7d}  wall {w['rate_median']:.3g} p-steps/s "
+            f"[{w['rate_min']:.3g}-{w['rate_max']:.3g}] = {w['ns_per_particle_step']:.2f} ns "
+            f"({w['ns_per_contact']:.2f} ns/contact)  cpu {c['rate_median']:.3g} "
+            f"[{c['rate_min']:.3g}-{c['rate_max']:.3g}]  contacts/grain "
+            f"{self.contacts_per_grain:.2f}"
+        )
 
 
 def contact_stats(sim: utube.Simulation, snap: Snapshot, steps: int, samples: int = 8):
@@ -152,6 +172,7 @@ def contact_stats(sim: utube.Simulation, snap: Snapshot, steps: int, samples: in
 @dataclass
 class Window:
     """`steps` steps of `sim` from `snap`, drive on or off."""
+
     name: str
     sim: utube.Simulation
     snap: Snapshot
@@ -179,8 +200,15 @@ def time_windows(windows: list, repeats: int, stats: bool = True) -> list:
     return timings
 
 
-def time_window(name: str, sim: utube.Simulation, snap: Snapshot, steps: int, repeats: int,
-                stats: bool = True, drive: bool | None = None) -> Timing:
+def time_window(
+    name: str,
+    sim: utube.Simulation,
+    snap: Snapshot,
+    steps: int,
+    repeats: int,
+    stats: bool = True,
+    drive: bool | None = None,
+) -> Timing:
     """Time `steps` steps from `snap`, `repeats` times (the same trajectory each time)."""
     drive = sim.drive_enabled if drive is None else drive
     return time_windows([Window(name, sim, snap, steps, drive)], repeats, stats)[0]
@@ -209,17 +237,25 @@ def machine() -> dict:
     except OSError:
         isa = "unknown"
     try:
-        commit = subprocess.run(["git", "-C", HERE, "rev-parse", "--short", "HEAD"],
-                                capture_output=True, text=True).stdout.strip()
+        commit = subprocess.run(
+            ["git", "-C", HERE, "rev-parse", "--short", "HEAD"], capture_output=True, text=True
+        ).stdout.strip()
     except OSError:
         commit = ""
     return {
         "date": time.strftime("%Y-%m-%d %H:%M:%S %Z"),
-        "cpu": cpu, "cpu_vendor": ids.get("vendor_id", ""), "cpu_family": ids.get("cpu family", ""),
-        "cpu_model": ids.get("model", ""), "cpu_stepping": ids.get("stepping", ""),
-        "isa": isa, "cores": os.cpu_count(), "python": platform.python_version(),
-        "utube": utube.__version__, "engine_avx512": bool(utube._core.avx512),
-        "openmp": bool(utube._core.openmp), "commit": commit,
+        "cpu": cpu,
+        "cpu_vendor": ids.get("vendor_id", ""),
+        "cpu_family": ids.get("cpu family", ""),
+        "cpu_model": ids.get("model", ""),
+        "cpu_stepping": ids.get("stepping", ""),
+        "isa": isa,
+        "cores": os.cpu_count(),
+        "python": platform.python_version(),
+        "utube": utube.__version__,
+        "engine_avx512": bool(utube._core.avx512),
+        "openmp": bool(utube._core.openmp),
+        "commit": commit,
         "load_average": os.getloadavg(),
     }
 

@@ -44,20 +44,36 @@ def main(argv=None):
     cont = core.Container.utube(c.L_x, c.L_y, c.d_t, c.bottom_height, c.lid)
     n = len(d["compressed_pos"])
     period = int(round(2 * np.pi / 0.49 / scene.dt))
-    for name, key, steps in (("compressed (1 t0 from T+5.5)", "compressed", 10000),
-                             ("full period [T, 2T]", "period", period)):
-        eng = core.Engine(cont, params, d[f"{key}_pos"], d[f"{key}_vel"], np.full(n, 0.5),
-                          np.full(n, utube.physics.grain_mass(scene.grains.density)))
+    for name, key, steps in (
+        ("compressed (1 t0 from T+5.5)", "compressed", 10000),
+        ("full period [T, 2T]", "period", period),
+    ):
+        eng = core.Engine(
+            cont,
+            params,
+            d[f"{key}_pos"],
+            d[f"{key}_vel"],
+            np.full(n, 0.5),
+            np.full(n, utube.physics.grain_mass(scene.grains.density)),
+        )
         rates = []
         for _ in range(args.repeats):
-            eng.restore(d[f"{key}_pos"], d[f"{key}_vel"], d[f"{key}_force"], d[f"{key}_ref"],
-                        int(d[f"{key}_step"]), int(d[f"{key}_step0"]))
+            eng.restore(
+                d[f"{key}_pos"],
+                d[f"{key}_vel"],
+                d[f"{key}_force"],
+                d[f"{key}_ref"],
+                int(d[f"{key}_step"]),
+                int(d[f"{key}_step0"]),
+            )
             t = time.perf_counter()
             eng.step(steps)
             rates.append(n * steps / (time.perf_counter() - t))
         r = np.array(rates)
-        print(f"{name:30s} {np.median(r):.3g} particle-steps/s [{r.min():.3g}-{r.max():.3g}]"
-              f"  ({args.core})")
+        print(
+            f"{name:30s} {np.median(r):.3g} particle-steps/s [{r.min():.3g}-{r.max():.3g}]"
+            f"  ({args.core})"
+        )
 
 
 if __name__ == "__main__":

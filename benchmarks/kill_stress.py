@@ -50,7 +50,9 @@ def one_round(path: str, rng: random.Random) -> str | None:
     try:
         with h5py.File(path, "r") as f:
             obs = f["observables"]
-            lengths = {obs[n]["value"].shape[0] for n in ("delta_y", "n_left", "n_right", "kinetic_energy")}
+            lengths = {
+                obs[n]["value"].shape[0] for n in ("delta_y", "n_left", "n_right", "kinetic_energy")
+            }
             lengths.add(obs["delta_y/step"].shape[0])
         series = io.read_series(path)
         if not (np.all(np.diff(series.t) > 0) and np.all(np.isfinite(series.t))):

@@ -53,13 +53,43 @@ def run_lammps(lmp, data, t0, steps, scene, mass, repeats):
     c = scene.container
     rates = []
     for _ in range(repeats):
-        cmd = [lmp, "-in", DECK, "-log", "none", "-var", "data", data, "-var", "mass", repr(mass), "-var", "t0", repr(t0),
-               "-var", "steps", str(steps), "-var", "L_x", repr(c.L_x), "-var", "L_y",
-               repr(c.L_y), "-var", "d_t", repr(c.d_t), "-var", "h_b", repr(c.bottom_height)]
-        out = subprocess.run(cmd, capture_output=True, text=True, env={**os.environ,
-                             "OMP_NUM_THREADS": "1"})
-        m = re.search(r"Loop time of ([0-9.eE+-]+) on 1 procs for (\d+) steps with (\d+) atoms",
-                      out.stdout)
+        cmd = [
+            lmp,
+            "-in",
+            DECK,
+            "-log",
+            "none",
+            "-var",
+            "data",
+            data,
+            "-var",
+            "mass",
+            repr(mass),
+            "-var",
+            "t0",
+            repr(t0),
+            "-var",
+            "steps",
+            str(steps),
+            "-var",
+            "L_x",
+            repr(c.L_x),
+            "-var",
+            "L_y",
+            repr(c.L_y),
+            "-var",
+            "d_t",
+            repr(c.d_t),
+            "-var",
+            "h_b",
+            repr(c.bottom_height),
+        ]
+        out = subprocess.run(
+            cmd, capture_output=True, text=True, env={**os.environ, "OMP_NUM_THREADS": "1"}
+        )
+        m = re.search(
+            r"Loop time of ([0-9.eE+-]+) on 1 procs for (\d+) steps with (\d+) atoms", out.stdout
+        )
         if not m:
             raise RuntimeError("LAMMPS failed:\n" + out.stdout[-3000:] + out.stderr[-2000:])
         t, ns, na = float(m.group(1)), int(m.group(2)), int(m.group(3))
@@ -82,34 +112,47 @@ def main(argv=None):
     sim = utube.Simulation(scene, seed=0, positions=comp.pos, velocities=comp.vel)
     n_period = int(round(PERIOD / sim.dt))
     mass = float(sim.masses[0])
-    results = {"machine": info, "command": " ".join(sys.argv), "deck": "benchmarks/lammps/in.paper",
-               "windows": []}
-    for name, snap, t0, steps in (("compressed (1 t0 from T + 5.5)", comp, PERIOD + COMPRESSED,
-                                   10000),
-                                  ("full period [T, 2T]", start, PERIOD, n_period)):
+    results = {
+        "machine": info,
+        "command": " ".join(sys.argv),
+        "deck": "benchmarks/lammps/in.paper",
+        "windows": [],
+    }
+    for name, snap, t0, steps in (
+        ("compressed (1 t0 from T + 5.5)", comp, PERIOD + COMPRESSED, 10000),
+        ("full period [T, 2T]", start, PERIOD, n_period),
+    ):
         data = os.path.join(common.CACHE, f"lammps_{'comp' if snap is comp else 'period'}.data")
         write_data(data, snap, scene)
         both = run_lammps(args.lmp, data, t0, steps, scene, mass, args.repeats)
         lr, lp = both[:, 0], both[:, 1]
         tm = time_window(name, sim, snap, steps, args.repeats, drive=True)
         ur = tm.rates("wall")
-        row = {"window": name, "steps": steps, "N": sim.n_grains,
-               "contacts_per_grain": tm.contacts_per_grain,
-               "lammps_rate_median": float(np.median(lr)), "lammps_rate_min": float(lr.min()),
-               "lammps_rate_max": float(lr.max()),
-               "lammps_pair_only_rate_median": float(np.median(lp)),
-               "utube_rate_median": float(np.median(ur)),
-               "utube_rate_min": float(ur.min()), "utube_rate_max": float(ur.max()),
-               "ratio": float(np.median(ur) / np.median(lr)),
-               "ratio_to_lammps_pair_only": float(np.median(ur) / np.median(lp))}
+        row = {
+            "window": name,
+            "steps": steps,
+            "N": sim.n_grains,
+            "contacts_per_grain": tm.contacts_per_grain,
+            "lammps_rate_median": float(np.median(lr)),
+            "lammps_rate_min": float(lr.min()),
+            "lammps_rate_max": float(lr.max()),
+            "lammps_pair_only_rate_median": float(np.median(lp)),
+            "utube_rate_median": float(np.median(ur)),
+            "utube_rate_min": float(ur.min()),
+            "utube_rate_max": float(ur.max()),
+            "ratio": float(np.median(ur) / np.median(lr)),
+            "ratio_to_lammps_pair_only": float(np.median(ur) / np.median(lp)),
+        }
         results["windows"].append(row)
-        print(f"{name:32s} LAMMPS {row['lammps_rate_median']:.3g} [{lr.min():.3g}-{lr.max():.3g}]"
-              f"  utube {row['utube_rate_median']:.3g} [{ur.min():.3g}-{ur.max():.3g}]"
-              f"  ratio {row['ratio']:.2f}; LAMMPS pair section alone "
-              f"{row['lammps_pair_only_rate_median']:.3g}, ratio "
-              f"{row['ratio_to_lammps_pair_only']:.2f}  (contacts/grain "
-              f"{tm.contacts_per_grain:.2f})",
-              flush=True)
+        print(
+            f"{name:32s} LAMMPS {row['lammps_rate_median']:.3g} [{lr.min():.3g}-{lr.max():.3g}]"
+            f"  utube {row['utube_rate_median']:.3g} [{ur.min():.3g}-{ur.max():.3g}]"
+            f"  ratio {row['ratio']:.2f}; LAMMPS pair section alone "
+            f"{row['lammps_pair_only_rate_median']:.3g}, ratio "
+            f"{row['ratio_to_lammps_pair_only']:.2f}  (contacts/grain "
+            f"{tm.contacts_per_grain:.2f})",
+            flush=True,
+        )
     results["machine"]["load_average_end"] = os.getloadavg()
     common.write_json(args.out, results)
     print(f"wrote {args.out}")

@@ -28,8 +28,10 @@ def main() -> None:
     sim = utube.Simulation(scene, seed=args.seed)
     wall = time.perf_counter()
     res = sim.settle()
-    print(f"{args.preset}: N = {sim.n_grains}, k_n = {scene.contact.k_n:g}, "
-          f"Gamma = {scene.drive.Gamma:.3g}, dt = {scene.dt:g}; settled in {res.time:g} t0")
+    print(
+        f"{args.preset}: N = {sim.n_grains}, k_n = {scene.contact.k_n:g}, "
+        f"Gamma = {scene.drive.Gamma:.3g}, dt = {scene.dt:g}; settled in {res.time:g} t0"
+    )
     print(f"peak overlap at rest after settling: {sim.peak_overlap(reset=True):.4f}")
     period = 2 * math.pi / scene.drive.omega
     # Whole steps per period; the drive phase drifts by under one step per period.
@@ -39,9 +41,11 @@ def main() -> None:
         sim.step(steps)
         peaks.append(sim.peak_overlap(reset=True))
         print(f"period {k + 1} (t = {sim.t:7.1f} t0): peak overlap {peaks[-1]:.4f} of d_ij")
-    print(f"largest over {args.periods} periods: {max(peaks):.4f}; default limit "
-          f"integrator.max_overlap = {scene.integrator.max_overlap:g} "
-          f"({time.perf_counter() - wall:.0f} s wall)")
+    print(
+        f"largest over {args.periods} periods: {max(peaks):.4f}; default limit "
+        f"integrator.max_overlap = {scene.integrator.max_overlap:g} "
+        f"({time.perf_counter() - wall:.0f} s wall)"
+    )
 
 
 if __name__ == "__main__":

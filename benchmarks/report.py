@@ -1,6 +1,6 @@
 """Markdown tables from the JSON results of the benchmarks (for BENCHMARKS.md).
 
-    python benchmarks/report.py [benchmarks/results]
+python benchmarks/report.py [benchmarks/results]
 """
 
 from __future__ import annotations
@@ -19,74 +19,105 @@ def load(d, name):
 
 
 def machine_line(m):
-    return (f"{m['date']}, {m['cpu']} ({m['isa']}, {m['cores']} cores), commit {m['commit']}, "
-            f"load average {m['load_average'][0]:.2f} at start, "
-            f"{m.get('load_average_end', [float('nan')])[0]:.2f} at end")
+    return (
+        f"{m['date']}, {m['cpu']} ({m['isa']}, {m['cores']} cores), commit {m['commit']}, "
+        f"load average {m['load_average'][0]:.2f} at start, "
+        f"{m.get('load_average_end', [float('nan')])[0]:.2f} at end"
+    )
 
 
 def throughput(r):
-    out = [f"Machine: {machine_line(r['machine'])}", f"Command: `{r['command']}`", "",
-           "| window | N | steps | particle-steps/s, median [min-max] (wall) | ns/particle-step "
-           "[min-max] | contacts/grain | ns/contact | cpu p-steps/s median [min-max] |",
-           "|---|---|---|---|---|---|---|---|"]
+    out = [
+        f"Machine: {machine_line(r['machine'])}",
+        f"Command: `{r['command']}`",
+        "",
+        "| window | N | steps | particle-steps/s, median [min-max] (wall) | ns/particle-step "
+        "[min-max] | contacts/grain | ns/contact | cpu p-steps/s median [min-max] |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
     for t in r["timings"]:
         w, c = t["wall"], t["cpu"]
         extra = ""
         if "speedup" in t:
-            extra = f" (speed-up {t['speedup']:.2f}x, bit-identical: {t['bit_identical_to_1_thread']})"
-        out.append(f"| {t['name']}{extra} | {t['N']} | {t['steps']} | {w['rate_median']:.3g} "
-                   f"[{w['rate_min']:.3g}-{w['rate_max']:.3g}] | "
-                   f"{w['ns_per_particle_step']:.2f} [{w['ns_per_particle_step_min']:.2f}-"
-                   f"{w['ns_per_particle_step_max']:.2f}] | {t['contacts_per_grain']:.2f} | "
-                   f"{w['ns_per_contact']:.2f} | {c['rate_median']:.3g} "
-                   f"[{c['rate_min']:.3g}-{c['rate_max']:.3g}] |")
+            extra = (
+                f" (speed-up {t['speedup']:.2f}x, bit-identical: {t['bit_identical_to_1_thread']})"
+            )
+        out.append(
+            f"| {t['name']}{extra} | {t['N']} | {t['steps']} | {w['rate_median']:.3g} "
+            f"[{w['rate_min']:.3g}-{w['rate_max']:.3g}] | "
+            f"{w['ns_per_particle_step']:.2f} [{w['ns_per_particle_step_min']:.2f}-"
+            f"{w['ns_per_particle_step_max']:.2f}] | {t['contacts_per_grain']:.2f} | "
+            f"{w['ns_per_contact']:.2f} | {c['rate_median']:.3g} "
+            f"[{c['rate_min']:.3g}-{c['rate_max']:.3g}] |"
+        )
     if "memory" in r:
         m = r["memory"]
-        out += ["", f"Memory, N = {m['N']}: resident-set growth {m['rss_per_grain']:.0f} B/grain "
-                f"({m['rss_after_steps'] / 2**20:.1f} MiB after building and 200 steps); the "
-                f"engine's buffers {m['engine_bytes_per_grain']:.0f} B/grain; "
-                f"{m['list_slots_per_grain']:.2f} list entries (with padding) per grain."]
+        out += [
+            "",
+            f"Memory, N = {m['N']}: resident-set growth {m['rss_per_grain']:.0f} B/grain "
+            f"({m['rss_after_steps'] / 2**20:.1f} MiB after building and 200 steps); the "
+            f"engine's buffers {m['engine_bytes_per_grain']:.0f} B/grain; "
+            f"{m['list_slots_per_grain']:.2f} list entries (with padding) per grain.",
+        ]
     if "parallel" in r:
         p = r["parallel"]
-        out += ["", f"Two independent runs at once: {p['concurrent_rates'][0]:.3g} and "
-                f"{p['concurrent_rates'][1]:.3g} p-steps/s, aggregate {p['aggregate_rate']:.3g} "
-                f"= {p['speedup']:.2f}x one run alone ({p['single_rate']:.3g})."]
+        out += [
+            "",
+            f"Two independent runs at once: {p['concurrent_rates'][0]:.3g} and "
+            f"{p['concurrent_rates'][1]:.3g} p-steps/s, aggregate {p['aggregate_rate']:.3g} "
+            f"= {p['speedup']:.2f}x one run alone ({p['single_rate']:.3g}).",
+        ]
     return "\n".join(out)
 
 
 def lammps(r):
-    out = [f"Machine: {machine_line(r['machine'])}", f"Command: `{r['command']}`; deck "
-           f"`{r['deck']}`", "",
-           "| window | contacts/grain | LAMMPS p-steps/s median [min-max] | LAMMPS pair section "
-           "alone | utube median [min-max] | utube / LAMMPS | utube / LAMMPS pair alone |",
-           "|---|---|---|---|---|---|---|"]
+    out = [
+        f"Machine: {machine_line(r['machine'])}",
+        f"Command: `{r['command']}`; deck `{r['deck']}`",
+        "",
+        "| window | contacts/grain | LAMMPS p-steps/s median [min-max] | LAMMPS pair section "
+        "alone | utube median [min-max] | utube / LAMMPS | utube / LAMMPS pair alone |",
+        "|---|---|---|---|---|---|---|",
+    ]
     for w in r["windows"]:
-        out.append(f"| {w['window']} | {w['contacts_per_grain']:.2f} | "
-                   f"{w['lammps_rate_median']:.3g} [{w['lammps_rate_min']:.3g}-"
-                   f"{w['lammps_rate_max']:.3g}] | {w['lammps_pair_only_rate_median']:.3g} | "
-                   f"{w['utube_rate_median']:.3g} [{w['utube_rate_min']:.3g}-"
-                   f"{w['utube_rate_max']:.3g}] | {w['ratio']:.2f} | "
-                   f"{w['ratio_to_lammps_pair_only']:.2f} |")
+        out.append(
+            f"| {w['window']} | {w['contacts_per_grain']:.2f} | "
+            f"{w['lammps_rate_median']:.3g} [{w['lammps_rate_min']:.3g}-"
+            f"{w['lammps_rate_max']:.3g}] | {w['lammps_pair_only_rate_median']:.3g} | "
+            f"{w['utube_rate_median']:.3g} [{w['utube_rate_min']:.3g}-"
+            f"{w['utube_rate_max']:.3g}] | {w['ratio']:.2f} | "
+            f"{w['ratio_to_lammps_pair_only']:.2f} |"
+        )
     return "\n".join(out)
 
 
 def stability(r):
-    out = [f"Machine: {machine_line(r['machine'])}", f"Command: `{r['command']}`", "",
-           "| bed | N | dashpot v | m | k_n | gamma | overdamped | documented limit (t0) | "
-           "stable up to | first failure |", "|---|---|---|---|---|---|---|---|---|---|"]
+    out = [
+        f"Machine: {machine_line(r['machine'])}",
+        f"Command: `{r['command']}`",
+        "",
+        "| bed | N | dashpot v | m | k_n | gamma | overdamped | documented limit (t0) | "
+        "stable up to | first failure |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
     for c in r["cases"]:
-        out.append(f"| {c['bed']} | {c['N']} | {c['dashpot']} | {c['mass']:.3g} | {c['k_n']:g} | "
-                   f"{c['gamma']:g} | {'yes' if c['overdamped'] else 'no'} | "
-                   f"{c['documented_limit']:.3g} | "
-                   f"{c['largest_stable_factor_below_first_failure']}x | "
-                   f"{c['first_unstable_factor']}x |")
+        out.append(
+            f"| {c['bed']} | {c['N']} | {c['dashpot']} | {c['mass']:.3g} | {c['k_n']:g} | "
+            f"{c['gamma']:g} | {'yes' if c['overdamped'] else 'no'} | "
+            f"{c['documented_limit']:.3g} | "
+            f"{c['largest_stable_factor_below_first_failure']}x | "
+            f"{c['first_unstable_factor']}x |"
+        )
     return "\n".join(out)
 
 
 def main():
     d = sys.argv[1] if len(sys.argv) > 1 else os.path.join(os.path.dirname(__file__), "results")
-    for name, fn in (("throughput.json", throughput), ("lammps.json", lammps),
-                     ("stability_limit.json", stability)):
+    for name, fn in (
+        ("throughput.json", throughput),
+        ("lammps.json", lammps),
+        ("stability_limit.json", stability),
+    ):
         r = load(d, name)
         if r is not None:
             print(f"## {name}\n\n{fn(r)}\n")

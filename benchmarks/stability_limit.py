@@ -22,7 +22,6 @@ import math
 import os
 import sys
 
-
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import common  # noqa: E402
 
@@ -41,13 +40,15 @@ def column(mass, k_n, gamma, dashpot):
         drive=utube.Drive(waveform="none"),
         integrator=utube.Integrator(
             dt=min(1e-4, 0.2 * utube.stability_limit(k_n, gamma, gamma, mass / 2, dashpot)),
-            dashpot_velocity=dashpot),
+            dashpot_velocity=dashpot,
+        ),
     )
 
 
 def run_at(sim, dt, steps):
-    scene = sim.scene.replace(integrator={"dt": dt, "check_stability": False},
-                              drive={"waveform": "none"})
+    scene = sim.scene.replace(
+        integrator={"dt": dt, "check_stability": False}, drive={"waveform": "none"}
+    )
     eng = utube.Simulation(scene, seed=0, positions=sim.positions, velocities=sim.velocities)
     try:
         eng.step(steps)
@@ -78,12 +79,22 @@ def measure(mass, k_n, gamma, dashpot, steps, paper=False):
         rows.append({"factor": f, "dt": dt, "steps": n, "stable": ok, "detail": why})
     stable = [r["factor"] for r in rows if r["stable"]]
     first_bad = next((r["factor"] for r in rows if not r["stable"]), None)
-    return {"bed": "paper U-tube" if paper else "box column", "mass": mass, "k_n": k_n,
-            "gamma": gamma, "dashpot": dashpot, "N": sim.n_grains,
-            "overdamped": gamma**2 / 4 >= k_n / (mass / 2), "documented_limit": limit,
-            "pair_limit": pair, "largest_stable_factor_below_first_failure":
-            max([f for f in stable if first_bad is None or f < first_bad], default=None),
-            "first_unstable_factor": first_bad, "rows": rows}
+    return {
+        "bed": "paper U-tube" if paper else "box column",
+        "mass": mass,
+        "k_n": k_n,
+        "gamma": gamma,
+        "dashpot": dashpot,
+        "N": sim.n_grains,
+        "overdamped": gamma**2 / 4 >= k_n / (mass / 2),
+        "documented_limit": limit,
+        "pair_limit": pair,
+        "largest_stable_factor_below_first_failure": max(
+            [f for f in stable if first_bad is None or f < first_bad], default=None
+        ),
+        "first_unstable_factor": first_bad,
+        "rows": rows,
+    }
 
 
 def main(argv=None):
@@ -94,21 +105,26 @@ def main(argv=None):
     args = p.parse_args(argv)
     m_paper = 1.27 * math.pi / 4
     cases = [(m_paper, 20000.0, 20.0, True), (m_paper, 20000.0, 20.0, False)]
-    cases += [(m, k, g, False) for m in (0.25, 2.5) for k in (7989.0, 199992.0)
-              for g in (7.98, 1974.0)]
+    cases += [
+        (m, k, g, False) for m in (0.25, 2.5) for k in (7989.0, 199992.0) for g in (7.98, 1974.0)
+    ]
     out = {"machine": common.machine(), "command": " ".join(sys.argv), "cases": []}
     for dashpot in args.dashpot.split(","):
         for mass, k_n, gamma, paper in cases:
             r = measure(mass, k_n, gamma, dashpot, args.steps, paper)
             out["cases"].append(r)
-            marks = " ".join(f"{row['factor']:g}{'+' if row['stable'] else 'x'}"
-                             for row in r["rows"])
-            print(f"{dashpot:9s} {r['bed']:12s} N={r['N']:4d} m={mass:.3g} k_n={k_n:g} "
-                  f"gamma={gamma:g}"
-                  f"{' (overdamped)' if r['overdamped'] else ''}: documented limit "
-                  f"{r['documented_limit']:.3g} (pair {r['pair_limit']:.3g}); stable up to "
-                  f"{r['largest_stable_factor_below_first_failure']}x, first failure at "
-                  f"{r['first_unstable_factor']}x   [{marks}]", flush=True)
+            marks = " ".join(
+                f"{row['factor']:g}{'+' if row['stable'] else 'x'}" for row in r["rows"]
+            )
+            print(
+                f"{dashpot:9s} {r['bed']:12s} N={r['N']:4d} m={mass:.3g} k_n={k_n:g} "
+                f"gamma={gamma:g}"
+                f"{' (overdamped)' if r['overdamped'] else ''}: documented limit "
+                f"{r['documented_limit']:.3g} (pair {r['pair_limit']:.3g}); stable up to "
+                f"{r['largest_stable_factor_below_first_failure']}x, first failure at "
+                f"{r['first_unstable_factor']}x   [{marks}]",
+                flush=True,
+            )
     common.write_json(args.out, out)
     print(f"wrote {args.out}")
 

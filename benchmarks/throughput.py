@@ -34,8 +34,16 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import common  # noqa: E402
-from common import (PERIOD, Snapshot, Window, advance_to, machine, settled,  # noqa: E402
-                    time_window, time_windows)
+from common import (
+    PERIOD,
+    Snapshot,
+    Window,
+    advance_to,
+    machine,
+    settled,  # noqa: E402
+    time_window,
+    time_windows,
+)
 
 import utube  # noqa: E402
 
@@ -54,15 +62,30 @@ def paper_snapshots() -> dict:
         snaps["period"] = Snapshot.take(sim)
         advance_to(sim, PERIOD + COMPRESSED)
         snaps["compressed"] = Snapshot.take(sim)
-        np.savez(path, **{f"{k}_{f}": getattr(snaps[k], f) for k in keys
-                          for f in ("pos", "vel", "force", "ref", "step", "step0")})
+        np.savez(
+            path,
+            **{
+                f"{k}_{f}": getattr(snaps[k], f)
+                for k in keys
+                for f in ("pos", "vel", "force", "ref", "step", "step0")
+            },
+        )
     d = np.load(path)
-    return {k: Snapshot(*(d[f"{k}_{f}"] for f in ("pos", "vel", "force", "ref")),
-                        int(d[f"{k}_step"]), int(d[f"{k}_step0"])) for k in keys}
+    return {
+        k: Snapshot(
+            *(d[f"{k}_{f}"] for f in ("pos", "vel", "force", "ref")),
+            int(d[f"{k}_step"]),
+            int(d[f"{k}_step0"]),
+        )
+        for k in keys
+    }
 
 
-VARIANTS = {"double": {}, "mixed": {"precision": "mixed"},
-            "predicted": {"dashpot_velocity": "predicted"}}
+VARIANTS = {
+    "double": {},
+    "mixed": {"precision": "mixed"},
+    "predicted": {"dashpot_velocity": "predicted"},
+}
 
 
 def paper_windows(repeats: int, variants=("double",)):
@@ -72,12 +95,14 @@ def paper_windows(repeats: int, variants=("double",)):
     for v in variants:
         tag = "" if v == "double" else f" [{v}]"
         s = snaps["settled"]
-        sim = utube.Simulation(common.paper_scene(**VARIANTS[v]), seed=0, positions=s.pos,
-                               velocities=s.vel)
-        windows += [Window(f"paper settled (drive off){tag}", sim, s, 10000, drive=False),
-                    Window(f"paper compressed (1 t0 from T+5.5){tag}", sim, snaps["compressed"],
-                           10000),
-                    Window(f"paper full period [T, 2T]{tag}", sim, snaps["period"], n_period)]
+        sim = utube.Simulation(
+            common.paper_scene(**VARIANTS[v]), seed=0, positions=s.pos, velocities=s.vel
+        )
+        windows += [
+            Window(f"paper settled (drive off){tag}", sim, s, 10000, drive=False),
+            Window(f"paper compressed (1 t0 from T+5.5){tag}", sim, snaps["compressed"], 10000),
+            Window(f"paper full period [T, 2T]{tag}", sim, snaps["period"], n_period),
+        ]
     return time_windows(windows, repeats)
 
 
@@ -91,8 +116,7 @@ def scaling(sizes, repeats):
         sim.drive_enabled = False
         out.append(time_window("box settled (drive off)", sim, Snapshot.take(sim), steps, repeats))
         advance_to(sim, PERIOD / 4 - 0.5 * steps * sim.dt)
-        out.append(time_window("box compressed (t = T/4)", sim, Snapshot.take(sim), steps,
-                               repeats))
+        out.append(time_window("box compressed (t = T/4)", sim, Snapshot.take(sim), steps, repeats))
     return out
 
 
@@ -114,20 +138,26 @@ def memory(n=200000):
     sim.step(200)
     stepped = rss_bytes()
     eng = sim.diagnostics().memory_bytes
-    res = {"N": n, "rss_after_build": built - base, "rss_after_steps": stepped - base,
-           "engine_bytes": eng, "rss_per_grain": (stepped - base) / n,
-           "engine_bytes_per_grain": eng / n,
-           "list_slots_per_grain": sim.diagnostics().neighbour_slots / n}
-    print(f"memory N={n}: RSS growth {res['rss_per_grain']:.0f} B/grain "
-          f"({(stepped - base) / 2**20:.1f} MiB), engine buffers "
-          f"{res['engine_bytes_per_grain']:.0f} B/grain")
+    res = {
+        "N": n,
+        "rss_after_build": built - base,
+        "rss_after_steps": stepped - base,
+        "engine_bytes": eng,
+        "rss_per_grain": (stepped - base) / n,
+        "engine_bytes_per_grain": eng / n,
+        "list_slots_per_grain": sim.diagnostics().neighbour_slots / n,
+    }
+    print(
+        f"memory N={n}: RSS growth {res['rss_per_grain']:.0f} B/grain "
+        f"({(stepped - base) / 2**20:.1f} MiB), engine buffers "
+        f"{res['engine_bytes_per_grain']:.0f} B/grain"
+    )
     return res
 
 
 def paper_windows_compressed(repeats):
     snap = paper_snapshots()["compressed"]
-    sim = utube.Simulation(common.paper_scene(), seed=0, positions=snap.pos,
-                           velocities=snap.vel)
+    sim = utube.Simulation(common.paper_scene(), seed=0, positions=snap.pos, velocities=snap.vel)
     return time_window("paper compressed", sim, snap, 10000, repeats, stats=False, drive=True)
 
 
@@ -148,10 +178,17 @@ def parallel_runs(repeats):
     r1 = np.median(single.rates("wall"))
     rates = [n_ps / np.median(w) for w, _ in results]
     agg = sum(rates)
-    res = {"single_rate": float(r1), "concurrent_rates": [float(r) for r in rates],
-           "aggregate_rate": float(agg), "speedup": float(agg / r1), "span_s": span}
-    print(f"two runs at once: each {rates[0]:.3g}, {rates[1]:.3g} p-steps/s; aggregate "
-          f"{agg:.3g} = {agg / r1:.2f}x one run alone ({r1:.3g})")
+    res = {
+        "single_rate": float(r1),
+        "concurrent_rates": [float(r) for r in rates],
+        "aggregate_rate": float(agg),
+        "speedup": float(agg / r1),
+        "span_s": span,
+    }
+    print(
+        f"two runs at once: each {rates[0]:.3g}, {rates[1]:.3g} p-steps/s; aggregate "
+        f"{agg:.3g} = {agg / r1:.2f}x one run alone ({r1:.3g})"
+    )
     return res
 
 
@@ -170,8 +207,9 @@ def threads(n, repeats, counts=(1, 2)):
     out, finals = [], {}
     for t in counts:
         sim.threads = t
-        tm = time_window(f"box compressed, threads={t}", sim, snap, steps, repeats,
-                         stats=(t == counts[0]))
+        tm = time_window(
+            f"box compressed, threads={t}", sim, snap, steps, repeats, stats=(t == counts[0])
+        )
         finals[t] = (np.array(sim.positions), np.array(sim.velocities))
         out.append(tm)
     same = all(np.array_equal(finals[counts[0]][k], finals[t][k]) for t in counts for k in (0, 1))
@@ -194,8 +232,10 @@ def main(argv=None):
     cases = args.cases.split(",")
     repeats = 3 if args.quick else args.repeats
     info = machine()
-    print(f"{info['date']}  {info['cpu']} ({info['isa']}, {info['cores']} cores), "
-          f"load {info['load_average']}, commit {info['commit']}")
+    print(
+        f"{info['date']}  {info['cpu']} ({info['isa']}, {info['cores']} cores), "
+        f"load {info['load_average']}, commit {info['commit']}"
+    )
     results = {"machine": info, "command": " ".join(sys.argv), "timings": []}
 
     def report(timings):

@@ -65,9 +65,15 @@ class Setting:
         contact = {"k_n": k_n}
         if not elastic:
             contact["gamma_n"] = scene.contact.gamma_n / math.sqrt(self.soften)
-        return scene.replace(contact=contact, integrator={
-            "dt": None, "dt_over_tcol": self.dt_over_tcol, "precision": self.precision,
-            "dashpot_velocity": self.dashpot})
+        return scene.replace(
+            contact=contact,
+            integrator={
+                "dt": None,
+                "dt_over_tcol": self.dt_over_tcol,
+                "precision": self.precision,
+                "dashpot_velocity": self.dashpot,
+            },
+        )
 
 
 def settings():
@@ -87,13 +93,17 @@ def settings():
 def two_disc(setting: Setting):
     box = utube.Scene(
         container=utube.Container(kind="box", L_x=10.0, L_y=10.0),
-        contact=BASE.contact, gravity=utube.Gravity(g=0.0), drive=utube.Drive(waveform="none"),
-        walls=utube.Walls(model="specular", e_w=1.0))
+        contact=BASE.contact,
+        gravity=utube.Gravity(g=0.0),
+        drive=utube.Drive(waveform="none"),
+        walls=utube.Walls(model="specular", e_w=1.0),
+    )
     scene = setting.apply(box)
     gap, v_n = 0.003, 1.0
     x0 = 5.0 - 0.5 - gap / 2
-    sim = utube.Simulation(scene, positions=[[x0, 5.0], [10.0 - x0, 5.0]],
-                           velocities=[[v_n / 2, 0.0], [-v_n / 2, 0.0]])
+    sim = utube.Simulation(
+        scene, positions=[[x0, 5.0], [10.0 - x0, 5.0]], velocities=[[v_n / 2, 0.0], [-v_n / 2, 0.0]]
+    )
     dt = sim.dt
 
     def frame():
@@ -112,10 +122,14 @@ def two_disc(setting: Setting):
             m_r = scene.grains.mass / 2
             eps = utube.restitution(scene.contact.k_n, scene.contact.gamma_n, m_r)
             t_col = utube.contact_time(scene.contact.k_n, scene.contact.gamma_n, m_r)
-            return {"restitution": -vn2 / before, "restitution_true": eps,
-                    "restitution_error": -vn2 / before / eps - 1.0,
-                    "contact_time": t_out - t_in, "contact_time_true": t_col,
-                    "contact_time_error": (t_out - t_in) / t_col - 1.0}
+            return {
+                "restitution": -vn2 / before,
+                "restitution_true": eps,
+                "restitution_error": -vn2 / before / eps - 1.0,
+                "contact_time": t_out - t_in,
+                "contact_time_true": t_col,
+                "contact_time_error": (t_out - t_in) / t_col - 1.0,
+            }
         r, vn = r2, vn2
     raise RuntimeError("the discs did not separate")
 
@@ -139,8 +153,10 @@ def elastic_gas(setting: Setting, duration: float):
     box = utube.Scene(
         container=utube.Container(kind="box", L_x=20.0, L_y=20.0),
         contact=utube.Contact(k_n=K0, gamma_n=0.0, gamma_s=0.0, mu=0.0),
-        walls=utube.Walls(model="rough", e_w=1.0), drive=utube.Drive(waveform="none"),
-        gravity=utube.Gravity(g=1.0))
+        walls=utube.Walls(model="rough", e_w=1.0),
+        drive=utube.Drive(waveform="none"),
+        gravity=utube.Gravity(g=1.0),
+    )
     scene = setting.apply(box, elastic=True)
     rng = np.random.default_rng(11)
     gx, gy = np.meshgrid(np.arange(8) * 2.2 + 2.0, np.arange(10) * 1.8 + 1.5)
@@ -150,8 +166,10 @@ def elastic_gas(setting: Setting, duration: float):
     e0 = sim.total_energy()
     n = int(round(duration / sim.dt))
     sim.step(n)
-    return {"energy_drift": (sim.total_energy() - e0) / e0,
-            "gas_wall_collisions": sim.diagnostics().wall_collisions}
+    return {
+        "energy_drift": (sim.total_energy() - e0) / e0,
+        "gas_wall_collisions": sim.diagnostics().wall_collisions,
+    }
 
 
 def delta_y_ensemble(setting: Setting, seeds: int, duration: float, sample: float = 5.0):
@@ -200,8 +218,12 @@ def cost_per_t0(setting: Setting, repeats: int = 2):
         walls.append(time.perf_counter() - w)
         cpus.append(time.process_time() - c)
     wall, cpu = min(walls), min(cpus)
-    return {"cost_s_per_t0": wall / (n * sim.dt), "cost_cpu_s_per_t0": cpu / (n * sim.dt),
-            "dt": sim.dt, "ns_per_particle_step": wall / (n * sim.n_grains) * 1e9}
+    return {
+        "cost_s_per_t0": wall / (n * sim.dt),
+        "cost_cpu_s_per_t0": cpu / (n * sim.dt),
+        "dt": sim.dt,
+        "ns_per_particle_step": wall / (n * sim.n_grains) * 1e9,
+    }
 
 
 # ---- the study ---------------------------------------------------------------------
@@ -211,24 +233,41 @@ def main(argv=None):
     p.add_argument("--seeds", type=int, default=None)
     p.add_argument("--duration", type=float, default=None, help="Delta y runs, t0")
     p.add_argument("--outdir", default=os.path.join(common.HERE, "results"))
-    p.add_argument("--from-json", action="store_true",
-                   help="only redraw the table and plot from outdir/tradeoff.json")
+    p.add_argument(
+        "--from-json",
+        action="store_true",
+        help="only redraw the table and plot from outdir/tradeoff.json",
+    )
     args = p.parse_args(argv)
     if args.from_json:
         with open(os.path.join(args.outdir, "tradeoff.json")) as fh:
             data = json.load(fh)
-        rows = [Setting(d["name"], d["dt_over_tcol"], d["soften"], d["precision"], d["dashpot"],
-                        {k: v for k, v in d.items() if k not in
-                         ("name", "dt_over_tcol", "soften", "precision", "dashpot")})
-                for d in data["settings"]]
+        rows = [
+            Setting(
+                d["name"],
+                d["dt_over_tcol"],
+                d["soften"],
+                d["precision"],
+                d["dashpot"],
+                {
+                    k: v
+                    for k, v in d.items()
+                    if k not in ("name", "dt_over_tcol", "soften", "precision", "dashpot")
+                },
+            )
+            for d in data["settings"]
+        ]
         write_outputs(rows, data["seeds"], data["duration"], data["gas_time"], args.outdir)
         return
     seeds = args.seeds or (3 if args.quick else 8)
     duration = args.duration or (40.0 if args.quick else 150.0)
     gas_time = 5.0 if args.quick else 20.0
     info = common.machine()
-    print(f"{info['date']}  {info['cpu']}, load {info['load_average']}; Delta y ensemble: "
-          f"{seeds} seeds x {duration:g} t0", flush=True)
+    print(
+        f"{info['date']}  {info['cpu']}, load {info['load_average']}; Delta y ensemble: "
+        f"{seeds} seeds x {duration:g} t0",
+        flush=True,
+    )
     rows = settings()
     curves = {}
     for s in rows:
@@ -251,11 +290,24 @@ def main(argv=None):
         s.results["delta_y_diff_se"] = float(se) if s is not rows[0] else 0.0
         s.results["delta_y_curve_mean"] = c.mean(axis=0).tolist()
     os.makedirs(args.outdir, exist_ok=True)
-    data = {"machine": info, "command": " ".join(sys.argv), "seeds": seeds,
-            "duration": duration, "gas_time": gas_time,
-            "settings": [{"name": s.name, "dt_over_tcol": s.dt_over_tcol, "soften": s.soften,
-                          "precision": s.precision, "dashpot": s.dashpot, **s.results}
-                         for s in rows]}
+    data = {
+        "machine": info,
+        "command": " ".join(sys.argv),
+        "seeds": seeds,
+        "duration": duration,
+        "gas_time": gas_time,
+        "settings": [
+            {
+                "name": s.name,
+                "dt_over_tcol": s.dt_over_tcol,
+                "soften": s.soften,
+                "precision": s.precision,
+                "dashpot": s.dashpot,
+                **s.results,
+            }
+            for s in rows
+        ],
+    }
     common.write_json(os.path.join(args.outdir, "tradeoff.json"), data)
     write_outputs(rows, seeds, duration, gas_time, args.outdir)
 
@@ -269,19 +321,26 @@ def write_outputs(rows, seeds, duration, gas_time, outdir):
 
 
 def markdown(rows, seeds, duration, gas_time) -> str:
-    head = ("| setting | dt (t0) | cost, wall (cpu) s/t0 | restitution err | t_col err | "
-            f"max overlap (settled) | energy drift ({gas_time:g} t0) | "
-            f"Delta y - finest ({seeds} seeds x {duration:g} t0) |\n"
-            "|---|---|---|---|---|---|---|---|\n")
+    head = (
+        "| setting | dt (t0) | cost, wall (cpu) s/t0 | restitution err | t_col err | "
+        f"max overlap (settled) | energy drift ({gas_time:g} t0) | "
+        f"Delta y - finest ({seeds} seeds x {duration:g} t0) |\n"
+        "|---|---|---|---|---|---|---|---|\n"
+    )
     lines = []
     for s in rows:
         r = s.results
-        dy = ("reference" if s is rows[0] else
-              f"{r['delta_y_diff']:+.2f} +- {r['delta_y_diff_se']:.2f}")
-        lines.append(f"| {s.name} | {r['dt']:.3g} | {r['cost_s_per_t0']:.3g} "
-                     f"({r['cost_cpu_s_per_t0']:.3g}) | "
-                     f"{r['restitution_error']:+.2%} | {r['contact_time_error']:+.2%} | "
-                     f"{r['max_overlap_settled']:.2%} | {r['energy_drift']:+.2e} | {dy} |")
+        dy = (
+            "reference"
+            if s is rows[0]
+            else f"{r['delta_y_diff']:+.2f} +- {r['delta_y_diff_se']:.2f}"
+        )
+        lines.append(
+            f"| {s.name} | {r['dt']:.3g} | {r['cost_s_per_t0']:.3g} "
+            f"({r['cost_cpu_s_per_t0']:.3g}) | "
+            f"{r['restitution_error']:+.2%} | {r['contact_time_error']:+.2%} | "
+            f"{r['max_overlap_settled']:.2%} | {r['energy_drift']:+.2e} | {dy} |"
+        )
     return head + "\n".join(lines) + "\n"
 
 
@@ -291,35 +350,60 @@ def plot(rows, path):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    panels = [("restitution_error", "|restitution error|", True),
-              ("contact_time_error", "|contact time error|", True),
-              ("max_overlap_settled", "max overlap, settled (d)", True),
-              ("energy_drift", "|energy drift|, elastic gas", True),
-              ("delta_y_diff", "|Delta y - finest| (d)", False)]
+    panels = [
+        ("restitution_error", "|restitution error|", True),
+        ("contact_time_error", "|contact time error|", True),
+        ("max_overlap_settled", "max overlap, settled (d)", True),
+        ("energy_drift", "|energy drift|, elastic gas", True),
+        ("delta_y_diff", "|Delta y - finest| (d)", False),
+    ]
     from matplotlib.ticker import NullFormatter
 
     fig, grid = plt.subplots(2, 3, figsize=(13, 8))
     axes = grid.ravel()[: len(panels)]
     grid.ravel()[-1].axis("off")
-    groups = {"dt": ("half_step", "double", 1.0), "predicted": ("predicted", "double", 1.0),
-              "mixed": ("half_step", "mixed", 1.0), "soft": ("half_step", "double", None)}
+    groups = {
+        "dt": ("half_step", "double", 1.0),
+        "predicted": ("predicted", "double", 1.0),
+        "mixed": ("half_step", "mixed", 1.0),
+        "soft": ("half_step", "double", None),
+    }
     styles = {"dt": "o-", "predicted": "s--", "mixed": "^:", "soft": "d-."}
     for ax, (key, label, logy) in zip(axes, panels):
         for g, (dash, prec, soft) in groups.items():
-            sel = [s for s in rows if s.dashpot == dash and s.precision == prec
-                   and ((soft is None and (s.soften > 1 or s is rows[1])) or
-                        (soft is not None and s.soften == soft))]
+            sel = [
+                s
+                for s in rows
+                if s.dashpot == dash
+                and s.precision == prec
+                and (
+                    (soft is None and (s.soften > 1 or s is rows[1]))
+                    or (soft is not None and s.soften == soft)
+                )
+            ]
             if not sel:
                 continue
             x = [s.results["cost_s_per_t0"] for s in sel]
             y = [abs(s.results[key]) for s in sel]
-            ax.plot(x, y, styles[g], label={"dt": "dt/t_col 1/200..1/10",
-                                           "predicted": "predicted dashpot v",
-                                           "mixed": "mixed precision",
-                                           "soft": "k_n softened 1..16x"}[g])
+            ax.plot(
+                x,
+                y,
+                styles[g],
+                label={
+                    "dt": "dt/t_col 1/200..1/10",
+                    "predicted": "predicted dashpot v",
+                    "mixed": "mixed precision",
+                    "soft": "k_n softened 1..16x",
+                }[g],
+            )
             if key == "delta_y_diff":
-                ax.errorbar(x, y, yerr=[s.results["delta_y_diff_se"] for s in sel], fmt="none",
-                            ecolor="gray")
+                ax.errorbar(
+                    x,
+                    y,
+                    yerr=[s.results["delta_y_diff_se"] for s in sel],
+                    fmt="none",
+                    ecolor="gray",
+                )
         ax.set_xscale("log")
         ax.xaxis.set_minor_formatter(NullFormatter())
         if logy:

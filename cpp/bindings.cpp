@@ -11,8 +11,8 @@ using namespace utube;
 
 namespace {
 
-std::vector<double> flatten_xy(const py::array_t<double, py::array::forcecast>& a,
-                               std::size_t n, const char* name) {
+std::vector<double> flatten_xy(const py::array_t<double, py::array::forcecast>& a, std::size_t n,
+                               const char* name) {
   if (a.ndim() != 2 || std::size_t(a.shape(0)) != n || a.shape(1) != 2)
     throw std::invalid_argument(std::string(name) + " must have shape (N, 2)");
   auto r = a.unchecked<2>();
@@ -35,7 +35,8 @@ std::vector<double> to_vector(const py::array_t<double, py::array::forcecast>& a
 py::array xy_view(double* data, std::size_t n, py::handle owner, bool writeable) {
   py::array a(py::dtype::of<double>(), {py::ssize_t(n), py::ssize_t(2)},
               {py::ssize_t(sizeof(double)), py::ssize_t(n * sizeof(double))}, data, owner);
-  if (!writeable) py::detail::array_proxy(a.ptr())->flags &= ~py::detail::npy_api::NPY_ARRAY_WRITEABLE_;
+  if (!writeable)
+    py::detail::array_proxy(a.ptr())->flags &= ~py::detail::npy_api::NPY_ARRAY_WRITEABLE_;
   return a;
 }
 
@@ -92,18 +93,22 @@ PYBIND11_MODULE(_core, m) {
       .def_property_readonly("n_corners", [](const Container& c) { return c.corners.size(); })
       .def("arrays", &container_arrays,
            "(outline (M,2), segments (S,6) as ax, ay, bx, by, nx, ny, corners (C,2))")
-      .def("inside", [](const Container& c, py::array_t<double, py::array::forcecast> p) {
+      .def("inside",
+           [](const Container& c, py::array_t<double, py::array::forcecast> p) {
              auto r = p.unchecked<2>();
              py::array_t<bool> out(r.shape(0));
              auto o = out.mutable_unchecked<1>();
-             for (py::ssize_t i = 0; i < r.shape(0); ++i) o(i) = inside_outline(c, r(i, 0), r(i, 1));
+             for (py::ssize_t i = 0; i < r.shape(0); ++i)
+               o(i) = inside_outline(c, r(i, 0), r(i, 1));
              return out;
            })
-      .def("clearance", [](const Container& c, py::array_t<double, py::array::forcecast> p) {
+      .def("clearance",
+           [](const Container& c, py::array_t<double, py::array::forcecast> p) {
              auto r = p.unchecked<2>();
              py::array_t<double> out(r.shape(0));
              auto o = out.mutable_unchecked<1>();
-             for (py::ssize_t i = 0; i < r.shape(0); ++i) o(i) = wall_clearance(c, r(i, 0), r(i, 1));
+             for (py::ssize_t i = 0; i < r.shape(0); ++i)
+               o(i) = wall_clearance(c, r(i, 0), r(i, 1));
              return out;
            })
       .def_property_readonly("n_walls", &Container::n_walls);
@@ -123,7 +128,9 @@ PYBIND11_MODULE(_core, m) {
   py::enum_<DashpotVelocity>(m, "DashpotVelocity")
       .value("half_step", DashpotVelocity::HalfStep)
       .value("predicted", DashpotVelocity::Predicted);
-  py::enum_<Precision>(m, "Precision").value("double", Precision::Double).value("mixed", Precision::Mixed);
+  py::enum_<Precision>(m, "Precision")
+      .value("double", Precision::Double)
+      .value("mixed", Precision::Mixed);
 
   py::class_<ContactParams>(m, "ContactParams")
       .def(py::init([](double k_n, double gamma_n, double gamma_s, double mu, DashpotMass dm) {
@@ -166,7 +173,8 @@ PYBIND11_MODULE(_core, m) {
                        double y0) { return Arms{true, left_x0, left_x1, right_x0, right_x1, y0}; }),
            py::kw_only(), py::arg("left_x0"), py::arg("left_x1"), py::arg("right_x0"),
            py::arg("right_x1"), py::arg("y0"))
-      .def_static("none", [] { return Arms{false, 0, 0, 0, 0, 0}; }, "no arms (a box)")
+      .def_static(
+          "none", [] { return Arms{false, 0, 0, 0, 0, 0}; }, "no arms (a box)")
       .def_readonly("defined", &Arms::defined)
       .def_readonly("left_x0", &Arms::left_x0)
       .def_readonly("left_x1", &Arms::left_x1)
@@ -177,8 +185,8 @@ PYBIND11_MODULE(_core, m) {
       .def(py::init([](ContactParams contact, WallParams walls, Drive drive, Arms arms, double dt,
                        double skin, double max_overlap, DashpotVelocity dashpot,
                        Precision precision, bool specialise, std::uint64_t seed) {
-             return Config{contact, walls, drive, arms, dt, skin, max_overlap, dashpot,
-                           precision, specialise, seed};
+             return Config{contact,     walls,   drive,     arms,       dt,  skin,
+                           max_overlap, dashpot, precision, specialise, seed};
            }),
            py::kw_only(), py::arg("contact"), py::arg("walls"), py::arg("drive"), py::arg("arms"),
            py::arg("dt"), py::arg("skin"), py::arg("max_overlap"), py::arg("dashpot"),
@@ -208,8 +216,9 @@ PYBIND11_MODULE(_core, m) {
            }),
            py::arg("container"), py::arg("config"), py::arg("positions"), py::arg("velocities"),
            py::arg("radius"), py::arg("mass"), py::arg("threads") = 1)
-      .def_property_readonly("config", [](const Simulation& s) { return s.config(); },
-                             "the configuration the engine runs with (a copy)")
+      .def_property_readonly(
+          "config", [](const Simulation& s) { return s.config(); },
+          "the configuration the engine runs with (a copy)")
       .def_property("threads", &Simulation::threads, &Simulation::set_threads,
                     "OpenMP threads of step(); any number gives the same bits")
       .def_property_readonly("monodisperse", &Simulation::monodisperse)
@@ -218,48 +227,55 @@ PYBIND11_MODULE(_core, m) {
       .def("memory_bytes", &Simulation::memory_bytes,
            "bytes held by the engine: state, neighbour list, buffers")
       .def("step", &Simulation::step, py::arg("n") = 1, py::call_guard<py::gil_scoped_release>())
-      .def("prepare", [](Simulation& s) { s.step(0); },
-           "forces and neighbour list of the current state, if it is new or was written to "
-           "through the views (what the next step would do first)")
+      .def(
+          "prepare", [](Simulation& s) { s.step(0); },
+          "forces and neighbour list of the current state, if it is new or was written to "
+          "through the views (what the next step would do first)")
       .def_property_readonly("n", &Simulation::n)
       .def_property_readonly("t", &Simulation::time)
       .def_property_readonly("step_count", &Simulation::step_count)
       .def_property_readonly("step_origin", &Simulation::step_origin)
       .def("set_time_origin_here", &Simulation::set_time_origin_here)
       .def_property("drive_enabled", &Simulation::drive_enabled, &Simulation::set_drive_enabled)
-      .def_property_readonly("positions", [](py::object self) {
-        auto& s = self.cast<Simulation&>();
-        return xy_view(s.pos(), s.n(), self, true);
-      })
-      .def_property_readonly("velocities", [](py::object self) {
-        auto& s = self.cast<Simulation&>();
-        return xy_view(s.vel(), s.n(), self, true);
-      })
-      .def_property_readonly("forces", [](py::object self) {
-        auto& s = self.cast<Simulation&>();
-        return xy_view(s.force(), s.n(), self, false);
-      })
-      .def_property_readonly("radius", [](py::object self) {
-        auto& s = self.cast<Simulation&>();
-        return vec_view(s.radius(), s.n(), self);
-      })
-      .def_property_readonly("mass", [](py::object self) {
-        auto& s = self.cast<Simulation&>();
-        return vec_view(s.mass(), s.n(), self);
-      })
-      .def_property_readonly("reference_positions", [](Simulation& s) {
-        // Before the first step there is no list yet: the first step builds it from
-        // the current positions, so those are its reference.
-        const auto& ref = s.neighbours().ref;
-        const double* r = ref.size() == 2 * s.n() ? ref.data() : s.pos();
-        py::array_t<double> out({py::ssize_t(s.n()), py::ssize_t(2)});
-        auto o = out.mutable_unchecked<2>();
-        for (std::size_t i = 0; i < s.n(); ++i) {
-          o(i, 0) = r[i];
-          o(i, 1) = r[s.n() + i];
-        }
-        return out;
-      })
+      .def_property_readonly("positions",
+                             [](py::object self) {
+                               auto& s = self.cast<Simulation&>();
+                               return xy_view(s.pos(), s.n(), self, true);
+                             })
+      .def_property_readonly("velocities",
+                             [](py::object self) {
+                               auto& s = self.cast<Simulation&>();
+                               return xy_view(s.vel(), s.n(), self, true);
+                             })
+      .def_property_readonly("forces",
+                             [](py::object self) {
+                               auto& s = self.cast<Simulation&>();
+                               return xy_view(s.force(), s.n(), self, false);
+                             })
+      .def_property_readonly("radius",
+                             [](py::object self) {
+                               auto& s = self.cast<Simulation&>();
+                               return vec_view(s.radius(), s.n(), self);
+                             })
+      .def_property_readonly("mass",
+                             [](py::object self) {
+                               auto& s = self.cast<Simulation&>();
+                               return vec_view(s.mass(), s.n(), self);
+                             })
+      .def_property_readonly("reference_positions",
+                             [](Simulation& s) {
+                               // Before the first step there is no list yet: the first step builds
+                               // it from the current positions, so those are its reference.
+                               const auto& ref = s.neighbours().ref;
+                               const double* r = ref.size() == 2 * s.n() ? ref.data() : s.pos();
+                               py::array_t<double> out({py::ssize_t(s.n()), py::ssize_t(2)});
+                               auto o = out.mutable_unchecked<2>();
+                               for (std::size_t i = 0; i < s.n(); ++i) {
+                                 o(i, 0) = r[i];
+                                 o(i, 1) = r[s.n() + i];
+                               }
+                               return out;
+                             })
       .def("restore",
            [](Simulation& s, py::array_t<double, py::array::forcecast> pos,
               py::array_t<double, py::array::forcecast> vel,
@@ -278,50 +294,62 @@ PYBIND11_MODULE(_core, m) {
       .def("max_wall_overlap", &Simulation::max_wall_overlap)
       .def("peak_overlap", &Simulation::peak_overlap)
       .def("reset_peak_overlap", &Simulation::reset_peak_overlap)
-      .def("height_difference", [](const Simulation& s) {
-        const HeightDifference h = s.height_difference();
-        return py::make_tuple(h.dy, h.n_left, h.n_right);
-      })
-      .def("contacts", [](const Simulation& s) {
-        const auto c = s.contacts();
-        py::array_t<std::uint32_t> out({py::ssize_t(c.size() / 2), py::ssize_t(2)});
-        std::copy(c.begin(), c.end(), out.mutable_data());
-        return out;
-      })
-      .def("wall_candidates", [](const Simulation& s) {
-        const auto& c = s.wall_candidates();
-        py::array_t<std::uint32_t> out({py::ssize_t(c.size()), py::ssize_t(2)});
-        auto o = out.mutable_unchecked<2>();
-        for (std::size_t k = 0; k < c.size(); ++k) {
-          o(k, 0) = c.grain[k];
-          o(k, 1) = c.wall[k];
-        }
-        return out;
-      })
-      .def_property_readonly("neighbour_builds", [](const Simulation& s) { return s.neighbours().builds; })
-      .def_property_readonly("neighbour_pairs", [](const Simulation& s) { return s.neighbours().pairs; })
-      .def_property_readonly("neighbour_slots", [](const Simulation& s) { return s.neighbours().out_j.size(); })
-      .def_property_readonly("wall_collisions", [](const Simulation& s) { return s.wall_stats().collisions; })
-      .def_property_readonly("wall_put_backs", [](const Simulation& s) { return s.wall_stats().put_backs; });
+      .def("height_difference",
+           [](const Simulation& s) {
+             const HeightDifference h = s.height_difference();
+             return py::make_tuple(h.dy, h.n_left, h.n_right);
+           })
+      .def("contacts",
+           [](const Simulation& s) {
+             const auto c = s.contacts();
+             py::array_t<std::uint32_t> out({py::ssize_t(c.size() / 2), py::ssize_t(2)});
+             std::copy(c.begin(), c.end(), out.mutable_data());
+             return out;
+           })
+      .def("wall_candidates",
+           [](const Simulation& s) {
+             const auto& c = s.wall_candidates();
+             py::array_t<std::uint32_t> out({py::ssize_t(c.size()), py::ssize_t(2)});
+             auto o = out.mutable_unchecked<2>();
+             for (std::size_t k = 0; k < c.size(); ++k) {
+               o(k, 0) = c.grain[k];
+               o(k, 1) = c.wall[k];
+             }
+             return out;
+           })
+      .def_property_readonly("neighbour_builds",
+                             [](const Simulation& s) { return s.neighbours().builds; })
+      .def_property_readonly("neighbour_pairs",
+                             [](const Simulation& s) { return s.neighbours().pairs; })
+      .def_property_readonly("neighbour_slots",
+                             [](const Simulation& s) { return s.neighbours().out_j.size(); })
+      .def_property_readonly("wall_collisions",
+                             [](const Simulation& s) { return s.wall_stats().collisions; })
+      .def_property_readonly("wall_put_backs",
+                             [](const Simulation& s) { return s.wall_stats().put_backs; });
 
   m.attr("openmp") = openmp_available();
   m.attr("avx512") = bool(UTUBE_AVX512);
-  m.def("rough_directions",
-        [](std::uint64_t seed, std::uint64_t step, std::vector<std::uint32_t> grain,
-           std::vector<std::uint32_t> wall) {
-          if (grain.size() != wall.size())
-            throw std::invalid_argument("grain and wall must have the same length");
-          std::vector<double> c(grain.size()), s(grain.size());
-          rough_directions(seed, step, grain.data(), wall.data(), grain.size(), c.data(), s.data());
-          return py::make_tuple(py::array(py::cast(c)), py::array(py::cast(s)));
-        },
-        py::arg("seed"), py::arg("step"), py::arg("grain"), py::arg("wall"),
-        "The rough walls' (cos theta, sin theta) as the engine draws them, W at a time (for tests).");
-  m.def("cos_sin_pi", [](double u) {
+  m.def(
+      "rough_directions",
+      [](std::uint64_t seed, std::uint64_t step, std::vector<std::uint32_t> grain,
+         std::vector<std::uint32_t> wall) {
+        if (grain.size() != wall.size())
+          throw std::invalid_argument("grain and wall must have the same length");
+        std::vector<double> c(grain.size()), s(grain.size());
+        rough_directions(seed, step, grain.data(), wall.data(), grain.size(), c.data(), s.data());
+        return py::make_tuple(py::array(py::cast(c)), py::array(py::cast(s)));
+      },
+      py::arg("seed"), py::arg("step"), py::arg("grain"), py::arg("wall"),
+      "The rough walls' (cos theta, sin theta) as the engine draws them, W at a time (for tests).");
+  m.def(
+      "cos_sin_pi",
+      [](double u) {
         double c, s;
         cos_sin_pi(u, c, s);
         return py::make_tuple(c, s);
-      }, py::arg("u"), "(cos(pi u), sin(pi u)) as the rough walls compute it (for tests).");
+      },
+      py::arg("u"), "(cos(pi u), sin(pi u)) as the rough walls compute it (for tests).");
   m.def("philox_uniform", &Philox4x32::uniform, py::arg("seed"), py::arg("step"), py::arg("grain"),
         py::arg("wall"), "The wall-collision random stream (exposed for tests).");
 }

@@ -117,10 +117,9 @@ inline void pair_pack(const Arrays& a, const NeighbourList& nl, const PairCoeffs
       ratio = r2 / d2;
     }
     R fx, fy;
-    contact_force<R, K::Friction>(k_n, mu, Real<R>::from(dx), Real<R>::from(dy),
-                                  Real<R>::from(dvx), Real<R>::from(dvy), Real<R>::from(d_ij),
-                                  Real<R>::from(d2 - r2), Real<R>::from(gn_mr),
-                                  Real<R>::from(gs_mr), touch, fx, fy);
+    contact_force<R, K::Friction>(k_n, mu, Real<R>::from(dx), Real<R>::from(dy), Real<R>::from(dvx),
+                                  Real<R>::from(dvy), Real<R>::from(d_ij), Real<R>::from(d2 - r2),
+                                  Real<R>::from(gn_mr), Real<R>::from(gs_mr), touch, fx, fy);
     const VD gx = Real<R>::to_double(fx), gy = Real<R>::to_double(fy);
     sx = sx + gx;
     sy = sy + gy;
@@ -138,8 +137,7 @@ inline void pair_pack(const Arrays& a, const NeighbourList& nl, const PairCoeffs
 // that moved more than skin/2 from the reference positions (or turned non-finite).
 template <class K, Phase Ph>
 inline void finish_pack(const Arrays& a, const NeighbourList& nl, const StepCoeffs& s,
-                        std::size_t b, std::size_t sub, simd::VD ax, simd::VD ay,
-                        simd::Mask& bad) {
+                        std::size_t b, std::size_t sub, simd::VD ax, simd::VD ay, simd::Mask& bad) {
   using namespace simd;
   const std::size_t i0 = b * W + sub;
   const Mask mi = lanes_below(a.n - i0);

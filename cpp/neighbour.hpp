@@ -82,7 +82,8 @@ class NeighbourList {
     {
       for (std::size_t b = 0; b < n_blocks; ++b) {
         std::uint32_t rows = 0;
-        for (std::size_t i = b * W; i < std::min(n, (b + 1) * W); ++i) rows = std::max(rows, count_[i]);
+        for (std::size_t i = b * W; i < std::min(n, (b + 1) * W); ++i)
+          rows = std::max(rows, count_[i]);
         out_start[b + 1] = out_start[b] + rows;
       }
       out_j.assign(std::size_t(out_start[n_blocks]) * W, -1);
@@ -97,7 +98,8 @@ class NeighbourList {
 #pragma omp for schedule(static)
     for (std::size_t b = 0; b < n_blocks; ++b) {
       std::int32_t last = std::int32_t(b * W);
-      for (std::size_t e = std::size_t(out_start[b]) * W; e < std::size_t(out_start[b + 1]) * W; ++e)
+      for (std::size_t e = std::size_t(out_start[b]) * W; e < std::size_t(out_start[b + 1]) * W;
+           ++e)
         last = std::max(last, out_j[e]);
       reach[b] = std::uint32_t(last) / W;
     }
@@ -124,8 +126,8 @@ class NeighbourList {
 
   std::size_t memory_bytes() const {
     return 4 * (out_start.capacity() + in_start.capacity() + out_j.capacity() +
-                in_entry.capacity() + reach.capacity() + cell_of_.capacity() + cell_start_.capacity() +
-                sorted_.capacity() + fill_.capacity() + count_.capacity() +
+                in_entry.capacity() + reach.capacity() + cell_of_.capacity() +
+                cell_start_.capacity() + sorted_.capacity() + fill_.capacity() + count_.capacity() +
                 in_count_.capacity()) +
            8 * ref.capacity();
   }
@@ -170,7 +172,8 @@ class NeighbourList {
     in_start.assign(n_blocks + 1, 0);
     for (std::size_t b = 0; b < n_blocks; ++b) {
       std::uint32_t rows = 0;
-      for (std::size_t i = b * W; i < std::min(n, (b + 1) * W); ++i) rows = std::max(rows, in_count_[i]);
+      for (std::size_t i = b * W; i < std::min(n, (b + 1) * W); ++i)
+        rows = std::max(rows, in_count_[i]);
       in_start[b + 1] = in_start[b] + rows;
     }
     in_entry.assign(std::size_t(in_start[n_blocks]) * W, -1);

@@ -25,7 +25,7 @@
 
 namespace utube::simd {
 
-constexpr int W = 8;                  // grains per block of the neighbour list
+constexpr int W = 8;                     // grains per block of the neighbour list
 constexpr int P = UTUBE_AVX512 ? 8 : 1;  // grains per pack
 using Mask = std::uint8_t;
 
@@ -36,9 +36,15 @@ inline bool any(Mask m) { return m != 0; }
 
 #if UTUBE_AVX512
 
-struct VD { __m512d v; };
-struct VF { __m256 v; };
-struct VI { __m256i v; };
+struct VD {
+  __m512d v;
+};
+struct VF {
+  __m256 v;
+};
+struct VI {
+  __m256i v;
+};
 
 // ---- doubles ----------------------------------------------------------------------
 inline VD broadcast(double a) { return {_mm512_set1_pd(a)}; }
@@ -54,8 +60,8 @@ inline VD operator+(VD a, VD b) { return {_mm512_add_pd(a.v, b.v)}; }
 inline VD operator-(VD a, VD b) { return {_mm512_sub_pd(a.v, b.v)}; }
 inline VD operator*(VD a, VD b) { return {_mm512_mul_pd(a.v, b.v)}; }
 inline VD operator/(VD a, VD b) { return {_mm512_div_pd(a.v, b.v)}; }
-inline VD fmadd(VD a, VD b, VD c) { return {_mm512_fmadd_pd(a.v, b.v, c.v)}; }   // a b + c
-inline VD fnmadd(VD a, VD b, VD c) { return {_mm512_fnmadd_pd(a.v, b.v, c.v)}; } // c - a b
+inline VD fmadd(VD a, VD b, VD c) { return {_mm512_fmadd_pd(a.v, b.v, c.v)}; }    // a b + c
+inline VD fnmadd(VD a, VD b, VD c) { return {_mm512_fnmadd_pd(a.v, b.v, c.v)}; }  // c - a b
 inline VD min(VD a, VD b) { return {_mm512_min_pd(a.v, b.v)}; }  // b where a is NaN
 inline VD max(VD a, VD b) { return {_mm512_max_pd(a.v, b.v)}; }
 inline VD abs(VD a) { return {_mm512_abs_pd(a.v)}; }
@@ -106,7 +112,9 @@ inline VI load(const std::int32_t* p) {
 inline Mask non_negative(VI a) { return _mm256_cmpge_epi32_mask(a.v, _mm256_setzero_si256()); }
 
 // ---- 64-bit unsigned lanes, each holding a 32-bit word (the Philox generator) ---------
-struct VU { __m512i v; };
+struct VU {
+  __m512i v;
+};
 inline VU broadcast_u(std::uint64_t a) { return {_mm512_set1_epi64(std::int64_t(a))}; }
 inline VU load_u32(const std::uint32_t* p, Mask m) {  // zero-extended; 0 outside m
   return {_mm512_cvtepu32_epi64(_mm256_maskz_loadu_epi32(m, p))};
@@ -132,19 +140,27 @@ inline VD neg(VD a) { return {_mm512_xor_pd(a.v, _mm512_set1_pd(-0.0))}; }
 
 #else  // ---- portable lanes ---------------------------------------------------------
 
-struct VD { double v[P]; };
-struct VF { float v[P]; };
-struct VI { std::int32_t v[P]; };
+struct VD {
+  double v[P];
+};
+struct VF {
+  float v[P];
+};
+struct VI {
+  std::int32_t v[P];
+};
 
-#define UTUBE_LANES(T, expr) \
-  T r;                      \
+#define UTUBE_LANES(T, expr)                   \
+  T r;                                         \
   for (int k = 0; k < P; ++k) r.v[k] = (expr); \
   return r
 
 inline VD broadcast(double a) { UTUBE_LANES(VD, a); }
 inline VD load(const double* p) { UTUBE_LANES(VD, p[k]); }
 inline VD load(const double* p, Mask m) { UTUBE_LANES(VD, (m >> k) & 1 ? p[k] : 0.0); }
-inline void store(double* p, VD a) { for (int k = 0; k < P; ++k) p[k] = a.v[k]; }
+inline void store(double* p, VD a) {
+  for (int k = 0; k < P; ++k) p[k] = a.v[k];
+}
 inline void store(double* p, VD a, Mask m) {
   for (int k = 0; k < P; ++k)
     if ((m >> k) & 1) p[k] = a.v[k];
@@ -166,11 +182,11 @@ inline Mask mask_of(const bool* b) {
   for (int k = 0; k < P; ++k) m |= Mask(b[k] ? 1u << k : 0u);
   return m;
 }
-#define UTUBE_CMP(T, op)                                  \
-  inline Mask operator op(T a, T b) {                     \
-    bool c[P];                                            \
-    for (int k = 0; k < P; ++k) c[k] = a.v[k] op b.v[k];  \
-    return mask_of(c);                                    \
+#define UTUBE_CMP(T, op)                                 \
+  inline Mask operator op(T a, T b) {                    \
+    bool c[P];                                           \
+    for (int k = 0; k < P; ++k) c[k] = a.v[k] op b.v[k]; \
+    return mask_of(c);                                   \
   }
 UTUBE_CMP(VD, <)
 UTUBE_CMP(VD, >)
@@ -206,7 +222,9 @@ inline Mask non_negative(VI a) {
   return mask_of(c);
 }
 
-struct VU { std::uint64_t v[P]; };
+struct VU {
+  std::uint64_t v[P];
+};
 inline VU broadcast_u(std::uint64_t a) { UTUBE_LANES(VU, a); }
 inline VU load_u32(const std::uint32_t* p, Mask m) { UTUBE_LANES(VU, (m >> k) & 1 ? p[k] : 0u); }
 inline VU mul32(VU a, std::uint32_t c) { UTUBE_LANES(VU, (a.v[k] & 0xFFFFFFFFu) * c); }
@@ -234,9 +252,16 @@ inline double abs(double a) { return std::fabs(a); }
 inline double round_nearest(double a) { return std::nearbyint(a); }
 inline double lookup8(const double* table, double k) { return table[int(k)]; }
 inline double neg(double a) { return -a; }
-template <class U> inline U splat_u(std::uint64_t a);
-template <> inline std::uint64_t splat_u<std::uint64_t>(std::uint64_t a) { return a; }
-template <> inline VU splat_u<VU>(std::uint64_t a) { return broadcast_u(a); }
+template <class U>
+inline U splat_u(std::uint64_t a);
+template <>
+inline std::uint64_t splat_u<std::uint64_t>(std::uint64_t a) {
+  return a;
+}
+template <>
+inline VU splat_u<VU>(std::uint64_t a) {
+  return broadcast_u(a);
+}
 inline std::uint64_t mul32(std::uint64_t a, std::uint32_t c) { return (a & 0xFFFFFFFFu) * c; }
 inline std::uint64_t shr(std::uint64_t a, int k) { return a >> k; }
 inline std::uint64_t shl(std::uint64_t a, int k) { return a << k; }
@@ -244,18 +269,22 @@ inline double to_double(std::uint64_t a) { return double(a); }
 
 // Precision-generic helpers: the contact law is written once over a pack type R
 // (VD: double, VF: float) and these pick the broadcast of its scalar type.
-template <class R> struct Real;
-template <> struct Real<double> {
+template <class R>
+struct Real;
+template <>
+struct Real<double> {
   using scalar = double;
   static double splat(double a) { return a; }
 };
-template <> struct Real<VD> {
+template <>
+struct Real<VD> {
   using scalar = double;
   static VD splat(double a) { return broadcast(a); }
   static VD from(VD a) { return a; }
   static VD to_double(VD a) { return a; }
 };
-template <> struct Real<VF> {
+template <>
+struct Real<VF> {
   using scalar = float;
   static VF splat(double a) { return broadcast_f(float(a)); }
   static VF from(VD a) { return to_float(a); }

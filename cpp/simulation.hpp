@@ -119,8 +119,7 @@ class Simulation {
     soft_ = cfg_.walls.model == WallModel::Soft;
     if (soft_) {
       const WallParams& w = cfg_.walls;
-      if (!(w.k_n > 0.0) || !(w.e_w > 0.0 && w.e_w <= 1.0) || !(w.gamma_s >= 0.0) ||
-          !(w.mu >= 0.0))
+      if (!(w.k_n > 0.0) || !(w.e_w > 0.0 && w.e_w <= 1.0) || !(w.gamma_s >= 0.0) || !(w.mu >= 0.0))
         throw std::invalid_argument("soft walls need k_n > 0, 0 < e_w <= 1, gamma_s >= 0, mu >= 0");
       soft_friction_ = w.mu > 0.0 && w.gamma_s > 0.0;
       wall_gn_m_.resize(n_);
@@ -166,8 +165,8 @@ class Simulation {
   // Restore a saved state exactly (checkpoints): forces and the neighbour list's
   // reference positions are part of it, so stepping on is bit-identical.
   void restore(const std::vector<double>& pos, const std::vector<double>& vel,
-               const std::vector<double>& force, const std::vector<double>& ref,
-               std::uint64_t step, std::uint64_t step0) {
+               const std::vector<double>& force, const std::vector<double>& ref, std::uint64_t step,
+               std::uint64_t step0) {
     if (pos.size() != 2 * n_ || vel.size() != 2 * n_ || force.size() != 2 * n_ ||
         ref.size() != 2 * n_)
       throw std::invalid_argument("checkpoint arrays do not match the number of grains");
@@ -283,10 +282,10 @@ class Simulation {
 
   // Bytes held by the engine (state, neighbour list, buffers), for benchmarks.
   std::size_t memory_bytes() const {
-    std::size_t doubles = pos_.capacity() + vel_.capacity() + force_.capacity() +
-                          pred_.capacity() + radius_.capacity() + mass_.capacity() +
-                          inv_mass_.capacity() + pair_fx_.capacity() + pair_fy_.capacity() +
-                          last_pos_.capacity() + last_vel_.capacity();
+    std::size_t doubles = pos_.capacity() + vel_.capacity() + force_.capacity() + pred_.capacity() +
+                          radius_.capacity() + mass_.capacity() + inv_mass_.capacity() +
+                          pair_fx_.capacity() + pair_fy_.capacity() + last_pos_.capacity() +
+                          last_vel_.capacity();
     return 8 * doubles + nl_.memory_bytes() + wall_cand_.memory_bytes();
   }
 
@@ -387,8 +386,7 @@ class Simulation {
   // soft walls, from the walls; the in pairs follow in finish_pack.
   template <class K, bool Soft>
   void pack_forces(const Arrays& a, const PairCoeffs& pc, const double* dvx, const double* dvy,
-                   std::size_t b, std::size_t sub, simd::VD& ax, simd::VD& ay,
-                   simd::VD& mr) const {
+                   std::size_t b, std::size_t sub, simd::VD& ax, simd::VD& ay, simd::VD& mr) const {
     pair_pack<K>(a, nl_, pc, dvx, dvy, b, sub, ax, ay, mr);
     if constexpr (Soft) soft_wall_pack(a, dvx, dvy, b, sub, ax, ay, mr);
   }
@@ -413,8 +411,7 @@ class Simulation {
       if (i < i0 || i >= i0 + std::size_t(simd::P)) continue;
       const double r = radius_[i];
       double nx, ny, overlap, gx, gy;
-      if (!soft_wall_contact(c_, wall_cand_.wall[e], a.x[i], a.y[i], r, nx, ny, overlap))
-        continue;
+      if (!soft_wall_contact(c_, wall_cand_.wall[e], a.x[i], a.y[i], r, nx, ny, overlap)) continue;
       if (soft_friction_)
         eq1_force<double, true>(w.k_n, w.mu, nx, ny, overlap, dvx[i], dvy[i], wall_gn_m_[i],
                                 wall_gs_m_[i], gx, gy);
@@ -453,8 +450,7 @@ class Simulation {
   // f(sub) for the packs of block b (one when a pack is a block).
   template <class F>
   void for_packs(std::size_t b, F&& f) const {
-    for (std::size_t sub = 0; sub < std::size_t(simd::W) && b * simd::W + sub < n_;
-         sub += simd::P)
+    for (std::size_t sub = 0; sub < std::size_t(simd::W) && b * simd::W + sub < n_; sub += simd::P)
       f(sub);
   }
 
@@ -474,9 +470,9 @@ class Simulation {
     const PairCoeffs pc = pair_coeffs();
     const double* dvx = dashpot_v<K>(0);
     const double* dvy = dashpot_v<K>(1);
-    int bad = 0;                // moved past half the skin (or non-finite): rebuild
+    int bad = 0;  // moved past half the skin (or non-finite): rebuild
     bool need_rebuild = false;
-    double min_ratio = 1.0;     // smallest r_ij^2 / d_ij^2 of the force passes so far
+    double min_ratio = 1.0;  // smallest r_ij^2 / d_ij^2 of the force passes so far
     StepCoeffs sc = step_coeffs();
     std::exception_ptr error;
     const auto guarded = [&](auto&& f) {
@@ -623,10 +619,10 @@ class Simulation {
     const double* ry = nl_.ref.data() + n_;
     const double lim2 = 0.25 * cfg_.skin * cfg_.skin, h = 0.5 * cfg_.dt;
     const auto& grain = wall_cand_.grain;
-    const std::size_t e0 = std::size_t(std::lower_bound(grain.begin(), grain.end(), g0) -
-                                       grain.begin());
-    const std::size_t e1 = std::size_t(std::lower_bound(grain.begin(), grain.end(), g1) -
-                                       grain.begin());
+    const std::size_t e0 =
+        std::size_t(std::lower_bound(grain.begin(), grain.end(), g0) - grain.begin());
+    const std::size_t e1 =
+        std::size_t(std::lower_bound(grain.begin(), grain.end(), g1) - grain.begin());
     bool moved_far = false;
     const auto on_moved = [&](std::uint32_t i) {
       const double ddx = x[i] - rx[i], ddy = y[i] - ry[i];
@@ -640,9 +636,8 @@ class Simulation {
     const double v_tube =
         cfg_.drive.tube_velocity((double(std::int64_t(step - step0_)) - 0.5) * cfg_.dt);
     with_wall_rule(cfg_.walls, [&](auto rule) {
-      wall_pass<decltype(rule)>(c_, cfg_.walls, wall_cand_, e0, e1, cfg_.seed, step, x, y, vx,
-                                vy, radius_.data(), v_tube, part.stats, part.scratch,
-                                on_moved);
+      wall_pass<decltype(rule)>(c_, cfg_.walls, wall_cand_, e0, e1, cfg_.seed, step, x, y, vx, vy,
+                                radius_.data(), v_tube, part.stats, part.scratch, on_moved);
     });
     return moved_far;
   }
@@ -690,8 +685,7 @@ class Simulation {
       if (!(std::isfinite(x) && std::isfinite(y) && std::isfinite(vx) && std::isfinite(vy))) {
         std::ostringstream msg;
         msg << "non-finite state at step " << step_ << " (t = " << time() << "): grain " << i
-            << " has position (" << x << ", " << y << ") and velocity (" << vx << ", " << vy
-            << ")";
+            << " has position (" << x << ", " << y << ") and velocity (" << vx << ", " << vy << ")";
         throw SimulationError(msg.str());
       }
       if (x < c_.lo.x() - pad || x > c_.hi.x() + pad || y < c_.lo.y() - pad ||
@@ -740,8 +734,8 @@ class Simulation {
   std::vector<double> pos_, vel_, force_, pred_, radius_, mass_, inv_mass_;
   std::vector<double> wall_gn_m_, wall_gs_m_;  // soft walls: dashpot coefficients per grain
   std::vector<std::size_t> wall_block_start_;  // soft walls: first candidate of each block
-  std::vector<double> pair_fx_, pair_fy_;    // force of each neighbour-list entry
-  std::vector<double> last_pos_, last_vel_;  // to notice writes through the NumPy views
+  std::vector<double> pair_fx_, pair_fy_;      // force of each neighbour-list entry
+  std::vector<double> last_pos_, last_vel_;    // to notice writes through the NumPy views
   NeighbourList nl_;
   WallCandidates wall_cand_;
   std::vector<WallPart> wall_parts_;  // one per thread

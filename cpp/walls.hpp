@@ -38,7 +38,7 @@ namespace utube {
 using Vec2 = Eigen::Vector2d;
 
 struct Segment {
-  Vec2 a, t, n;   // start point, unit tangent, unit inward normal
+  Vec2 a, t, n;  // start point, unit tangent, unit inward normal
   double length;
   // Wall ids of the neighbouring segments when the shared vertex is smooth (part of
   // a discretised curve), else -1.
@@ -54,7 +54,7 @@ struct Container {
   // nearest point of the outline only past the end of the one and before the start
   // of the other (soft walls use this; hard walls put back along the nearest first).
   std::vector<Vec2> corner_t_in, corner_t_out;
-  Vec2 lo, hi;                     // bounding box
+  Vec2 lo, hi;  // bounding box
 
   // Wall ids: 0..segments-1 are segments, then corners.
   std::size_t n_walls() const { return segments.size() + corners.size(); }
@@ -123,9 +123,8 @@ struct Container {
   // U-tube (docs/model.md): arms [0, d_t] and [L_x - d_t, L_x], bottom channel y in [0, h_b],
   // partition block [d_t, L_x - d_t] x [h_b, L_y]; lid at L_y over both arms if `lid`.
   static Container utube(double L_x, double L_y, double d_t, double h_b, bool lid) {
-    std::vector<Vec2> o = {{0, 0},          {L_x, 0},       {L_x, L_y},
-                           {L_x - d_t, L_y}, {L_x - d_t, h_b}, {d_t, h_b},
-                           {d_t, L_y},       {0, L_y}};
+    std::vector<Vec2> o = {{0, 0},           {L_x, 0},   {L_x, L_y}, {L_x - d_t, L_y},
+                           {L_x - d_t, h_b}, {d_t, h_b}, {d_t, L_y}, {0, L_y}};
     return from_outline(o, {true, true, lid, true, true, true, lid, true});
   }
 
@@ -157,8 +156,7 @@ struct Container {
     // Outer arc, counter-clockwise from (0, y_c) through the bottom to (L_x, y_c).
     for (std::size_t k = 0; k < n1; ++k) {
       const double a = M_PI + M_PI * double(k) / double(n1);
-      add(k == 0 ? Vec2(0.0, yc) : Vec2(xc + R1 * std::cos(a), yc + R1 * std::sin(a)), true,
-          true);
+      add(k == 0 ? Vec2(0.0, yc) : Vec2(xc + R1 * std::cos(a), yc + R1 * std::sin(a)), true, true);
     }
     add({L_x, yc}, true, true);  // then up the right outer wall
     add({L_x, L_y}, lid, false);
@@ -166,8 +164,8 @@ struct Container {
     // Partition bottom, clockwise from (L_x - d_t, y_c) through its lowest point.
     for (std::size_t k = 0; k < n2; ++k) {
       const double a = -M_PI * double(k) / double(n2);
-      add(k == 0 ? Vec2(L_x - d_t, yc) : Vec2(xc + R2 * std::cos(a), yc + R2 * std::sin(a)),
-          true, true);
+      add(k == 0 ? Vec2(L_x - d_t, yc) : Vec2(xc + R2 * std::cos(a), yc + R2 * std::sin(a)), true,
+          true);
     }
     add({d_t, yc}, true, true);  // then up the partition's left side
     add({d_t, L_y}, lid, false);
@@ -212,8 +210,8 @@ struct WallCandidates {
   }
   std::size_t memory_bytes() const {
     return 4 * (grain.capacity() + wall.capacity()) +
-           8 * (ox.capacity() + oy.capacity() + nx.capacity() + ny.capacity()) +
-           corner.capacity() + shared.capacity();
+           8 * (ox.capacity() + oy.capacity() + nx.capacity() + ny.capacity()) + corner.capacity() +
+           shared.capacity();
   }
 };
 
@@ -351,15 +349,23 @@ inline void cos_sin_pi(R u, R& c, R& s) {
   static constexpr double cq[8] = {0.0, h, 1.0, h, 0.0, 0.0, 0.0, 0.0};
   static constexpr double sq[8] = {-1.0, -h, 0.0, h, 1.0, 0.0, 0.0, 0.0};
   const auto k = [](double a) { return Real<R>::splat(a); };
-  const R t = u - k(0.5);                                // exact
-  const R q = simd::round_nearest(k(4.0) * t);           // -2 .. 2
-  const R x = k(M_PI) * (t - k(0.25) * q);               // the subtraction is exact
+  const R t = u - k(0.5);                       // exact
+  const R q = simd::round_nearest(k(4.0) * t);  // -2 .. 2
+  const R x = k(M_PI) * (t - k(0.25) * q);      // the subtraction is exact
   const R z = x * x;
-  const R sp = x + x * z * (k(-1.0 / 6) + z * (k(1.0 / 120) + z * (k(-1.0 / 5040) +
-               z * (k(1.0 / 362880) + z * (k(-1.0 / 39916800) + z * k(1.0 / 6227020800.0))))));
-  const R cp = k(1.0) + z * (k(-0.5) + z * (k(1.0 / 24) + z * (k(-1.0 / 720) +
-               z * (k(1.0 / 40320) + z * (k(-1.0 / 3628800) + z * (k(1.0 / 479001600.0) +
-               z * k(-1.0 / 87178291200.0)))))));
+  const R sp =
+      x + x * z *
+              (k(-1.0 / 6) +
+               z * (k(1.0 / 120) + z * (k(-1.0 / 5040) +
+                                        z * (k(1.0 / 362880) + z * (k(-1.0 / 39916800) +
+                                                                    z * k(1.0 / 6227020800.0))))));
+  const R cp =
+      k(1.0) +
+      z * (k(-0.5) + z * (k(1.0 / 24) +
+                          z * (k(-1.0 / 720) +
+                               z * (k(1.0 / 40320) +
+                                    z * (k(-1.0 / 3628800) + z * (k(1.0 / 479001600.0) +
+                                                                  z * k(-1.0 / 87178291200.0)))))));
   const R cqk = simd::lookup8(cq, q + k(2.0)), sqk = simd::lookup8(sq, q + k(2.0));
   // cos(pi u) = -sin(pi t), sin(pi u) = cos(pi t), pi t = x + q pi/4.
   c = simd::neg(sp * cqk + cp * sqk);
@@ -483,7 +489,8 @@ inline bool soft_wall_contact(const Container& c, std::uint32_t w, double x, dou
 
 // One step's wall collisions of the candidates e0 .. e1-1, in candidate order;
 // on_moved(i) for each grain put back. Ranges that split no grain's candidates may
-// run in any order or at once: each touches its own grains only. Three passes, so that the expensive parts run without unpredictable branches:
+// run in any order or at once: each touches its own grains only. Three passes, so that the
+// expensive parts run without unpredictable branches:
 //  1. the candidates that may touch now: gap < 0 at the current positions, plus every
 //     candidate of a grain that has several (an earlier one's put-back can push the
 //     grain into the next);
@@ -500,8 +507,7 @@ template <class Rule, class OnMoved>
 inline void wall_pass(const Container& c, const WallParams& wp, const WallCandidates& cand,
                       std::size_t e0, std::size_t e1, std::uint64_t seed, std::uint64_t step,
                       double* x, double* y, double* vx, double* vy, const double* radius,
-                      double v_tube, WallStats& stats, WallScratch& scratch,
-                      OnMoved&& on_moved) {
+                      double v_tube, WallStats& stats, WallScratch& scratch, OnMoved&& on_moved) {
   constexpr WallModel Model = Rule::Model;
   scratch.hits.resize(e1 - e0);
   std::uint32_t* hits = scratch.hits.data();
@@ -509,8 +515,8 @@ inline void wall_pass(const Container& c, const WallParams& wp, const WallCandid
   for (std::size_t e = e0; e < e1; ++e) {
     const std::uint32_t i = cand.grain[e];
     const double dx = x[i] - cand.ox[e], dy = y[i] - cand.oy[e], r = radius[i];
-    const bool touch = cand.corner[e] ? dx * dx + dy * dy < r * r
-                                      : dx * cand.nx[e] + dy * cand.ny[e] < r;
+    const bool touch =
+        cand.corner[e] ? dx * dx + dy * dy < r * r : dx * cand.nx[e] + dy * cand.ny[e] < r;
     hits[k] = std::uint32_t(e);
     k += std::size_t(touch | (cand.shared[e] != 0));
   }

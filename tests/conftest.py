@@ -9,8 +9,12 @@ import utube
 
 
 def pytest_addoption(parser):
-    parser.addoption("--validate", action="store_true", default=False,
-                     help="also run the long statistical validation tests (marker 'validate')")
+    parser.addoption(
+        "--validate",
+        action="store_true",
+        default=False,
+        help="also run the long statistical validation tests (marker 'validate')",
+    )
 
 
 def pytest_collection_modifyitems(config, items):
@@ -23,9 +27,22 @@ def pytest_collection_modifyitems(config, items):
         items[:] = [item for item in items if "validate" not in item.keywords]
 
 
-def box_scene(L=10.0, dt=1e-4, g=0.0, k_n=20000.0, gamma_n=20.0, gamma_s=20.0, mu=0.5,
-              e_w=0.9, wall_model="rough", drive=False, dashpot="half_step", density=1.27,
-              n=None, **integrator):
+def box_scene(
+    L=10.0,
+    dt=1e-4,
+    g=0.0,
+    k_n=20000.0,
+    gamma_n=20.0,
+    gamma_s=20.0,
+    mu=0.5,
+    e_w=0.9,
+    wall_model="rough",
+    drive=False,
+    dashpot="half_step",
+    density=1.27,
+    n=None,
+    **integrator,
+):
     """A closed box, by default with gravity and drive off: for two-body and flight checks."""
     return utube.Scene(
         container=utube.Container(kind="box", L_x=L, L_y=L),

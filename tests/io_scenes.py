@@ -26,6 +26,8 @@ def blow_up_scene() -> utube.Scene:
     bed with k_n = 20000, let through on purpose: the packed grains' fastest mode
     explodes within a few steps. Settling is one step, so the blow-up happens while
     shaking, after a few samples."""
-    return small_scene(integrator={"dt": 0.008, "check_stability": False},
-                       settle={"max_time": 0.008, "min_time": 0.0},
-                       output={"sample_interval": 0.008, "duration": 4.0})
+    return small_scene(
+        integrator={"dt": 0.008, "check_stability": False},
+        settle={"max_time": 0.008, "min_time": 0.0},
+        output={"sample_interval": 0.008, "duration": 4.0},
+    )

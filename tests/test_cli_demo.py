@@ -15,5 +15,7 @@ def test_demo_runs_and_writes_its_plot(tmp_path, capsys):
 
 
 def test_console_script_is_installed():
-    res = subprocess.run([sys.executable, "-m", "utube.cli", "--version"], capture_output=True, text=True)
+    res = subprocess.run(
+        [sys.executable, "-m", "utube.cli", "--version"], capture_output=True, text=True
+    )
     assert res.returncode == 0 and "utube" in res.stdout

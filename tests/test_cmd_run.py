@@ -11,11 +11,10 @@ import time
 import h5py
 import numpy as np
 import pytest
+from io_scenes import blow_up_scene, small_scene
 
 from utube import io
 from utube.cli import main
-
-from io_scenes import blow_up_scene, small_scene
 
 # Long enough (a few seconds of wall time) to be stopped in the middle, with
 # checkpoints every 40 t0 in between.
@@ -30,7 +29,9 @@ def _bits(a) -> bytes:
 @pytest.fixture(scope="module")
 def scene_file(tmp_path_factory):
     path = tmp_path_factory.mktemp("scene") / "small.toml"
-    small_scene(output={"duration": 4.0, "sample_interval": 0.5, "snapshot_interval": 10.0}).to_toml(path)
+    small_scene(
+        output={"duration": 4.0, "sample_interval": 0.5, "snapshot_interval": 10.0}
+    ).to_toml(path)
     return path
 
 
@@ -38,16 +39,49 @@ def scene_file(tmp_path_factory):
 def reference(scene_file, tmp_path_factory):
     """An uninterrupted run of the scene the stopped runs are compared with."""
     out = tmp_path_factory.mktemp("ref") / "ref.h5"
-    assert main(["run", str(scene_file), "-o", str(out), "--duration", DURATION, "--seed", "7",
-                 "--checkpoint-every", CKPT_EVERY, "--no-progress"]) == 0
+    assert (
+        main(
+            [
+                "run",
+                str(scene_file),
+                "-o",
+                str(out),
+                "--duration",
+                DURATION,
+                "--seed",
+                "7",
+                "--checkpoint-every",
+                CKPT_EVERY,
+                "--no-progress",
+            ]
+        )
+        == 0
+    )
     return out
 
 
 def _start(scene_file, out) -> subprocess.Popen:
     return subprocess.Popen(
-        [sys.executable, "-m", "utube.cli", "run", str(scene_file), "-o", str(out), "--duration",
-         DURATION, "--seed", "7", "--checkpoint-every", CKPT_EVERY, "--no-progress"],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        [
+            sys.executable,
+            "-m",
+            "utube.cli",
+            "run",
+            str(scene_file),
+            "-o",
+            str(out),
+            "--duration",
+            DURATION,
+            "--seed",
+            "7",
+            "--checkpoint-every",
+            CKPT_EVERY,
+            "--no-progress",
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
 
 
 def _checkpoint_time(out) -> float:
@@ -112,8 +146,10 @@ def _assert_same_run(path, reference) -> None:
     ta, pa, va = io.read_snapshots(reference)
     tb, pb, vb = io.read_snapshots(path)
     assert _bits(ta) == _bits(tb) and _bits(pa) == _bits(pb) and _bits(va) == _bits(vb)
-    with h5py.File(io.checkpoint_path(reference), "r") as fa, \
-            h5py.File(io.checkpoint_path(path), "r") as fb:
+    with (
+        h5py.File(io.checkpoint_path(reference), "r") as fa,
+        h5py.File(io.checkpoint_path(path), "r") as fb,
+    ):
         for name in ("position", "velocity", "force", "reference_position"):
             assert _bits(fa["state"][name][()]) == _bits(fb["state"][name][()]), name
     assert io.read_status(path) == "complete"
@@ -144,8 +180,11 @@ def test_sigkill_then_resume_equals_an_uninterrupted_run(scene_file, reference, 
     k = len(killed)
     assert _bits(killed.dy) == _bits(ref.dy[:k])
 
-    res = subprocess.run([sys.executable, "-m", "utube.cli", "run", "--resume", str(out),
-                          "--no-progress"], capture_output=True, text=True)
+    res = subprocess.run(
+        [sys.executable, "-m", "utube.cli", "run", "--resume", str(out), "--no-progress"],
+        capture_output=True,
+        text=True,
+    )
     assert res.returncode == 0, res.stderr
     _assert_same_run(out, reference)
 
@@ -200,8 +239,9 @@ def _one_line_error(capsys, argv, *needles, code=2) -> str:
 
 def test_bad_scene_files(tmp_path, capsys):
     out = str(tmp_path / "out.h5")
-    _one_line_error(capsys, ["run", str(tmp_path / "none.toml"), "-o", out],
-                    "none.toml does not exist")
+    _one_line_error(
+        capsys, ["run", str(tmp_path / "none.toml"), "-o", out], "none.toml does not exist"
+    )
     broken = tmp_path / "broken.toml"
     broken.write_text("[contact]\nk_n = \n")
     _one_line_error(capsys, ["run", str(broken), "-o", out], "broken.toml", "not valid TOML")
@@ -217,12 +257,20 @@ def test_bad_scene_files(tmp_path, capsys):
 
 def test_bad_arguments(scene_file, tmp_path, capsys):
     out = str(tmp_path / "out.h5")
-    _one_line_error(capsys, ["run", str(scene_file), "-o", out, "--duration", "1.00005"],
-                    "--duration = 1.00005", "not a whole number of time steps")
-    _one_line_error(capsys, ["run", str(scene_file), "-o", out, "--duration", "-1"],
-                    "--duration -1 is invalid")
-    _one_line_error(capsys, ["run", str(scene_file), "-o", out, "--checkpoint-every", "0"],
-                    "--checkpoint-every 0 is invalid")
+    _one_line_error(
+        capsys,
+        ["run", str(scene_file), "-o", out, "--duration", "1.00005"],
+        "--duration = 1.00005",
+        "not a whole number of time steps",
+    )
+    _one_line_error(
+        capsys, ["run", str(scene_file), "-o", out, "--duration", "-1"], "--duration -1 is invalid"
+    )
+    _one_line_error(
+        capsys,
+        ["run", str(scene_file), "-o", out, "--checkpoint-every", "0"],
+        "--checkpoint-every 0 is invalid",
+    )
     _one_line_error(capsys, ["run", str(scene_file), "-o", out, "--seed", "-3"], "--seed -3")
     _one_line_error(capsys, ["run", str(scene_file)], "-o RUN.h5")
     assert not os.path.exists(out)
@@ -230,8 +278,9 @@ def test_bad_arguments(scene_file, tmp_path, capsys):
 
 def test_output_not_writable(scene_file, tmp_path, capsys):
     scene = str(scene_file)
-    _one_line_error(capsys, ["run", scene, "-o", str(tmp_path / "no" / "dir" / "r.h5")],
-                    "does not exist")
+    _one_line_error(
+        capsys, ["run", scene, "-o", str(tmp_path / "no" / "dir" / "r.h5")], "does not exist"
+    )
     _one_line_error(capsys, ["run", scene, "-o", str(tmp_path)], "is a directory")
     plain = tmp_path / "file.txt"
     plain.write_text("x")
@@ -244,10 +293,16 @@ def test_output_not_writable(scene_file, tmp_path, capsys):
 
 def test_resume_of_the_wrong_file(scene_file, reference, tmp_path, capsys):
     other = tmp_path / "other.toml"
-    small_scene(contact={"k_n": 10000.0},
-                output={"duration": 4.0, "sample_interval": 0.5, "snapshot_interval": 10.0}).to_toml(other)
-    _one_line_error(capsys, ["run", str(other), "--resume", str(reference)],
-                    "another scene", "contact.k_n = 20000.0 in the file, 10000.0 given")
+    small_scene(
+        contact={"k_n": 10000.0},
+        output={"duration": 4.0, "sample_interval": 0.5, "snapshot_interval": 10.0},
+    ).to_toml(other)
+    _one_line_error(
+        capsys,
+        ["run", str(other), "--resume", str(reference)],
+        "another scene",
+        "contact.k_n = 20000.0 in the file, 10000.0 given",
+    )
     _one_line_error(capsys, ["run", "--resume", str(reference), "--seed", "8"], "seed 7, not 8")
     plain = tmp_path / "plain.h5"
     with h5py.File(plain, "w") as f:
@@ -255,8 +310,11 @@ def test_resume_of_the_wrong_file(scene_file, reference, tmp_path, capsys):
     _one_line_error(capsys, ["run", "--resume", str(plain)], "not a utube run file")
     _one_line_error(capsys, ["run", "--resume", str(scene_file)], "not an HDF5 file")
     _one_line_error(capsys, ["run", "--resume", str(tmp_path / "gone.h5")], "does not exist")
-    _one_line_error(capsys, ["run", "--resume", str(reference), "-o", str(tmp_path / "x.h5")],
-                    "a run continues in its own file")
+    _one_line_error(
+        capsys,
+        ["run", "--resume", str(reference), "-o", str(tmp_path / "x.h5")],
+        "a run continues in its own file",
+    )
     # A finished run resumed to its own length has nothing to do and is left alone.
     before = reference.read_bytes()
     assert main(["run", "--resume", str(reference), "--no-progress"]) == 0

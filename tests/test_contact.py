@@ -4,9 +4,9 @@ import math
 
 import numpy as np
 import pytest
+from conftest import Pair, box_scene
 
 import utube
-from conftest import Pair, box_scene
 
 M = utube.physics.grain_mass(1.27)
 M_R = M / 2

@@ -8,10 +8,10 @@ Timing is not tested here (benchmarks/).
 
 import numpy as np
 import pytest
+from conftest import Pair, box_scene, small_utube
 
 import utube
 from utube import _core
-from conftest import Pair, box_scene, small_utube
 
 
 def settled_shaken(scene, seed=3, steps=2000, threads=1):
@@ -78,8 +78,14 @@ def _engine(sim, specialise=True, **integrator):
     from utube.simulation import engine_config
 
     scene = sim.scene.replace(integrator=integrator) if integrator else sim.scene
-    return _core.Engine(sim.container, engine_config(scene, sim.seed, specialise=specialise),
-                        sim.positions, sim.velocities, 0.5 * sim.diameters, sim.masses)
+    return _core.Engine(
+        sim.container,
+        engine_config(scene, sim.seed, specialise=specialise),
+        sim.positions,
+        sim.velocities,
+        0.5 * sim.diameters,
+        sim.masses,
+    )
 
 
 @pytest.mark.parametrize("mu, gamma_s", [(0.0, 20.0), (0.5, 0.0), (0.5, 20.0)])
@@ -132,9 +138,12 @@ def test_mixed_short_run_tracks_double():
     start = settled_shaken(scene, steps=500)
     sims = {}
     for precision in ("double", "mixed"):
-        sims[precision] = utube.Simulation(scene.replace(integrator={"precision": precision}),
-                                           seed=3, positions=start.positions,
-                                           velocities=start.velocities)
+        sims[precision] = utube.Simulation(
+            scene.replace(integrator={"precision": precision}),
+            seed=3,
+            positions=start.positions,
+            velocities=start.velocities,
+        )
         sims[precision].step(2000)
     d, m = sims["double"], sims["mixed"]
     assert d.diagnostics().wall_collisions == m.diagnostics().wall_collisions > 0
@@ -157,12 +166,14 @@ def test_mixed_positions_stay_accurate_far_from_the_origin():
     position near x = 3000 would freeze a motion of 1e-6 d per step)."""
     scene = utube.Scene(
         container=utube.Container(kind="box", L_x=4000.0, L_y=10.0),
-        gravity=utube.Gravity(g=0.0), drive=utube.Drive(waveform="none"),
+        gravity=utube.Gravity(g=0.0),
+        drive=utube.Drive(waveform="none"),
         integrator=utube.Integrator(dt=1e-4, precision="mixed"),
     )
     x0 = 3000.25
-    sim = utube.Simulation(scene, positions=[[x0, 5.0], [x0 + 1.0005, 5.0]],
-                           velocities=[[1e-2, 0.0], [1e-2, 0.0]])
+    sim = utube.Simulation(
+        scene, positions=[[x0, 5.0], [x0 + 1.0005, 5.0]], velocities=[[1e-2, 0.0], [1e-2, 0.0]]
+    )
     sim.step(1000)
     np.testing.assert_allclose(sim.positions[:, 0] - [x0, x0 + 1.0005], 1e-2 * 0.1, rtol=1e-6)
 
@@ -179,8 +190,9 @@ def test_rough_directions_vectorised_match_the_scalar_stream():
 
 
 def test_cos_sin_pi_is_accurate():
-    u = np.concatenate([np.random.default_rng(3).random(20000),
-                        np.arange(9) / 8, [1 - 2**-53, 2**-53]])
+    u = np.concatenate(
+        [np.random.default_rng(3).random(20000), np.arange(9) / 8, [1 - 2**-53, 2**-53]]
+    )
     u = u[u < 1]
     cs = np.array([_core.cos_sin_pi(float(x)) for x in u])
     np.testing.assert_allclose(cs[:, 0], np.cos(np.pi * u), rtol=0, atol=5e-16)

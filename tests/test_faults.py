@@ -16,11 +16,10 @@ import time
 
 import numpy as np
 import pytest
+from io_scenes import small_scene
 
 import utube
 from utube import cli, io
-
-from io_scenes import small_scene
 
 LIMITED = r"""
 import resource, signal, sys
@@ -43,7 +42,9 @@ def _bits(a) -> bytes:
 @pytest.fixture(scope="module")
 def scene_file(tmp_path_factory):
     path = tmp_path_factory.mktemp("faults") / "s.toml"
-    small_scene(output={"duration": 30.0, "sample_interval": 0.1, "snapshot_interval": 1.0}).to_toml(path)
+    small_scene(
+        output={"duration": 30.0, "sample_interval": 0.1, "snapshot_interval": 1.0}
+    ).to_toml(path)
     return path
 
 
@@ -82,9 +83,23 @@ def test_file_size_limit_stops_the_run_cleanly_and_it_resumes(scene_file, refere
     no traceback, no crash; the file opens and says write-failed; resumed once the
     limit is gone, the run is the uninterrupted one bit for bit."""
     out = tmp_path / "run.h5"
-    proc = subprocess.run([sys.executable, "-c", LIMITED, "1500000", "run", str(scene_file),
-                           "-o", str(out), "--no-progress"], capture_output=True, text=True,
-                          env=_env(), timeout=300)
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-c",
+            LIMITED,
+            "1500000",
+            "run",
+            str(scene_file),
+            "-o",
+            str(out),
+            "--no-progress",
+        ],
+        capture_output=True,
+        text=True,
+        env=_env(),
+        timeout=300,
+    )
     _check_stopped_cleanly(out, proc)
     assert "File too large" in proc.stderr and "EFBIG" in proc.stderr
     assert cli.main(["run", "--resume", str(out), "--no-progress"]) == 0
@@ -93,8 +108,12 @@ def test_file_size_limit_stops_the_run_cleanly_and_it_resumes(scene_file, refere
 
 def _tmpfs(path, size) -> bool:
     os.makedirs(path, exist_ok=True)
-    return subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(path)],
-                          capture_output=True).returncode == 0
+    return (
+        subprocess.run(
+            ["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(path)], capture_output=True
+        ).returncode
+        == 0
+    )
 
 
 def test_a_full_disk_stops_the_run_cleanly_and_it_resumes(scene_file, reference, tmp_path):
@@ -111,9 +130,23 @@ def test_a_full_disk_stops_the_run_cleanly_and_it_resumes(scene_file, reference,
             fh.write(b"\0" * (st.f_bavail * st.f_frsize - 1_750_000))
         out = mnt / "run.h5"
         long = ["--duration", "150"]  # a file of about 1.5 MB, more than the room left
-        proc = subprocess.run([sys.executable, "-m", "utube.cli", "run", str(scene_file), "-o",
-                               str(out), "--no-progress"] + long, capture_output=True, text=True,
-                              env=_env(), timeout=300)
+        proc = subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "utube.cli",
+                "run",
+                str(scene_file),
+                "-o",
+                str(out),
+                "--no-progress",
+            ]
+            + long,
+            capture_output=True,
+            text=True,
+            env=_env(),
+            timeout=300,
+        )
         _check_stopped_cleanly(out, proc)
         assert "No space left on device" in proc.stderr and "ENOSPC" in proc.stderr
         os.unlink(mnt / "filler")
@@ -126,8 +159,10 @@ def test_a_full_disk_stops_the_run_cleanly_and_it_resumes(scene_file, reference,
 
 
 # ---- SIGKILL at random moments, settling included ---------------------------------------
-KILL_SCENE = dict(settle={"min_time": 10.0, "max_time": 10.0},  # a settling worth hitting
-                  output={"duration": 8.0, "sample_interval": 0.1, "snapshot_interval": 0.5})
+KILL_SCENE = dict(
+    settle={"min_time": 10.0, "max_time": 10.0},  # a settling worth hitting
+    output={"duration": 8.0, "sample_interval": 0.1, "snapshot_interval": 0.5},
+)
 
 
 def test_sigkill_at_random_moments_every_file_opens_and_resumes_exactly(tmp_path):
@@ -145,9 +180,13 @@ def test_sigkill_at_random_moments_every_file_opens_and_resumes_exactly(tmp_path
     outcomes = {"settling": 0, "shaking": 0, "no file": 0}
     for k in range(20):
         out = tmp_path / f"kill{k}.h5"
-        proc = subprocess.Popen([sys.executable, "-m", "utube.cli"] + argv + ["-o", str(out)],
-                                env=_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                                text=True)
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "utube.cli"] + argv + ["-o", str(out)],
+            env=_env(),
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
         proc.stdout.readline()  # the first line: the engine is built, settling begins
         time.sleep(rng.uniform(0.0, 1.1 * span))
         proc.kill()
@@ -183,8 +222,13 @@ def _damaged(reference, tmp_path, how: str):
 @pytest.mark.parametrize("how, word", [("truncated", "truncated"), ("corrupt", "corrupt")])
 def test_damaged_run_files_are_reported_as_such(reference, tmp_path, how, word):
     out = _damaged(reference, tmp_path, how)
-    for read in (io.read_series, io.read_snapshots, io.read_status, io.read_scene,
-                 lambda p: io.resume(p, progress=False)):
+    for read in (
+        io.read_series,
+        io.read_snapshots,
+        io.read_status,
+        io.read_scene,
+        lambda p: io.resume(p, progress=False),
+    ):
         with pytest.raises(io.RunFileError, match=word) as e:
             read(out)
         assert "another process" not in str(e.value)
@@ -202,9 +246,18 @@ def test_a_locked_file_is_reported_as_open_elsewhere(reference, tmp_path):
     out = tmp_path / "busy.h5"
     shutil.copy(reference, out)
     shutil.copy(io.checkpoint_path(reference), io.checkpoint_path(out))
-    holder = subprocess.Popen([sys.executable, "-c", "import sys, time, h5py\n"
-                               "f = h5py.File(sys.argv[1], 'a'); print('held', flush=True)\n"
-                               "time.sleep(60)", str(out)], stdout=subprocess.PIPE, text=True)
+    holder = subprocess.Popen(
+        [
+            sys.executable,
+            "-c",
+            "import sys, time, h5py\n"
+            "f = h5py.File(sys.argv[1], 'a'); print('held', flush=True)\n"
+            "time.sleep(60)",
+            str(out),
+        ],
+        stdout=subprocess.PIPE,
+        text=True,
+    )
     try:
         assert holder.stdout.readline().strip() == "held"
         with pytest.raises(io.RunFileError, match="open in another process"):
@@ -219,17 +272,24 @@ def test_a_sine_drive_with_zero_frequency_or_amplitude_is_an_error():
     for field in ("omega", "amplitude"):
         with pytest.raises(utube.SceneError, match=rf"drive.{field} = 0.0 .*waveform = 'none'"):
             utube.scenes.paper("fig2a").replace(drive={field: 0.0})
-    assert not utube.scenes.paper("fig2a").replace(drive={"waveform": "none", "omega": 0.0}).drive.enabled
+    assert (
+        not utube.scenes.paper("fig2a")
+        .replace(drive={"waveform": "none", "omega": 0.0})
+        .drive.enabled
+    )
 
 
-@pytest.mark.parametrize("args, match", [
-    ((float("inf"),), r"duration = inf is invalid: must be a finite number"),
-    (("10",), r"duration = '10' is invalid: must be a number"),
-    ((-1.0,), r"duration = -1.0 is invalid: must be >= 0"),
-    ((1.0, 0.0), r"sample_interval = 0.0 is invalid: must be > 0"),
-    ((1.0, float("nan")), r"sample_interval = nan is invalid: must be a finite number"),
-    ((1.00005,), r"duration = 1.00005 is not a whole number of time steps"),
-])
+@pytest.mark.parametrize(
+    "args, match",
+    [
+        ((float("inf"),), r"duration = inf is invalid: must be a finite number"),
+        (("10",), r"duration = '10' is invalid: must be a number"),
+        ((-1.0,), r"duration = -1.0 is invalid: must be >= 0"),
+        ((1.0, 0.0), r"sample_interval = 0.0 is invalid: must be > 0"),
+        ((1.0, float("nan")), r"sample_interval = nan is invalid: must be a finite number"),
+        ((1.00005,), r"duration = 1.00005 is not a whole number of time steps"),
+    ],
+)
 def test_run_durations_are_checked_with_their_name(args, match):
     sim = utube.Simulation(small_scene(), seed=0)
     with pytest.raises(ValueError, match=match):
@@ -237,11 +297,14 @@ def test_run_durations_are_checked_with_their_name(args, match):
     assert sim.step_count == 0  # before any work
 
 
-@pytest.mark.parametrize("kwargs, match", [
-    ({"max_time": -1}, r"max_time = -1 is invalid: must be a finite number > 0"),
-    ({"max_time": float("inf")}, r"max_time = inf is invalid"),
-    ({"ke_per_grain": 0.0}, r"ke_per_grain = 0.0 is invalid"),
-])
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        ({"max_time": -1}, r"max_time = -1 is invalid: must be a finite number > 0"),
+        ({"max_time": float("inf")}, r"max_time = inf is invalid"),
+        ({"ke_per_grain": 0.0}, r"ke_per_grain = 0.0 is invalid"),
+    ],
+)
 def test_settle_arguments_are_checked(kwargs, match):
     sim = utube.Simulation(small_scene(), seed=0)
     with pytest.raises(ValueError, match=match):
@@ -260,9 +323,24 @@ def test_second_ctrl_c_leaves_a_readable_file(scene_file, tmp_path):
     """SIGINT twice in a row: the first asks for a clean stop, the second interrupts at
     once; the file still opens and resumes."""
     out = tmp_path / "int.h5"
-    proc = subprocess.Popen([sys.executable, "-m", "utube.cli", "run", str(scene_file), "-o",
-                             str(out), "--duration", "300", "--no-progress"], env=_env(),
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "utube.cli",
+            "run",
+            str(scene_file),
+            "-o",
+            str(out),
+            "--duration",
+            "300",
+            "--no-progress",
+        ],
+        env=_env(),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline:
         with contextlib.suppress(Exception):

@@ -17,14 +17,32 @@ def test_figure2_quick_cli(tmp_path, monkeypatch, capsys):
         return made["result"]
 
     monkeypatch.setattr(figures, "make", spy)
-    rc = cli.main(["figure", "2", "--preset", "quick", "--duration", "5", "-o", str(tmp_path),
-                   "--no-progress"])
+    rc = cli.main(
+        [
+            "figure",
+            "2",
+            "--preset",
+            "quick",
+            "--duration",
+            "5",
+            "-o",
+            str(tmp_path),
+            "--no-progress",
+        ]
+    )
     assert rc == 0
     out = capsys.readouterr().out
     assert "~ 11 d" in out and "NOT the paper's protocol" in out
     names = {p.name for p in tmp_path.iterdir()}
-    assert {"fig2.png", "fig2_data.csv", "fig2_fits.csv", "fig2_summary.csv", "fig2_runs.csv",
-            "fig2_series.h5", "fig2_comparison.csv"} <= names
+    assert {
+        "fig2.png",
+        "fig2_data.csv",
+        "fig2_fits.csv",
+        "fig2_summary.csv",
+        "fig2_runs.csv",
+        "fig2_series.h5",
+        "fig2_comparison.csv",
+    } <= names
     assert (tmp_path / "fig2.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
     res = made["result"]
@@ -54,8 +72,15 @@ def test_figure2_quick_cli(tmp_path, monkeypatch, capsys):
         assert r["status"] in ("ok", "refused")
         if r["status"] == "ok":
             assert f"{key[0]}/fit_{key[1]}" in data
-            for col in ("dy_sat", "dy_sat_err", "tau", "tau_err", "reduced_chi2", "r2",
-                        "inefficiency"):
+            for col in (
+                "dy_sat",
+                "dy_sat_err",
+                "tau",
+                "tau_err",
+                "reduced_chi2",
+                "r2",
+                "inefficiency",
+            ):
                 float(r[col])
     with open(tmp_path / "fig2_summary.csv") as fh:
         rows = list(csv.DictReader(fh))
@@ -64,14 +89,28 @@ def test_figure2_quick_cli(tmp_path, monkeypatch, capsys):
 
     # drawn again from its stored runs, the figure has the same data
     again = tmp_path / "again"
-    assert cli.main(["figure", "2", "--replot", str(tmp_path / "fig2_series.h5"), "-o", str(again),
-                     "--no-progress"]) == 0
+    assert (
+        cli.main(
+            [
+                "figure",
+                "2",
+                "--replot",
+                str(tmp_path / "fig2_series.h5"),
+                "-o",
+                str(again),
+                "--no-progress",
+            ]
+        )
+        == 0
+    )
     redrawn = figures.read_lines(again / "fig2_data.csv")
     assert set(redrawn) == set(data)
     for name in data:
         for u, v in zip(redrawn[name], data[name]):
             np.testing.assert_array_equal(u, v)
-    assert (again / "fig2_comparison.csv").read_text() == (tmp_path / "fig2_comparison.csv").read_text()
+    assert (again / "fig2_comparison.csv").read_text() == (
+        tmp_path / "fig2_comparison.csv"
+    ).read_text()
 
 
 def test_plans():
@@ -85,8 +124,9 @@ def test_plans():
     period = 2 * np.pi / 0.49
     assert q.sample_interval == pytest.approx(period / 4, abs=1e-4)
     assert round(q.sample_interval / 1e-4) * 1e-4 == q.sample_interval
-    assert [j.scene.container.L_x for j in figures.jobs_for(figures.plan(3, "quick", values=[5.5]))] \
-        == [pytest.approx(23.1)]
+    assert [
+        j.scene.container.L_x for j in figures.jobs_for(figures.plan(3, "quick", values=[5.5]))
+    ] == [pytest.approx(23.1)]
     with pytest.raises(ValueError, match="figure = 6"):
         figures.plan(6)
     with pytest.raises(ValueError, match="runs = 0"):

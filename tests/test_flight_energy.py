@@ -4,9 +4,9 @@ import math
 
 import numpy as np
 import pytest
+from conftest import box_scene
 
 import utube
-from conftest import box_scene
 
 A, W = 6.83, 0.49  # the paper's drive
 

@@ -8,11 +8,10 @@ import os
 import h5py
 import numpy as np
 import pytest
+from io_scenes import blow_up_scene, small_scene
 
 import utube
 from utube import io
-
-from io_scenes import blow_up_scene, small_scene
 
 
 def _bits(a) -> bytes:
@@ -65,8 +64,13 @@ def test_positions_and_velocities_alone_do_not_resume_exactly(settled, tmp_path)
     whole.run(2.0, progress=False)
     half = _fresh_copy(settled, tmp_path)
     half.run(1.0, progress=False)
-    naive = utube.Simulation(half.scene, seed=half.seed, positions=half.positions,
-                             velocities=half.velocities, diameters=half.diameters)
+    naive = utube.Simulation(
+        half.scene,
+        seed=half.seed,
+        positions=half.positions,
+        velocities=half.velocities,
+        diameters=half.diameters,
+    )
     naive.step(whole.step_count - half.step_count)
     assert _bits(naive.positions) != _bits(whole.positions)
 
@@ -210,7 +214,9 @@ def test_blow_up_is_caught_and_the_file_keeps_what_came_before(tmp_path):
     sim = utube.Simulation(blow_up_scene(), seed=0)
     sim.settle()
     out = tmp_path / "bad.h5"
-    with pytest.raises(utube.SimulationError, match=r"runaway overlap at step \d+ \(t = .*grains \d+ and \d+"):
+    with pytest.raises(
+        utube.SimulationError, match=r"runaway overlap at step \d+ \(t = .*grains \d+ and \d+"
+    ):
         sim.run(4.0, sample_interval=0.008, progress=False, out=out)
     series = io.read_series(out)
     assert len(series) >= 2 and np.all(np.diff(series.t) > 0)
@@ -259,4 +265,3 @@ def test_scene_with_dt_over_tcol_survives_the_files(tmp_path):
     sim.run(10 * scene.dt, sample_interval=5 * scene.dt, progress=False, out=out)
     assert io.read_scene(out) == (scene, 1)
     assert utube.Simulation.load_checkpoint(out).scene == scene
-

@@ -3,9 +3,9 @@ search, on dense random packings, polydisperse ones, and grains at walls and cor
 
 import numpy as np
 import pytest
+from conftest import small_utube
 
 import utube
-from conftest import small_utube
 
 
 def random_packing(scene, poly, rng, jitter=0.12):
@@ -82,8 +82,9 @@ def test_contacts_equal_brute_force(poly, seed):
     expected = brute_contacts(pos, diam)
     assert len(expected) > len(pos)  # dense: over two contacts per grain
     assert found == expected
-    np.testing.assert_allclose(sim.forces, brute_forces(scene, pos, vel, diam),
-                               rtol=1e-10, atol=1e-9)
+    np.testing.assert_allclose(
+        sim.forces, brute_forces(scene, pos, vel, diam), rtol=1e-10, atol=1e-9
+    )
     # Grains touching walls and corners are all among the wall candidates.
     touching = brute_wall_touches(sim)
     cand = {tuple(p) for p in sim.wall_candidates().tolist()}

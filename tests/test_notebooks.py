@@ -10,13 +10,20 @@ NOTEBOOKS = sorted((pathlib.Path(__file__).parent.parent / "notebooks").glob("*.
 
 
 def test_notebooks_are_found_and_stripped():
-    assert {p.name for p in NOTEBOOKS} >= {"explore.ipynb", "figure2.ipynb", "figure3.ipynb",
-                                           "figure4.ipynb", "figure5.ipynb"}
+    assert {p.name for p in NOTEBOOKS} >= {
+        "explore.ipynb",
+        "figure2.ipynb",
+        "figure3.ipynb",
+        "figure4.ipynb",
+        "figure5.ipynb",
+    }
     for path in NOTEBOOKS:
         nb = nbformat.read(path, as_version=4)
         for cell in nb.cells:
             if cell.cell_type == "code":
-                assert not cell.outputs and cell.execution_count is None, f"{path.name}: outputs kept"
+                assert not cell.outputs and cell.execution_count is None, (
+                    f"{path.name}: outputs kept"
+                )
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.stem for p in NOTEBOOKS])
@@ -26,10 +33,12 @@ def test_notebook_runs(path, tmp_path, monkeypatch):
     monkeypatch.setenv("UTUBE_NOTEBOOK_OUTDIR", str(tmp_path))
     monkeypatch.setenv("MPLBACKEND", "module://matplotlib_inline.backend_inline")
     nb = nbformat.read(path, as_version=4)
-    NotebookClient(nb, timeout=600, kernel_name="python3",
-                   resources={"metadata": {"path": str(tmp_path)}}).execute()
-    errors = [o for c in nb.cells if c.cell_type == "code" for o in c.outputs
-              if o.output_type == "error"]
+    NotebookClient(
+        nb, timeout=600, kernel_name="python3", resources={"metadata": {"path": str(tmp_path)}}
+    ).execute()
+    errors = [
+        o for c in nb.cells if c.cell_type == "code" for o in c.outputs if o.output_type == "error"
+    ]
     assert not errors
     if path.stem.startswith("figure"):
         n = path.stem[-1]

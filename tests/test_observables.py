@@ -80,6 +80,11 @@ def test_simulation_records_dy_surface():
     series = sim.run(3.0, sample_interval=1.0, progress=False)
     assert np.all(np.isfinite(series.dy_surface)) and len(series.dy_surface) == 4
     assert series.dy_surface[0] == pytest.approx(dys)
-    fit_input = utube.TimeSeries(t=series.t, dy=series.dy, n_left=series.n_left,
-                                 n_right=series.n_right, kinetic_energy=series.kinetic_energy)
+    fit_input = utube.TimeSeries(
+        t=series.t,
+        dy=series.dy,
+        n_left=series.n_left,
+        n_right=series.n_right,
+        kinetic_energy=series.kinetic_energy,
+    )
     assert np.all(np.isnan(fit_input.dy_surface))  # not recorded: NaN, not zeros

@@ -36,7 +36,7 @@ def test_half_step_limit_matches_the_amplification_matrix():
     for w2, gam in [(40000.0, 0.0), (40000.0, 20.0), (1.6e6, 1974.0), (6391.0, 1974.0)]:
         h = physics._pair_limit_half_step(w2, gam)
 
-        def rho(hh):
+        def rho(hh, w2=w2, gam=gam):
             m = np.array([[1 - hh * hh * w2, hh * (1 - hh * gam)], [-hh * w2, 1 - hh * gam]])
             return max(abs(np.linalg.eigvals(m)))
 
@@ -51,4 +51,3 @@ def test_stability_limit_refuses_and_names_the_limit():
     with pytest.raises(utube.SceneError, match=r"integrator.dt .*stability limit") as exc:
         scene.replace(integrator={"dt": 1.2 * limit})
     assert f"{limit:.6g}" in str(exc.value)
-

@@ -48,23 +48,37 @@ def test_plot_series_with_fit_and_sweep():
     t = np.arange(0.0, 5000.0, 10.0)
     rng = np.random.default_rng(0)
     z = np.zeros(t.size, dtype=np.int64)
-    series = utube.TimeSeries(t=t, dy=11 * (1 - np.exp(-t / 800)) + rng.normal(0, 0.3, t.size),
-                              n_left=z, n_right=z, kinetic_energy=0 * t)
+    series = utube.TimeSeries(
+        t=t,
+        dy=11 * (1 - np.exp(-t / 800)) + rng.normal(0, 0.3, t.size),
+        n_left=z,
+        n_right=z,
+        kinetic_energy=0 * t,
+    )
     fit = utube.fit_growth(series)
     ax = plotting.plot_series(series, ax=Figure().add_subplot(), fit=fit)
     lines = ax.get_lines()
     np.testing.assert_array_equal(lines[0].get_ydata(), series.dy)
     np.testing.assert_allclose(lines[1].get_ydata(), fit.curve(lines[1].get_xdata()))
     assert fit.label in [t.get_text() for t in ax.get_legend().get_texts()]
-    ax = plotting.plot_sweep([5.5, 11, 16.7], [0.5, 9.0, 0.7], [0.2, 1.0, 0.3],
-                             ax=Figure().add_subplot(), xlabel="d_t")
+    ax = plotting.plot_sweep(
+        [5.5, 11, 16.7], [0.5, 9.0, 0.7], [0.2, 1.0, 0.3], ax=Figure().add_subplot(), xlabel="d_t"
+    )
     np.testing.assert_array_equal(ax.get_lines()[0].get_ydata(), [0.5, 9.0, 0.7])
 
 
 def test_animate_gif(frames, tmp_path):
     sim, pos, vel, times = frames
-    out = plotting.animate(sim.scene, pos, tmp_path / "run.gif", times=times, velocities=vel,
-                           color_by="speed", fps=5, dpi=40)
+    out = plotting.animate(
+        sim.scene,
+        pos,
+        tmp_path / "run.gif",
+        times=times,
+        velocities=vel,
+        color_by="speed",
+        fps=5,
+        dpi=40,
+    )
     with Image.open(out) as im:
         assert im.format == "GIF" and im.n_frames == len(pos)
     with pytest.raises(ValueError, match=r"\(S, N, 2\)"):

@@ -16,7 +16,12 @@ def fig2a():
 def test_fig2a_parameters():
     s = utube.scenes.paper("fig2a")
     assert (s.container.L_x, s.container.L_y, s.container.d_t) == (35.7, 120.5, 11.0)
-    assert (s.contact.k_n, s.contact.gamma_n, s.contact.gamma_s, s.contact.mu) == (20000, 20, 20, 0.5)
+    assert (s.contact.k_n, s.contact.gamma_n, s.contact.gamma_s, s.contact.mu) == (
+        20000,
+        20,
+        20,
+        0.5,
+    )
     assert (s.walls.e_w, s.drive.amplitude, s.drive.omega, s.dt) == (0.9, 6.83, 0.49, 1e-4)
     assert s.grains.mass == pytest.approx(0.997, abs=1e-3)
     assert s.drive.Gamma == pytest.approx(1.64, abs=0.01)

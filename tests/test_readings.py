@@ -6,9 +6,9 @@ import math
 
 import numpy as np
 import pytest
+from conftest import Pair, box_scene, small_utube
 
 import utube
-from conftest import Pair, box_scene, small_utube
 from utube import physics
 
 M = physics.grain_mass(1.27)
@@ -37,8 +37,9 @@ def test_soft_wall_restitution_is_e_w(e_w, dashpot):
     dt = 4e-5 and at dt = 1e-5, where that bound is four times smaller."""
     gamma_w = physics.soft_wall_gamma_n(20000.0, e_w, M)
     for dt in (4e-5, 1e-5):
-        errs = [abs(_thrown_at_floor(e_w, dt, dashpot, ph) / e_w - 1)
-                for ph in (np.arange(6) + 0.5) / 6]
+        errs = [
+            abs(_thrown_at_floor(e_w, dt, dashpot, ph) / e_w - 1) for ph in (np.arange(6) + 0.5) / 6
+        ]
         assert max(errs) < 2 * gamma_w * dt, (e_w, dt, errs)
 
 
@@ -57,8 +58,9 @@ def test_sliding_on_a_soft_frictional_floor_decelerates_at_mu_g():
     Coulomb cap binds (gamma_s m |v| > mu m g, |v| > mu g / gamma_s = 0.015) it slows
     at mu g; the normal force is its weight once the landing has settled."""
     mu = 0.3
-    scene = box_scene(L=40.0, dt=1e-4, g=1.0, wall_model="soft", e_w=0.5, n=1,
-                      mu=0.5).replace(walls={"mu": mu})
+    scene = box_scene(L=40.0, dt=1e-4, g=1.0, wall_model="soft", e_w=0.5, n=1, mu=0.5).replace(
+        walls={"mu": mu}
+    )
     rest = 0.5 - M / 20000.0  # the floor's spring carries the weight
     sim = utube.Simulation(scene, positions=[[2.0, rest]], velocities=[[1.0, 0.0]])
     sim.step(2000)  # 0.2 t0: any transient of the start is gone
@@ -68,8 +70,9 @@ def test_sliding_on_a_soft_frictional_floor_decelerates_at_mu_g():
     assert v1 > 0.2
     assert (v0 - v1) / (t1 - t0) == pytest.approx(mu * 1.0, rel=2e-3)
     # ... and a frictionless floor does not slow it
-    still = utube.Simulation(scene.replace(walls={"mu": 0.0}), positions=[[2.0, rest]],
-                             velocities=[[1.0, 0.0]])
+    still = utube.Simulation(
+        scene.replace(walls={"mu": 0.0}), positions=[[2.0, rest]], velocities=[[1.0, 0.0]]
+    )
     still.step(22000)
     assert still.velocities[0, 0] == pytest.approx(1.0, abs=1e-9)
 
@@ -106,7 +109,7 @@ def _lab_floor_hit(frame):
         t, vy = sim.t, float(sim.velocities[0, 1])
         sim.step(1)
         if sim.velocities[0, 1] > 0 > vy:
-            v_half = vy + h * g_eff(t)               # the velocity the rule saw
+            v_half = vy + h * g_eff(t)  # the velocity the rule saw
             v_after = float(sim.velocities[0, 1]) - h * g_eff(t + dt)  # what it gave
             v_tube = -drive.amplitude * drive.omega * math.cos(drive.omega * (t + h))
             return v_half, v_after, v_tube
@@ -143,8 +146,7 @@ def test_trigger_approach_or_every_contact_step(trigger):
     """A disc overlapping the floor while moving away from it: with "approach" it is
     only put back; with "contact" the rough rule fires anyway, giving it a speed
     e_w |v| in a random direction away from the wall."""
-    scene = box_scene(dt=1e-4, wall_model="rough", e_w=0.5, n=1).replace(
-        walls={"trigger": trigger})
+    scene = box_scene(dt=1e-4, wall_model="rough", e_w=0.5, n=1).replace(walls={"trigger": trigger})
     sim = utube.Simulation(scene, positions=[[5.0, 0.499]], velocities=[[0.4, 0.3]])
     sim.step(1)
     v = np.array(sim.velocities[0])
@@ -173,7 +175,8 @@ def test_grain_mass_dashpot_gives_its_closed_form():
     2 gamma_n; the reduced-mass values are not it."""
     m_r = M / 2
     scene = box_scene(dt=5e-5, gamma_s=0.0, mu=0.0, dashpot="predicted").replace(
-        contact={"dashpot_mass": "grain"})
+        contact={"dashpot_mass": "grain"}
+    )
     before, after, t_contact = Pair(scene, v_n=1.0).collide()
     eps = -after[0] / before[0]
     t_col = math.pi / math.sqrt(20000.0 / m_r - 20.0**2)
@@ -193,7 +196,8 @@ def test_grain_mass_dashpot_tightens_the_stability_limit():
 # ---- the round bottom -------------------------------------------------------------------
 def _round(sagitta=1e-3, **changes):
     return utube.scenes.paper("fig2a").replace(
-        container={"bottom": "round", "bend_sagitta": sagitta}, **changes)
+        container={"bottom": "round", "bend_sagitta": sagitta}, **changes
+    )
 
 
 def test_round_bottom_geometry():
@@ -222,9 +226,13 @@ def test_round_bottom_geometry():
 def _bowl(sagitta, a0=0.3, T=40.0):
     """One disc sliding in the bend's outer half circle (soft walls, mu = 0,
     e_w = 0.5), no drive: angle, radial deviation and energy every 0.02 t0."""
-    scene = _round(sagitta, walls={"model": "soft", "mu": 0.0, "e_w": 0.5},
-                   contact={"mu": 0.0, "gamma_n": 0.0, "gamma_s": 0.0},
-                   drive={"waveform": "none"}, grains={"n": 1})
+    scene = _round(
+        sagitta,
+        walls={"model": "soft", "mu": 0.0, "e_w": 0.5},
+        contact={"mu": 0.0, "gamma_n": 0.0, "gamma_s": 0.0},
+        drive={"waveform": "none"},
+        grains={"n": 1},
+    )
     R, r = scene.container.L_x / 2, 0.5
     p = [[R + (R - r) * math.sin(a0), R - (R - r) * math.cos(a0) + 1e-3]]
     sim = utube.Simulation(scene, positions=p)
@@ -232,8 +240,14 @@ def _bowl(sagitta, a0=0.3, T=40.0):
     for _ in range(int(T / 0.02)):
         sim.step(200)
         q = sim.positions[0]
-        out.append((sim.t, math.atan2(q[0] - R, R - q[1]), math.hypot(q[0] - R, q[1] - R) - (R - r),
-                    sim.total_energy()))
+        out.append(
+            (
+                sim.t,
+                math.atan2(q[0] - R, R - q[1]),
+                math.hypot(q[0] - R, q[1] - R) - (R - r),
+                sim.total_energy(),
+            )
+        )
     return np.array(out), R - r
 
 
@@ -289,19 +303,22 @@ def test_round_bottom_arms_begin_at_the_bend():
 
 
 # ---- validation ---------------------------------------------------------------------------
-@pytest.mark.parametrize("changes, match", [
-    ({"walls": {"model": "soft", "frame": "lab"}}, "walls.frame"),
-    ({"walls": {"model": "soft", "trigger": "contact"}}, "walls.trigger"),
-    ({"walls": {"model": "soft", "e_w": 0.0}}, "walls.e_w"),
-    ({"walls": {"k_n": 100.0}}, "walls.k_n.*only used with walls.model = 'soft'"),
-    ({"walls": {"model": "soft", "mu": -1.0}}, "walls.mu"),
-    ({"walls": {"frame": "moving"}}, "walls.frame"),
-    ({"walls": {"trigger": "always"}}, "walls.trigger"),
-    ({"contact": {"dashpot_mass": "heavy"}}, "contact.dashpot_mass"),
-    ({"container": {"bottom": "curved"}}, "container.bottom"),
-    ({"container": {"bottom": "round", "h_b": 5.0}}, "container.h_b"),
-    ({"container": {"bottom": "round", "bend_sagitta": 0.5}}, "container.bend_sagitta"),
-])
+@pytest.mark.parametrize(
+    "changes, match",
+    [
+        ({"walls": {"model": "soft", "frame": "lab"}}, "walls.frame"),
+        ({"walls": {"model": "soft", "trigger": "contact"}}, "walls.trigger"),
+        ({"walls": {"model": "soft", "e_w": 0.0}}, "walls.e_w"),
+        ({"walls": {"k_n": 100.0}}, "walls.k_n.*only used with walls.model = 'soft'"),
+        ({"walls": {"model": "soft", "mu": -1.0}}, "walls.mu"),
+        ({"walls": {"frame": "moving"}}, "walls.frame"),
+        ({"walls": {"trigger": "always"}}, "walls.trigger"),
+        ({"contact": {"dashpot_mass": "heavy"}}, "contact.dashpot_mass"),
+        ({"container": {"bottom": "curved"}}, "container.bottom"),
+        ({"container": {"bottom": "round", "h_b": 5.0}}, "container.h_b"),
+        ({"container": {"bottom": "round", "bend_sagitta": 0.5}}, "container.bend_sagitta"),
+    ],
+)
 def test_reading_options_are_validated(changes, match):
     with pytest.raises(utube.SceneError, match=match):
         utube.scenes.paper("fig2a").replace(**changes)
@@ -310,7 +327,9 @@ def test_reading_options_are_validated(changes, match):
 def test_reading_options_round_trip_through_toml(tmp_path):
     scene = utube.scenes.paper("fig2b").replace(
         walls={"model": "soft", "mu": 0.2, "k_n": 10000.0},
-        contact={"dashpot_mass": "grain"}, container={"bottom": "round"})
+        contact={"dashpot_mass": "grain"},
+        container={"bottom": "round"},
+    )
     scene.to_toml(tmp_path / "s.toml")
     assert utube.Scene.from_toml(tmp_path / "s.toml") == scene
     assert scene.wall_k_n == 10000.0 and scene.wall_mu == 0.2 and scene.wall_gamma_s == 20.0
@@ -322,18 +341,36 @@ def test_every_scene_field_reaches_the_engine():
 
     scene = utube.scenes.paper("fig2b").replace(
         walls={"model": "soft", "e_w": 0.7, "mu": 0.2, "k_n": 15000.0, "gamma_s": 5.0},
-        contact={"k_n": 21000.0, "gamma_n": 21.0, "gamma_s": 19.0, "mu": 0.4,
-                 "dashpot_mass": "grain"},
-        drive={"amplitude": 5.0, "omega": 0.5}, gravity={"g": 0.9},
-        integrator={"dt": 2e-4, "skin": 0.25, "max_overlap": 0.4, "precision": "mixed",
-                    "dashpot_velocity": "predicted"})
+        contact={
+            "k_n": 21000.0,
+            "gamma_n": 21.0,
+            "gamma_s": 19.0,
+            "mu": 0.4,
+            "dashpot_mass": "grain",
+        },
+        drive={"amplitude": 5.0, "omega": 0.5},
+        gravity={"g": 0.9},
+        integrator={
+            "dt": 2e-4,
+            "skin": 0.25,
+            "max_overlap": 0.4,
+            "precision": "mixed",
+            "dashpot_velocity": "predicted",
+        },
+    )
     sim = utube.Simulation(scene, seed=7)
     cfg = sim.engine_config
     c = cfg.contact
     assert (c.k_n, c.gamma_n, c.gamma_s, c.mu) == (21000.0, 21.0, 19.0, 0.4)
     assert c.dashpot_mass == _core.DashpotMass.grain
     w = cfg.walls
-    assert (w.model, w.e_w, w.k_n, w.gamma_s, w.mu) == (_core.WallModel.soft, 0.7, 15000.0, 5.0, 0.2)
+    assert (w.model, w.e_w, w.k_n, w.gamma_s, w.mu) == (
+        _core.WallModel.soft,
+        0.7,
+        15000.0,
+        5.0,
+        0.2,
+    )
     assert (w.frame, w.trigger) == (_core.WallFrame.tube, _core.WallTrigger.approach)
     d = cfg.drive
     assert (d.g, d.amplitude, d.omega, d.enabled) == (0.9, 5.0, 0.5, True)

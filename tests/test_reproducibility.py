@@ -1,9 +1,9 @@
 """Same scene and seed: the same bits. Another seed: another run."""
 
 import numpy as np
+from conftest import small_utube
 
 import utube
-from conftest import small_utube
 
 
 def shaken(seed, steps=3000):

@@ -87,12 +87,14 @@ def column_scene(mass, k_n, gamma):
         contact=utube.Contact(k_n=k_n, gamma_n=gamma, gamma_s=gamma, mu=0.5),
         drive=utube.Drive(waveform="none"),
         integrator=utube.Integrator(
-            dt=min(1e-4, 0.2 * utube.stability_limit(k_n, gamma, gamma, mass / 2))),
+            dt=min(1e-4, 0.2 * utube.stability_limit(k_n, gamma, gamma, mass / 2))
+        ),
     )
 
 
 LIMIT_CASES = [(1.27 * math.pi / 4, 20000.0, 20.0)] + list(
-    itertools.product(MASSES, STIFFNESS, DAMPING))
+    itertools.product(MASSES, STIFFNESS, DAMPING)
+)
 
 
 @pytest.mark.parametrize("mass, k_n, gamma", LIMIT_CASES)
@@ -107,7 +109,7 @@ def test_dt_past_the_limit_is_refused_with_the_limit_in_the_message(mass, k_n, g
     scene.replace(integrator={"dt": 0.999 * limit})  # just below: accepted
     if overdamped(mass, k_n, gamma):
         with pytest.raises(utube.SceneError, match="dt_over_tcol"):
-            scene.replace(integrator={"dt": None, "dt_over_tcol": 0.01}).dt
+            _ = scene.replace(integrator={"dt": None, "dt_over_tcol": 0.01}).dt
 
 
 def _run_at(sim, dt, steps):

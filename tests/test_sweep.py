@@ -13,8 +13,9 @@ from utube.sweep import Job, ensemble, load_spec, read_results, run_jobs, satura
 
 
 def _jobs(scene):
-    return [Job(scene, seed=s, duration=3.0, sample_interval=0.5, tags=(("seed", s),))
-            for s in (0, 1)]
+    return [
+        Job(scene, seed=s, duration=3.0, sample_interval=0.5, tags=(("seed", s),)) for s in (0, 1)
+    ]
 
 
 def _same(a, b):
@@ -79,7 +80,8 @@ def test_job_validation(tiny_scene):
 
 def test_sweep_command(tiny_scene, tmp_path, capsys):
     tiny_scene.to_toml(tmp_path / "tiny.toml")
-    (tmp_path / "sw.toml").write_text(textwrap.dedent("""
+    (tmp_path / "sw.toml").write_text(
+        textwrap.dedent("""
         base = "tiny.toml"
         parameter = "walls.e_w"
         values = [0.5, 0.9]
@@ -88,7 +90,8 @@ def test_sweep_command(tiny_scene, tmp_path, capsys):
         sample_interval = 0.5
         output = "out"
         workers = 1
-    """))
+    """)
+    )
     assert cli.main(["sweep", str(tmp_path / "sw.toml"), "--no-progress"]) == 0
     out = tmp_path / "out"
     with open(out / "summary.csv") as fh:
@@ -107,16 +110,19 @@ def test_sweep_command(tiny_scene, tmp_path, capsys):
     assert "|Delta y_sat|" in capsys.readouterr().out
 
 
-@pytest.mark.parametrize("body, match", [
-    ('base = "fig2a"\nparameter = "d_t"\nvalues = [3.0]\nspeed = 2', "unknown key 'speed'"),
-    ('base = "nosuch"\nparameter = "d_t"\nvalues = [3.0]', "base = 'nosuch'"),
-    ('base = "fig2a"\nparameter = "d_t"\nvalues = []', "values"),
-    ('base = "fig2a"\nparameter = "d_t"\nvalues = [20.0]', "d_t = 20.0.*container.d_t"),
-    ('base = "fig2a"\nparameter = "e_w"\nvalues = [0.5]\nseeds = 0', "seeds = 0"),
-    ('base = "fig2a"\nparameter = "e_w"\nvalues = [0.5]\nduration = -1', "duration = -1"),
-    ('base = "fig2a"\nparameter = "e_w"\nvalues = [0.5]\nouter_width = "paper"', "outer_width"),
-    ('parameter = "e_w"\nvalues = [0.5]', "base is missing"),
-])
+@pytest.mark.parametrize(
+    "body, match",
+    [
+        ('base = "fig2a"\nparameter = "d_t"\nvalues = [3.0]\nspeed = 2', "unknown key 'speed'"),
+        ('base = "nosuch"\nparameter = "d_t"\nvalues = [3.0]', "base = 'nosuch'"),
+        ('base = "fig2a"\nparameter = "d_t"\nvalues = []', "values"),
+        ('base = "fig2a"\nparameter = "d_t"\nvalues = [20.0]', "d_t = 20.0.*container.d_t"),
+        ('base = "fig2a"\nparameter = "e_w"\nvalues = [0.5]\nseeds = 0', "seeds = 0"),
+        ('base = "fig2a"\nparameter = "e_w"\nvalues = [0.5]\nduration = -1', "duration = -1"),
+        ('base = "fig2a"\nparameter = "e_w"\nvalues = [0.5]\nouter_width = "paper"', "outer_width"),
+        ('parameter = "e_w"\nvalues = [0.5]', "base is missing"),
+    ],
+)
 def test_sweep_file_errors(tmp_path, body, match):
     p = tmp_path / "bad.toml"
     p.write_text(body)
@@ -126,8 +132,10 @@ def test_sweep_file_errors(tmp_path, body, match):
 
 def test_sweep_file_paper_outer_width(tmp_path):
     p = tmp_path / "w.toml"
-    p.write_text('base = "fig3"\nparameter = "d_t"\nvalues = [5.5, 16.67]\nouter_width = "paper"\n'
-                 'seeds = [3, 4]\nduration = 10.0')
+    p.write_text(
+        'base = "fig3"\nparameter = "d_t"\nvalues = [5.5, 16.67]\nouter_width = "paper"\n'
+        "seeds = [3, 4]\nduration = 10.0"
+    )
     spec = load_spec(p)
     assert [spec.scene_for(v).container.L_x for v in spec.values] == pytest.approx([23.1, 45.44])
     assert [j.seed for j in spec.jobs()] == [3, 4, 3, 4]

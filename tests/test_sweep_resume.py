@@ -60,16 +60,23 @@ def test_killed_sweep_resumes_to_the_same_summary(tmp_path, tiny_scene):
     spec = load_spec(killed)
     jobs = spec.jobs(files=True)
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(sys.path))
-    proc = subprocess.Popen([sys.executable, "-m", "utube.cli", "sweep", str(killed),
-                             "--no-progress"], env=env, start_new_session=True,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "utube.cli", "sweep", str(killed), "--no-progress"],
+        env=env,
+        start_new_session=True,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     first, second = jobs[0].path, jobs[1].path
     deadline = time.monotonic() + 240
     try:
         while time.monotonic() < deadline:
             try:
-                if os.path.exists(first) and io.read_status(first) == "complete" \
-                        and os.path.exists(io.checkpoint_path(second)):
+                if (
+                    os.path.exists(first)
+                    and io.read_status(first) == "complete"
+                    and os.path.exists(io.checkpoint_path(second))
+                ):
                     with h5py.File(io.checkpoint_path(second), "r") as c:
                         if float(c["state"].attrs["time"]) > 0:
                             break
@@ -92,16 +99,23 @@ def test_killed_sweep_resumes_to_the_same_summary(tmp_path, tiny_scene):
     ckpt_t = io.load_checkpoint(second).t
     assert ckpt_t > 0  # the rerun continues from a checkpoint taken while shaking
 
-    out = subprocess.run([sys.executable, "-m", "utube.cli", "sweep", str(killed),
-                          "--no-progress"], env=env, capture_output=True, text=True, timeout=600)
+    out = subprocess.run(
+        [sys.executable, "-m", "utube.cli", "sweep", str(killed), "--no-progress"],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert out.returncode == 0, out.stderr
     assert "1 finished run(s) found" in out.stdout or "2 finished run(s) found" in out.stdout
     assert os.stat(first).st_mtime_ns == stamp  # kept, not recomputed or rewritten
     a = (tmp_path / "whole" / "r_summary.csv").read_bytes()
     b = (tmp_path / "killed" / "r_summary.csv").read_bytes()
     assert a == b
-    with h5py.File(tmp_path / "whole" / "r_series.h5") as fa, \
-            h5py.File(tmp_path / "killed" / "r_series.h5") as fb:
+    with (
+        h5py.File(tmp_path / "whole" / "r_series.h5") as fa,
+        h5py.File(tmp_path / "killed" / "r_series.h5") as fb,
+    ):
         for key in fa["runs"]:
             for name in ("t", "dy", "dy_surface", "n_left", "kinetic_energy"):
                 np.testing.assert_array_equal(fa["runs"][key][name][()], fb["runs"][key][name][()])
@@ -129,7 +143,9 @@ def test_invalid_and_failing_variants_do_not_stop_the_others(tmp_path, tiny_scen
         assert np.isfinite(float(rows[name]["dy_surface_late_mean"]))
     assert rows["typo"]["runs"] == "0" and "walls.model = 'gummy'" in rows["typo"]["error"]
     assert rows["blows_up"]["failed"] == "2"
-    assert "left the container" in rows["blows_up"]["error"] or "runaway" in rows["blows_up"]["error"]
+    assert (
+        "left the container" in rows["blows_up"]["error"] or "runaway" in rows["blows_up"]["error"]
+    )
     # started again, the failed runs are reported again from their files, not rerun
     assert cli.main(["sweep", str(path), "--no-progress"]) == 1
     assert "6 finished run(s) found" in capsys.readouterr().out
@@ -138,8 +154,9 @@ def test_invalid_and_failing_variants_do_not_stop_the_others(tmp_path, tiny_scen
 def test_a_changed_reading_is_not_mistaken_for_a_finished_run(tmp_path, tiny_scene):
     path = _write(tmp_path, tiny_scene, "edit", duration=2.0)
     assert cli.main(["sweep", str(path), "--no-progress"]) == 0
-    text = path.read_text().replace('walls = { model = "soft" }',
-                                    'walls = { model = "soft", mu = 0.1 }')
+    text = path.read_text().replace(
+        'walls = { model = "soft" }', 'walls = { model = "soft", mu = 0.1 }'
+    )
     path.write_text(text)
     assert cli.main(["sweep", str(path), "--no-progress"]) == 1
     rows = {r["reading"]: r for r in _rows(tmp_path / "edit" / "r_summary.csv")}
@@ -171,8 +188,20 @@ def test_local_dask_cluster_and_executor_match_the_pool(tmp_path, tiny_scene):
     pool = (tmp_path / "pool" / "r_summary.csv").read_bytes()
 
     dask = spec.with_output(str(tmp_path / "dask"))
-    assert cli.main(["sweep", str(path), "-o", str(tmp_path / "dask"), "--local-cluster", "1",
-                     "--no-progress"]) == 0
+    assert (
+        cli.main(
+            [
+                "sweep",
+                str(path),
+                "-o",
+                str(tmp_path / "dask"),
+                "--local-cluster",
+                "1",
+                "--no-progress",
+            ]
+        )
+        == 0
+    )
     assert (tmp_path / "dask" / "r_summary.csv").read_bytes() == pool
     assert os.path.exists(dask.jobs(files=True)[0].path)
 
@@ -181,8 +210,10 @@ def test_local_dask_cluster_and_executor_match_the_pool(tmp_path, tiny_scene):
     with ThreadPoolExecutor(1) as ex:
         results = run_sweep(jobs, executor=ex, progress=False)
     assert summarise(other, jobs, results) == summarise(
-        spec, spec.job_table(files=True), run_sweep(spec.job_table(files=True), progress=False,
-                                                    workers=1))
+        spec,
+        spec.job_table(files=True),
+        run_sweep(spec.job_table(files=True), progress=False, workers=1),
+    )
 
 
 def test_progress_lines_when_not_a_terminal(tmp_path, tiny_scene, capsys):
@@ -193,15 +224,18 @@ def test_progress_lines_when_not_a_terminal(tmp_path, tiny_scene, capsys):
     assert "[4/4] soft, seed 1:" in out
 
 
-@pytest.mark.parametrize("body, match", [
-    ('base = "fig2a"\n[variants."a.b"]\n', "variants"),
-    ('base = "fig2a"\n[variants.x]\nwalls = 3\n', "variants.x.walls must be a table"),
-    ('base = "fig2a"\n[scene.walls]\nmodel = "gummy"\n[variants.x]\n', r"\[scene\]"),
-    ('base = "fig2a"\nparameter = "e_w"\n[variants.x]\n', "parameter and values go together"),
-    ('base = "fig2a"\n[variants.x]\nwalls = { model = "gummy" }\n', "no point of the sweep"),
-    ('base = "fig2a"\ncheckpoint_wall = 0\n[variants.x]\n', "checkpoint_wall"),
-    ('base = "fig2a"\nwindow_time = 1e9\n[variants.x]\n', "window_time"),
-])
+@pytest.mark.parametrize(
+    "body, match",
+    [
+        ('base = "fig2a"\n[variants."a.b"]\n', "variants"),
+        ('base = "fig2a"\n[variants.x]\nwalls = 3\n', "variants.x.walls must be a table"),
+        ('base = "fig2a"\n[scene.walls]\nmodel = "gummy"\n[variants.x]\n', r"\[scene\]"),
+        ('base = "fig2a"\nparameter = "e_w"\n[variants.x]\n', "parameter and values go together"),
+        ('base = "fig2a"\n[variants.x]\nwalls = { model = "gummy" }\n', "no point of the sweep"),
+        ('base = "fig2a"\ncheckpoint_wall = 0\n[variants.x]\n', "checkpoint_wall"),
+        ('base = "fig2a"\nwindow_time = 1e9\n[variants.x]\n', "window_time"),
+    ],
+)
 def test_variant_file_errors(tmp_path, body, match):
     from utube.scene import SceneError
 

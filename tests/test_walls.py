@@ -2,10 +2,10 @@
 
 import numpy as np
 import pytest
+from conftest import box_scene, small_utube
 from scipy import stats
 
 import utube
-from conftest import box_scene, small_utube
 
 
 def shoot_at_floor(e_w, n_shots, seed=11, model="rough"):

@@ -17,8 +17,8 @@ import os as _os
 # unless the user chose otherwise (docs/performance.md). Read when _core loads.
 _os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
+from . import io, physics, scenes, writers
 from ._core import __version__  # noqa: E402
-from . import io, physics, scenes
 from .fits import FitError, FitResult, fit_decay, fit_growth, fit_relaxation
 from .physics import (
     OverdampedError,
@@ -44,7 +44,6 @@ from .scene import (
 from .series import TimeSeries
 from .simulation import Diagnostics, SettleResult, Simulation, SimulationError
 from .state import SimState
-from . import writers
 
 __all__ = [
     "__version__",

@@ -29,15 +29,20 @@ def checkpoint_path(run_path) -> str:
     return os.fspath(run_path) + CHECKPOINT_SUFFIX
 
 
-def write_checkpoint(path, scene: Scene, seed: int, state: SimState, diameters, masses,
-                     attrs: dict | None = None) -> None:
+def write_checkpoint(
+    path, scene: Scene, seed: int, state: SimState, diameters, masses, attrs: dict | None = None
+) -> None:
     """Write a checkpoint atomically; ``attrs`` go on the root (a run file's row
     counts). A failed write raises ``files.WriteError`` and leaves the old file. The
     state's time since the start of shaking (t0) is kept beside its step counters."""
-    arrays = {"position": state.positions, "velocity": state.velocities,
-              "force": state.forces, "reference_position": state.reference_positions,
-              "diameter": np.asarray(diameters, dtype=np.float64),
-              "mass": np.asarray(masses, dtype=np.float64)}
+    arrays = {
+        "position": state.positions,
+        "velocity": state.velocities,
+        "force": state.forces,
+        "reference_position": state.reference_positions,
+        "diameter": np.asarray(diameters, dtype=np.float64),
+        "mass": np.asarray(masses, dtype=np.float64),
+    }
 
     def write(f):
         f.attrs["utube_format"] = CHECKPOINT_FORMAT
@@ -70,9 +75,14 @@ def read_checkpoint(path) -> tuple[Scene, int, SimState, np.ndarray, np.ndarray,
         scene, seed = files.read_parameters(f, path)
         st = f["state"]
         a = {name: st[name][()] for name in st}
-        state = SimState(positions=a["position"], velocities=a["velocity"],
-                         forces=a["force"], reference_positions=a["reference_position"],
-                         step=int(st.attrs["step"]), step_origin=int(st.attrs["step_origin"]),
-                         drive_enabled=bool(st.attrs["drive_enabled"]))
+        state = SimState(
+            positions=a["position"],
+            velocities=a["velocity"],
+            forces=a["force"],
+            reference_positions=a["reference_position"],
+            step=int(st.attrs["step"]),
+            step_origin=int(st.attrs["step_origin"]),
+            drive_enabled=bool(st.attrs["drive_enabled"]),
+        )
         attrs = {k: (v.item() if hasattr(v, "item") else v) for k, v in f.attrs.items()}
     return scene, seed, state, a["diameter"], a["mass"], attrs, path

@@ -22,10 +22,11 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="utube",
         description="Grains in a vertically vibrated 2D U-tube (soft-disc DEM, C++ engine): "
-                    "run scenes, regenerate the paper's figures, sweep readings and "
-                    "parameters. Units: grain diameter d, gravity g, mass m0; times in "
-                    "t0 = sqrt(d/g). `utube COMMAND --help` for each command; the docs are "
-                    "in docs/ of the source tree.")
+        "run scenes, regenerate the paper's figures, sweep readings and "
+        "parameters. Units: grain diameter d, gravity g, mass m0; times in "
+        "t0 = sqrt(d/g). `utube COMMAND --help` for each command; the docs are "
+        "in docs/ of the source tree.",
+    )
     p.add_argument("--version", action="version", version=f"utube {__version__}")
     sub = p.add_subparsers(dest="command", required=True)
     import importlib
@@ -43,8 +44,14 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         return int(args.func(args) or 0)
-    except (CLIError, SceneError, RunFileError, FileNotFoundError, PermissionError,
-            IsADirectoryError) as exc:
+    except (
+        CLIError,
+        SceneError,
+        RunFileError,
+        FileNotFoundError,
+        PermissionError,
+        IsADirectoryError,
+    ) as exc:
         print(f"utube {args.command}: error: {exc}", file=sys.stderr)
         return 2
     except SimulationError as exc:

@@ -19,16 +19,33 @@ from .writers import Writer
 
 def add_parser(sub) -> None:
     p = sub.add_parser(
-        "demo", help="run a short shaken U-tube and plot it",
+        "demo",
+        help="run a short shaken U-tube and plot it",
         description="Shake the demo U-tube (500 grains, the paper's contact law and drive, "
-                    "started 6 d unbalanced), print Delta y(t) and write utube_demo.png: "
-                    "the tube by arm, the grains by speed in flight, and Delta y(t).")
-    p.add_argument("--duration", type=float, default=None, metavar="T",
-                   help="shaking time in t0 (default: the demo scene's, 300 t0)")
-    p.add_argument("--seed", type=int, default=0, metavar="S",
-                   help="random seed of the fill's jitter and the rough walls (default 0)")
-    p.add_argument("-o", "--outdir", default=".", metavar="DIR",
-                   help="folder for utube_demo.png (default: the current folder)")
+        "started 6 d unbalanced), print Delta y(t) and write utube_demo.png: "
+        "the tube by arm, the grains by speed in flight, and Delta y(t).",
+    )
+    p.add_argument(
+        "--duration",
+        type=float,
+        default=None,
+        metavar="T",
+        help="shaking time in t0 (default: the demo scene's, 300 t0)",
+    )
+    p.add_argument(
+        "--seed",
+        type=int,
+        default=0,
+        metavar="S",
+        help="random seed of the fill's jitter and the rough walls (default 0)",
+    )
+    p.add_argument(
+        "-o",
+        "--outdir",
+        default=".",
+        metavar="DIR",
+        help="folder for utube_demo.png (default: the current folder)",
+    )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
 
@@ -60,28 +77,44 @@ def run(args) -> int:
     os.makedirs(args.outdir, exist_ok=True)
     sim = Simulation(scene, seed=args.seed)
     c = scene.container
-    print(f"utube demo: U-tube L_x = {c.L_x:g}, L_y = {c.L_y:g}, d_t = {c.d_t:g}; "
-          f"N = {sim.n_grains} grains; Gamma = {scene.drive.Gamma:.3g}; dt = {scene.dt:g} t0 "
-          f"(t_col/{scene.t_col / scene.dt:.0f})")
-    print("It starts unbalanced (the left arm higher, Delta y_0 = 6 d): does the height "
-          "difference relax, and how fast? (the paper's fig. 2b, in small)")
+    print(
+        f"utube demo: U-tube L_x = {c.L_x:g}, L_y = {c.L_y:g}, d_t = {c.d_t:g}; "
+        f"N = {sim.n_grains} grains; Gamma = {scene.drive.Gamma:.3g}; dt = {scene.dt:g} t0 "
+        f"(t_col/{scene.t_col / scene.dt:.0f})"
+    )
+    print(
+        "It starts unbalanced (the left arm higher, Delta y_0 = 6 d): does the height "
+        "difference relax, and how fast? (the paper's fig. 2b, in small)"
+    )
     t0 = time.perf_counter()
     res = sim.settle(progress=not args.no_progress)
-    print(f"settled in {res.time:g} t0 (kinetic energy per grain {res.kinetic_energy_per_grain:.2g}); "
-          f"Delta y_0 = {sim.height_difference():.3f} d")
+    print(
+        f"settled in {res.time:g} t0 (kinetic energy per grain {res.kinetic_energy_per_grain:.2g}); "
+        f"Delta y_0 = {sim.height_difference():.3f} d"
+    )
     period = 2 * math.pi / scene.drive.omega
     flight = _Flight(max(0.0, duration - period))
-    series = sim.run(duration, sample_interval=scene.output.sample_interval,
-                     progress=not args.no_progress, writers=[flight])
+    series = sim.run(
+        duration,
+        sample_interval=scene.output.sample_interval,
+        progress=not args.no_progress,
+        writers=[flight],
+    )
     wall = time.perf_counter() - t0
     print(f"{'t / t0':>10} {'Delta y / d':>12} {'dy_surface / d':>15} {'N_left':>7} {'N_right':>7}")
     every = max(1, len(series) // 15)
-    for k in list(range(0, len(series), every)) + ([len(series) - 1] if (len(series) - 1) % every else []):
-        print(f"{series.t[k]:10.1f} {series.dy[k]:12.3f} {series.dy_surface[k]:15.3f} "
-              f"{series.n_left[k]:7d} {series.n_right[k]:7d}")
+    for k in list(range(0, len(series), every)) + (
+        [len(series) - 1] if (len(series) - 1) % every else []
+    ):
+        print(
+            f"{series.t[k]:10.1f} {series.dy[k]:12.3f} {series.dy_surface[k]:15.3f} "
+            f"{series.n_left[k]:7d} {series.n_right[k]:7d}"
+        )
     steps = sim.step_count
-    print(f"{steps} steps of {sim.n_grains} grains in {wall:.1f} s "
-          f"({steps * sim.n_grains / wall:.3g} particle-steps/s)")
+    print(
+        f"{steps} steps of {sim.n_grains} grains in {wall:.1f} s "
+        f"({steps * sim.n_grains / wall:.3g} particle-steps/s)"
+    )
 
     plt = _pyplot()
     fig, axes = plt.subplots(1, 3, figsize=(15, 5.8), gridspec_kw={"width_ratios": [1, 1.15, 1.9]})
@@ -89,17 +122,35 @@ def run(args) -> int:
     arm_legend(axes[0])
     if flight.state is not None:
         tf, pos, vel = flight.state
-        draw_tube(scene, positions=pos, diameters=sim.diameters, velocities=vel, ax=axes[1],
-                  color_by="speed", title=f"t = {tf:.1f} t0: speed, in flight")
-    plot_series(series, ax=axes[2], label=r"$\Delta y$ (centres of mass)",
-                title=r"$\Delta y(t)$, demo U-tube started at $\Delta y_0$ = 6 d")
-    axes[2].plot(series.t, series.dy_surface / 2, lw=0.8, color="C1",
-                 label=r"$\Delta y_{surface}/2$ (free surfaces)")
+        draw_tube(
+            scene,
+            positions=pos,
+            diameters=sim.diameters,
+            velocities=vel,
+            ax=axes[1],
+            color_by="speed",
+            title=f"t = {tf:.1f} t0: speed, in flight",
+        )
+    plot_series(
+        series,
+        ax=axes[2],
+        label=r"$\Delta y$ (centres of mass)",
+        title=r"$\Delta y(t)$, demo U-tube started at $\Delta y_0$ = 6 d",
+    )
+    axes[2].plot(
+        series.t,
+        series.dy_surface / 2,
+        lw=0.8,
+        color="C1",
+        label=r"$\Delta y_{surface}/2$ (free surfaces)",
+    )
     axes[2].legend(loc="upper right", fontsize="small")
     fig.tight_layout()
     tube_png = os.path.join(args.outdir, "utube_demo.png")
     fig.savefig(tube_png, dpi=100)
     plt.close(fig)
-    print(f"wrote {tube_png} (the tube by arm, the grains by speed in flight, and Delta y(t)); "
-          f"mean |Delta y| over the last third: {np.mean(np.abs(series.dy[2 * len(series) // 3:])):.2f} d")
+    print(
+        f"wrote {tube_png} (the tube by arm, the grains by speed in flight, and Delta y(t)); "
+        f"mean |Delta y| over the last third: {np.mean(np.abs(series.dy[2 * len(series) // 3 :])):.2f} d"
+    )
     return 0

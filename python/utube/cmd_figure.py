@@ -7,52 +7,96 @@ import time
 
 def add_parser(sub) -> None:
     p = sub.add_parser(
-        "figure", help="regenerate a paper figure (2, 3, 4 or 5): runs, PNG, CSV, paper vs ours",
+        "figure",
+        help="regenerate a paper figure (2, 3, 4 or 5): runs, PNG, CSV, paper vs ours",
         description="Run what a paper figure needs, write figN.png and its data (figN_*.csv, "
-                    "figN_series.h5) and print the paper's statements beside our numbers. "
-                    "--preset quick (default) takes minutes on two cores and is far shorter "
-                    "than the paper's runs; --preset paper is the paper's protocol "
-                    "(30000 t0 per run, ten runs per point: hundreds of CPU-hours).")
+        "figN_series.h5) and print the paper's statements beside our numbers. "
+        "--preset quick (default) takes minutes on two cores and is far shorter "
+        "than the paper's runs; --preset paper is the paper's protocol "
+        "(30000 t0 per run, ten runs per point: hundreds of CPU-hours).",
+    )
     p.add_argument("number", type=int, choices=(2, 3, 4, 5), help="the paper's figure number")
-    p.add_argument("--preset", choices=("quick", "paper"), default="quick",
-                   help="quick (default: short runs, minutes) or paper (the paper's protocol)")
-    p.add_argument("-o", "--outdir", default=".", metavar="DIR",
-                   help="output folder (default: the current folder); the runs' files go to "
-                        "DIR/figN_runs/, so a stopped figure resumes")
-    p.add_argument("--duration", type=float, default=None, metavar="T",
-                   help="shaking time per run in t0 (default: the preset's)")
-    p.add_argument("--runs", type=int, default=None, metavar="K",
-                   help="seeds per point (default: the preset's)")
-    p.add_argument("--values", default=None, metavar="V1,V2,...",
-                   help="comma-separated values of the swept parameter, in its unit "
-                        "(figures 3-5: d_t in d, density in m0/d^2, e_w; default: the paper's)")
-    p.add_argument("--workers", type=int, default=None, metavar="W",
-                   help="local worker processes (default: one per core)")
-    p.add_argument("--scheduler", default=None, metavar="ADDR",
-                   help="a Dask scheduler address (tcp://host:port) to run on instead "
-                        "(default: local processes)")
-    p.add_argument("--replot", default=None, metavar="FIGN_SERIES_H5",
-                   help="draw the figure again from the runs of an earlier figN_series.h5")
-    p.add_argument("--dry-run", action="store_true",
-                   help="print the runs and their cost (particle-steps, and core-hours at a "
-                        "speed measured here in half a second), run nothing")
+    p.add_argument(
+        "--preset",
+        choices=("quick", "paper"),
+        default="quick",
+        help="quick (default: short runs, minutes) or paper (the paper's protocol)",
+    )
+    p.add_argument(
+        "-o",
+        "--outdir",
+        default=".",
+        metavar="DIR",
+        help="output folder (default: the current folder); the runs' files go to "
+        "DIR/figN_runs/, so a stopped figure resumes",
+    )
+    p.add_argument(
+        "--duration",
+        type=float,
+        default=None,
+        metavar="T",
+        help="shaking time per run in t0 (default: the preset's)",
+    )
+    p.add_argument(
+        "--runs",
+        type=int,
+        default=None,
+        metavar="K",
+        help="seeds per point (default: the preset's)",
+    )
+    p.add_argument(
+        "--values",
+        default=None,
+        metavar="V1,V2,...",
+        help="comma-separated values of the swept parameter, in its unit "
+        "(figures 3-5: d_t in d, density in m0/d^2, e_w; default: the paper's)",
+    )
+    p.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        metavar="W",
+        help="local worker processes (default: one per core)",
+    )
+    p.add_argument(
+        "--scheduler",
+        default=None,
+        metavar="ADDR",
+        help="a Dask scheduler address (tcp://host:port) to run on instead "
+        "(default: local processes)",
+    )
+    p.add_argument(
+        "--replot",
+        default=None,
+        metavar="FIGN_SERIES_H5",
+        help="draw the figure again from the runs of an earlier figN_series.h5",
+    )
+    p.add_argument(
+        "--dry-run",
+        action="store_true",
+        help="print the runs and their cost (particle-steps, and core-hours at a "
+        "speed measured here in half a second), run nothing",
+    )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
 
 
 def run(args) -> int:
-    from .cli import CLIError
     from . import figures
+    from .cli import CLIError
 
     values = None
     if args.values is not None:
         try:
             values = [float(v) for v in args.values.split(",") if v.strip()]
         except ValueError:
-            raise CLIError(f"--values = {args.values!r} is invalid: must be comma-separated numbers")
+            raise CLIError(
+                f"--values = {args.values!r} is invalid: must be comma-separated numbers"
+            ) from None
     try:
-        p = figures.plan(args.number, args.preset, args.duration, args.runs,
-                         values if args.number != 2 else None)
+        p = figures.plan(
+            args.number, args.preset, args.duration, args.runs, values if args.number != 2 else None
+        )
     except ValueError as exc:
         raise CLIError(str(exc)) from None
     if args.number == 2 and values is not None:
@@ -70,17 +114,29 @@ def run(args) -> int:
         if not os.path.exists(args.replot):
             raise CLIError(f"--replot {args.replot}: no such file")
         if any(x is not None for x in (args.duration, args.runs, values)):
-            raise CLIError("--replot draws the stored runs: --duration, --runs and --values "
-                           "do not apply")
+            raise CLIError(
+                "--replot draws the stored runs: --duration, --runs and --values do not apply"
+            )
     start = time.perf_counter()
-    res = figures.make(args.number, args.preset, args.outdir, duration=args.duration,
-                       runs=args.runs, workers=args.workers, scheduler=args.scheduler,
-                       progress=not args.no_progress, values=values, replot=args.replot)
+    res = figures.make(
+        args.number,
+        args.preset,
+        args.outdir,
+        duration=args.duration,
+        runs=args.runs,
+        workers=args.workers,
+        scheduler=args.scheduler,
+        progress=not args.no_progress,
+        values=values,
+        replot=args.replot,
+    )
     wall = time.perf_counter() - start
     if args.replot is not None:
         print(f"utube figure {args.number}: replotted {args.replot}: {res.plan.describe()}")
     print(res.table())
-    print(f"{len(res.results)} run(s) in {wall:.1f} s; wrote " + ", ".join(sorted(res.paths.values())))
+    print(
+        f"{len(res.results)} run(s) in {wall:.1f} s; wrote " + ", ".join(sorted(res.paths.values()))
+    )
     return 0
 
 
@@ -99,10 +155,12 @@ def _print_cost(p) -> None:
         total += cost
         print(f"{v:18g} {n:6d} {p.runs:5d} {job.duration:9g} {cost:15.3g}")
     rate = measured_rate(jobs_for(p)[0].scene)
-    print(f"total {total:.3g} particle-steps (settling counted at its maximum, "
-          f"settle.max_time): {total / rate / 3600:.3g} core-hours at {rate:.3g} "
-          "particle-steps/s, measured here just now (a short shaken window of the first run's "
-          "scene, one core)")
+    print(
+        f"total {total:.3g} particle-steps (settling counted at its maximum, "
+        f"settle.max_time): {total / rate / 3600:.3g} core-hours at {rate:.3g} "
+        "particle-steps/s, measured here just now (a short shaken window of the first run's "
+        "scene, one core)"
+    )
 
 
 def measured_rate(scene, seconds: float = 0.5) -> float:

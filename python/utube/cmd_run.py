@@ -20,20 +20,39 @@ from .cli import CLIError
 
 
 def add_parser(sub) -> None:
-    p = sub.add_parser("run", help="run a scene and write it to an HDF5 file",
-                       description=__doc__.split("\n\n")[0])
-    p.add_argument("scene", nargs="?", metavar="SCENE.toml",
-                   help="the scene (with --resume: optional, checked against the run's)")
-    p.add_argument("-o", "--output", metavar="RUN.h5",
-                   help="the run file to write (its checkpoint goes beside it, RUN.h5.ckpt)")
-    p.add_argument("--duration", type=float, metavar="T",
-                   help="shaking time in t0 (default: output.duration of the scene; "
-                        "with --resume: the run's)")
-    p.add_argument("--seed", type=int, metavar="S",
-                   help="random seed of the fill's jitter and the rough walls' angles (default 0)")
-    p.add_argument("--checkpoint-every", type=float, metavar="T",
-                   help="checkpoint every T t0 of simulated time (default: every "
-                        "2 minutes of wall time)")
+    p = sub.add_parser(
+        "run", help="run a scene and write it to an HDF5 file", description=__doc__.split("\n\n")[0]
+    )
+    p.add_argument(
+        "scene",
+        nargs="?",
+        metavar="SCENE.toml",
+        help="the scene (with --resume: optional, checked against the run's)",
+    )
+    p.add_argument(
+        "-o",
+        "--output",
+        metavar="RUN.h5",
+        help="the run file to write (its checkpoint goes beside it, RUN.h5.ckpt)",
+    )
+    p.add_argument(
+        "--duration",
+        type=float,
+        metavar="T",
+        help="shaking time in t0 (default: output.duration of the scene; with --resume: the run's)",
+    )
+    p.add_argument(
+        "--seed",
+        type=int,
+        metavar="S",
+        help="random seed of the fill's jitter and the rough walls' angles (default 0)",
+    )
+    p.add_argument(
+        "--checkpoint-every",
+        type=float,
+        metavar="T",
+        help="checkpoint every T t0 of simulated time (default: every 2 minutes of wall time)",
+    )
     p.add_argument("--resume", metavar="RUN.h5", help="continue this run from its checkpoint")
     p.add_argument("--overwrite", action="store_true", help="replace an existing output file")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -51,8 +70,11 @@ def run(args) -> int:
             finally:
                 _print_warnings(caught)
     except io.RunInterrupted as exc:
-        print(f"utube run: interrupted at t = {exc.t:.6g} t0 (step {exc.step}); "
-              f"checkpoint written; continue with: utube run --resume {exc.path}", flush=True)
+        print(
+            f"utube run: interrupted at t = {exc.t:.6g} t0 (step {exc.step}); "
+            f"checkpoint written; continue with: utube run --resume {exc.path}",
+            flush=True,
+        )
         # As a shell reports a process ended by a signal.
         return 128 + exc.signum
     except io.RunFileError as exc:
@@ -87,8 +109,9 @@ def _check_numbers(args) -> None:
 
     if args.duration is not None and not (math.isfinite(args.duration) and args.duration >= 0):
         raise CLIError(f"--duration {args.duration:g} is invalid: must be a number of t0 >= 0")
-    if args.checkpoint_every is not None and not (math.isfinite(args.checkpoint_every)
-                                                  and args.checkpoint_every > 0):
+    if args.checkpoint_every is not None and not (
+        math.isfinite(args.checkpoint_every) and args.checkpoint_every > 0
+    ):
         raise CLIError(f"--checkpoint-every {args.checkpoint_every:g} is invalid: must be > 0 t0")
     if args.seed is not None and not 0 <= args.seed < 2**64:
         raise CLIError(f"--seed {args.seed} is invalid: must be an integer in [0, 2^64)")
@@ -107,36 +130,59 @@ def _new(args) -> int:
     duration = scene.output.duration if args.duration is None else args.duration
     seed = 0 if args.seed is None else args.seed
     try:
-        grid = io.plan(scene, 0, duration, scene.output.sample_interval,
-                       scene.output.snapshot_interval,
-                       names={"duration": "output.duration" if args.duration is None else "--duration",
-                              "sample_interval": "output.sample_interval",
-                              "snapshot_interval": "output.snapshot_interval",
-                              "checkpoint_every": "--checkpoint-every"},
-                       checkpoint_every=args.checkpoint_every)
+        grid = io.plan(
+            scene,
+            0,
+            duration,
+            scene.output.sample_interval,
+            scene.output.snapshot_interval,
+            names={
+                "duration": "output.duration" if args.duration is None else "--duration",
+                "sample_interval": "output.sample_interval",
+                "snapshot_interval": "output.snapshot_interval",
+                "checkpoint_every": "--checkpoint-every",
+            },
+            checkpoint_every=args.checkpoint_every,
+        )
     except ValueError as exc:
         raise CLIError(str(exc)) from None
-    planned = {"duration": duration, "sample_interval": scene.output.sample_interval,
-               "snapshot_interval": scene.output.snapshot_interval,
-               "checkpoint_every": args.checkpoint_every}
-    rf = io.RunFile.create(args.output, overwrite=args.overwrite, scene=scene, seed=seed,
-                           planned=planned)
+    planned = {
+        "duration": duration,
+        "sample_interval": scene.output.sample_interval,
+        "snapshot_interval": scene.output.snapshot_interval,
+        "checkpoint_every": args.checkpoint_every,
+    }
+    rf = io.RunFile.create(
+        args.output, overwrite=args.overwrite, scene=scene, seed=seed, planned=planned
+    )
     with rf:
         sim = Simulation(scene, seed=seed)
-        print(f"utube run: {args.scene}: N = {sim.n_grains} grains, dt = {scene.dt:g} t0; "
-              f"shaking {duration:g} t0 ({grid.end - grid.start} steps) -> {args.output}", flush=True)
+        print(
+            f"utube run: {args.scene}: N = {sim.n_grains} grains, dt = {scene.dt:g} t0; "
+            f"shaking {duration:g} t0 ({grid.end - grid.start} steps) -> {args.output}",
+            flush=True,
+        )
         wall = time.perf_counter()
         try:
             res = rf.settle(sim, progress=not args.no_progress)
         except _simulation_error() as exc:
-            raise _simulation_error()(f"{exc} (while settling; {args.output} holds the failed "
-                                      "state under /failure)") from None
-        print(f"settled in {res.time:g} t0 (kinetic energy per grain "
-              f"{res.kinetic_energy_per_grain:.2g}{'' if res.converged else ', not converged'})",
-              flush=True)
+            raise _simulation_error()(
+                f"{exc} (while settling; {args.output} holds the failed state under /failure)"
+            ) from None
+        print(
+            f"settled in {res.time:g} t0 (kinetic energy per grain "
+            f"{res.kinetic_energy_per_grain:.2g}{'' if res.converged else ', not converged'})",
+            flush=True,
+        )
         try:
-            io.run_to_file(sim, duration, scene.output.sample_interval, not args.no_progress, rf,
-                           checkpoint_every=args.checkpoint_every)
+            io.run_to_file(
+                sim,
+                duration,
+                scene.output.sample_interval,
+                not args.no_progress,
+                rf,
+                checkpoint_every=args.checkpoint_every,
+            )
         except _simulation_error() as exc:
             raise _failed(exc, args.output) from None
     _summary(sim, args.output, wall, sim.step_count)
@@ -148,7 +194,9 @@ def _resume(args, caught) -> int:
 
     path = args.resume
     if args.output is not None and os.path.abspath(args.output) != os.path.abspath(path):
-        raise CLIError(f"-o {args.output} differs from --resume {path}: a run continues in its own file")
+        raise CLIError(
+            f"-o {args.output} differs from --resume {path}: a run continues in its own file"
+        )
     if args.overwrite:
         raise CLIError("--overwrite and --resume exclude each other")
     _check_numbers(args)
@@ -158,8 +206,14 @@ def _resume(args, caught) -> int:
     _announce_resume(path)
     wall = time.perf_counter()
     try:
-        sim, series = io.resume(path, args.duration, not args.no_progress, scene=scene,
-                                seed=args.seed, checkpoint_every=args.checkpoint_every)
+        sim, series = io.resume(
+            path,
+            args.duration,
+            not args.no_progress,
+            scene=scene,
+            seed=args.seed,
+            checkpoint_every=args.checkpoint_every,
+        )
     except _simulation_error() as exc:
         raise _failed(exc, path) from None
     except ValueError as exc:
@@ -194,7 +248,9 @@ def _failed(exc, path: str):
 
     series = io.read_series(path)
     held = f"up to t = {series.t[-1]:.6g} t0" if len(series) else "no samples"
-    return _simulation_error()(f"{exc}; {path} holds the run {held} and the failed state under /failure")
+    return _simulation_error()(
+        f"{exc}; {path} holds the run {held} and the failed state under /failure"
+    )
 
 
 def _summary(sim, path: str, wall: float, steps: int | None) -> None:
@@ -204,8 +260,13 @@ def _summary(sim, path: str, wall: float, steps: int | None) -> None:
     wall = time.perf_counter() - wall
     series = io.read_series(path)
     dy = series.dy[-1] if len(series) else float("nan")
-    speed = ("" if steps is None else
-             f" ({steps * sim.n_grains / max(wall, 1e-9):.3g} particle-steps/s with settling)")
-    print(f"done: t = {sim.t:.6g} t0, Delta y = {dy:.3f} d; {wall:.1f} s wall{speed}; "
-          f"{path} (checkpoint {io.checkpoint_path(path)})", flush=True)
-
+    speed = (
+        ""
+        if steps is None
+        else f" ({steps * sim.n_grains / max(wall, 1e-9):.3g} particle-steps/s with settling)"
+    )
+    print(
+        f"done: t = {sim.t:.6g} t0, Delta y = {dy:.3f} d; {wall:.1f} s wall{speed}; "
+        f"{path} (checkpoint {io.checkpoint_path(path)})",
+        flush=True,
+    )

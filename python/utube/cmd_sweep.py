@@ -15,25 +15,48 @@ import time
 
 def add_parser(sub) -> None:
     p = sub.add_parser(
-        "sweep", help="run a sweep of readings, parameter values and seeds from a TOML file",
+        "sweep",
+        help="run a sweep of readings, parameter values and seeds from a TOML file",
         description="Run every (variant, value, seed) of a sweep file in a local process pool, "
-                    "on a Dask cluster or a local Dask cluster, each run resumable in its own "
-                    "file; then write summary.csv, runs.csv, series.h5 and a figure into the "
-                    "output folder. Run it again to continue a stopped sweep: finished runs are "
-                    "kept. The file's format is in docs/sweeps.md.")
+        "on a Dask cluster or a local Dask cluster, each run resumable in its own "
+        "file; then write summary.csv, runs.csv, series.h5 and a figure into the "
+        "output folder. Run it again to continue a stopped sweep: finished runs are "
+        "kept. The file's format is in docs/sweeps.md.",
+    )
     p.add_argument("file", help="the sweep TOML file")
-    p.add_argument("-o", "--output", default=None, metavar="DIR",
-                   help="output folder (default: the file's `output`, else <file stem>-results)")
-    p.add_argument("--workers", type=int, default=None, metavar="W",
-                   help="local worker processes (default: the file's `workers`, else one per core)")
-    p.add_argument("--scheduler", default=None, metavar="ADDR",
-                   help="run on this Dask scheduler, e.g. tcp://host:8786 (default: the file's)")
-    p.add_argument("--local-cluster", type=int, default=None, metavar="N",
-                   help="run on a Dask LocalCluster of N single-threaded worker processes")
-    p.add_argument("--dry-run", action="store_true",
-                   help="print the runs, which are already finished and the work left, then stop")
-    p.add_argument("--no-progress", action="store_true",
-                   help="no progress bar or per-run lines")
+    p.add_argument(
+        "-o",
+        "--output",
+        default=None,
+        metavar="DIR",
+        help="output folder (default: the file's `output`, else <file stem>-results)",
+    )
+    p.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        metavar="W",
+        help="local worker processes (default: the file's `workers`, else one per core)",
+    )
+    p.add_argument(
+        "--scheduler",
+        default=None,
+        metavar="ADDR",
+        help="run on this Dask scheduler, e.g. tcp://host:8786 (default: the file's)",
+    )
+    p.add_argument(
+        "--local-cluster",
+        type=int,
+        default=None,
+        metavar="N",
+        help="run on a Dask LocalCluster of N single-threaded worker processes",
+    )
+    p.add_argument(
+        "--dry-run",
+        action="store_true",
+        help="print the runs, which are already finished and the work left, then stop",
+    )
+    p.add_argument("--no-progress", action="store_true", help="no progress bar or per-run lines")
     p.set_defaults(func=run)
 
 
@@ -56,29 +79,42 @@ def run(args) -> int:
         raise CLIError("--scheduler and --local-cluster exclude each other")
     jobs = spec.job_table(files=True)
     n_var = len(spec._variants())
-    what = (f"{n_var} reading(s)" if spec.named_variants else "1 scene") + \
-        (f" x {len(spec.values)} value(s) of {spec.parameter}" if spec.parameter else "")
-    print(f"utube sweep: {what} x {len(spec.seeds)} seed(s) = {len(jobs)} run(s) of "
-          f"{spec.duration:g} t0 on base {spec.base_name!r}; run files in {spec.runs}",
-          flush=True)
+    what = (f"{n_var} reading(s)" if spec.named_variants else "1 scene") + (
+        f" x {len(spec.values)} value(s) of {spec.parameter}" if spec.parameter else ""
+    )
+    print(
+        f"utube sweep: {what} x {len(spec.seeds)} seed(s) = {len(jobs)} run(s) of "
+        f"{spec.duration:g} t0 on base {spec.base_name!r}; run files in {spec.runs}",
+        flush=True,
+    )
     for j in jobs:
         if isinstance(j, InvalidJob) and j.seed == spec.seeds[0]:
             print(f"utube sweep: warning: skipped (invalid scene): {j.error}", flush=True)
     finished = _finished(jobs)
     if finished:
-        print(f"utube sweep: {finished} finished run(s) found in {spec.runs}: kept, not run again",
-              flush=True)
+        print(
+            f"utube sweep: {finished} finished run(s) found in {spec.runs}: kept, not run again",
+            flush=True,
+        )
     if args.dry_run:
         return 0
     start = time.perf_counter()
-    results = run_sweep(jobs, workers=workers, scheduler=scheduler,
-                        local_cluster=args.local_cluster, progress=not args.no_progress)
+    results = run_sweep(
+        jobs,
+        workers=workers,
+        scheduler=scheduler,
+        local_cluster=args.local_cluster,
+        progress=not args.no_progress,
+    )
     paths = write_sweep(spec, jobs, results)
     _print_table(spec, jobs, results)
     kept = sum(1 for r in results if r.kept and r.ok)
     failed = [r for r in results if not r.ok]
-    print(f"{len(results)} run(s) ({kept} kept from earlier, {len(failed)} failed) in "
-          f"{time.perf_counter() - start:.1f} s; wrote " + ", ".join(paths.values()), flush=True)
+    print(
+        f"{len(results)} run(s) ({kept} kept from earlier, {len(failed)} failed) in "
+        f"{time.perf_counter() - start:.1f} s; wrote " + ", ".join(paths.values()),
+        flush=True,
+    )
     for r in failed:
         tags = dict(r.job.tags)
         print(f"failed: {tags.get('variant') or 'base'} seed {r.job.seed}: {r.error}", flush=True)
@@ -104,13 +140,19 @@ def _print_table(spec, jobs, results) -> None:
 
     rows = summarise(spec, jobs, results)
     head = f"{'reading':<24}" + (f" {spec.parameter:>10}" if spec.parameter else "")
-    print(head + f" {'runs':>4} {'late Delta y / d':>18} {'dy_surface / d':>18} "
-          f"{'|Delta y_sat| / d':>18}")
+    print(
+        head + f" {'runs':>4} {'late Delta y / d':>18} {'dy_surface / d':>18} "
+        f"{'|Delta y_sat| / d':>18}"
+    )
     for r in rows:
-        line = f"{r['reading']:<24}" + (f" {float(r[spec.parameter]):10.4g}" if spec.parameter else "")
-        print(line + f" {r['runs']:>4} {_pm(r['dy_late_mean'], r['dy_late_stderr']):>18} "
-              f"{_pm(r['dy_surface_late_mean'], r['dy_surface_late_stderr']):>18} "
-              f"{_pm(r['dy_sat_mean_abs'], r['dy_sat_stderr']):>18}")
+        line = f"{r['reading']:<24}" + (
+            f" {float(r[spec.parameter]):10.4g}" if spec.parameter else ""
+        )
+        print(
+            line + f" {r['runs']:>4} {_pm(r['dy_late_mean'], r['dy_late_stderr']):>18} "
+            f"{_pm(r['dy_surface_late_mean'], r['dy_surface_late_stderr']):>18} "
+            f"{_pm(r['dy_sat_mean_abs'], r['dy_sat_stderr']):>18}"
+        )
 
 
 def _pm(a: str, b: str) -> str:

@@ -38,8 +38,18 @@ from .fits import FitError, fit_decay, fit_growth, fit_relaxation
 from .sweep import DEFAULT_WINDOW, Job, ensemble, group_by_value, write_results
 from .timing import steps_near
 
-__all__ = ["Plan", "plan", "FigureResult", "figure2", "figure3", "figure4", "figure5", "make",
-           "PRESETS", "FIGURES"]
+__all__ = [
+    "Plan",
+    "plan",
+    "FigureResult",
+    "figure2",
+    "figure3",
+    "figure4",
+    "figure5",
+    "make",
+    "PRESETS",
+    "FIGURES",
+]
 
 PRESETS = ("quick", "paper")
 FIGURES = (2, 3, 4, 5)
@@ -52,11 +62,16 @@ _QUICK_VALUES = {
 _PAPER_DURATION = 30000.0
 _QUICK_DURATION = {2: 500.0, 3: 200.0, 4: 200.0, 5: 200.0}
 _FIG2_STARTS = (0.0, 20.86)  # Delta y_0 of fig. 2a and 2b
-_PAPER_SAYS = {3: "peak near d_t = 11 d, ~0 at d_t = 5.5 and 16.7 (ten runs per point)",
-               4: "decreases with increasing density (d_t = 11, ten runs per point)",
-               5: "small for low e_w, almost constant above e_w ~ 0.6"}
-_XLABEL = {"d_t": r"tube width $d_t$ / $d$", "density": r"grain density $\rho$ / $\rho_0$",
-           "e_w": r"grain-wall restitution $e_w$"}
+_PAPER_SAYS = {
+    3: "peak near d_t = 11 d, ~0 at d_t = 5.5 and 16.7 (ten runs per point)",
+    4: "decreases with increasing density (d_t = 11, ten runs per point)",
+    5: "small for low e_w, almost constant above e_w ~ 0.6",
+}
+_XLABEL = {
+    "d_t": r"tube width $d_t$ / $d$",
+    "density": r"grain density $\rho$ / $\rho_0$",
+    "e_w": r"grain-wall restitution $e_w$",
+}
 
 
 @dataclass(frozen=True)
@@ -77,17 +92,20 @@ class Plan:
     def is_paper(self) -> bool:
         """True when the plan is the paper's protocol in full."""
         ref = plan(self.figure, "paper")
-        return (self.values == ref.values and self.runs == ref.runs
-                and self.duration == ref.duration)
+        return self.values == ref.values and self.runs == ref.runs and self.duration == ref.duration
 
     def describe(self) -> str:
         ref = plan(self.figure, "paper")
-        what = (f"{self.preset} preset: {self.duration:g} t0 per run, {self.runs} run(s) per "
-                f"point, {len(self.values)} point(s)")
+        what = (
+            f"{self.preset} preset: {self.duration:g} t0 per run, {self.runs} run(s) per "
+            f"point, {len(self.values)} point(s)"
+        )
         if self.is_paper:
             return what + " (the paper's protocol)"
-        return what + (f" — NOT the paper's protocol ({ref.duration:g} t0, {ref.runs} run(s), "
-                       f"{len(ref.values)} point(s))")
+        return what + (
+            f" — NOT the paper's protocol ({ref.duration:g} t0, {ref.runs} run(s), "
+            f"{len(ref.values)} point(s))"
+        )
 
 
 def _sample_interval(scene, duration: float) -> float:
@@ -97,8 +115,13 @@ def _sample_interval(scene, duration: float) -> float:
     return steps_near(target, dt, minimum=1) * dt
 
 
-def plan(figure: int, preset: str = "quick", duration: float | None = None,
-         runs: int | None = None, values=None) -> Plan:
+def plan(
+    figure: int,
+    preset: str = "quick",
+    duration: float | None = None,
+    runs: int | None = None,
+    values=None,
+) -> Plan:
     """The runs behind a figure for a preset, with optional overrides."""
     if figure not in FIGURES:
         raise ValueError(f"figure = {figure!r} is invalid: must be one of 2, 3, 4, 5")
@@ -109,10 +132,17 @@ def plan(figure: int, preset: str = "quick", duration: float | None = None,
         n_runs = 1
     else:
         parameter, paper_vals = scenes.sweep_values(f"fig{figure}")
-        vals = tuple(float(v) for v in paper_vals) if preset == "paper" else _QUICK_VALUES[f"fig{figure}"]
+        vals = (
+            tuple(float(v) for v in paper_vals)
+            if preset == "paper"
+            else _QUICK_VALUES[f"fig{figure}"]
+        )
         n_runs = 10 if preset == "paper" else 1
-    dur = (_PAPER_DURATION if preset == "paper" else _QUICK_DURATION[figure]) if duration is None \
+    dur = (
+        (_PAPER_DURATION if preset == "paper" else _QUICK_DURATION[figure])
+        if duration is None
         else float(duration)
+    )
     if not (dur > 0):
         raise ValueError(f"duration = {duration!r} is invalid: must be > 0 (t0)")
     if runs is not None:
@@ -123,25 +153,43 @@ def plan(figure: int, preset: str = "quick", duration: float | None = None,
         vals = tuple(float(v) for v in values)
         if not vals:
             raise ValueError("values is empty")
-    return Plan(figure=figure, preset=preset, parameter=parameter, values=tuple(vals), runs=n_runs,
-                duration=dur, sample_interval=_sample_interval(scenes.paper("fig2a"), dur))
+    return Plan(
+        figure=figure,
+        preset=preset,
+        parameter=parameter,
+        values=tuple(vals),
+        runs=n_runs,
+        duration=dur,
+        sample_interval=_sample_interval(scenes.paper("fig2a"), dur),
+    )
 
 
 def _scene(figure: int, value: float):
     if figure == 2:
         return scenes.paper("fig2a" if value == 0.0 else "fig2b").replace(
-            grains={"height_difference": float(value)})
+            grains={"height_difference": float(value)}
+        )
     return scenes.paper_point(f"fig{figure}", value)
 
 
 def jobs_for(p: Plan, run_dir: str | None = None) -> list[Job]:
     """The runs of a figure's plan; with ``run_dir`` each writes its run file there
     (``<parameter>=<value>/seed<k>.h5``), so a stopped figure resumes (docs/sweeps.md)."""
-    return [Job(_scene(p.figure, v), seed=s, duration=p.duration,
-                sample_interval=p.sample_interval, window=p.window, tags=((p.parameter, v),),
-                path=None if run_dir is None else
-                os.path.join(run_dir, f"{p.parameter}={v!r}", f"seed{s}.h5"))
-            for v in p.values for s in range(p.runs)]
+    return [
+        Job(
+            _scene(p.figure, v),
+            seed=s,
+            duration=p.duration,
+            sample_interval=p.sample_interval,
+            window=p.window,
+            tags=((p.parameter, v),),
+            path=None
+            if run_dir is None
+            else os.path.join(run_dir, f"{p.parameter}={v!r}", f"seed{s}.h5"),
+        )
+        for v in p.values
+        for s in range(p.runs)
+    ]
 
 
 @dataclass
@@ -184,7 +232,7 @@ def _plot(ax, lines, name, x, y, *args, yerr=None, **kw):
         lines[name] = (x, y, np.full(len(x), np.nan))
     else:
         yerr = np.asarray(yerr, dtype=float)
-        cont = ax.errorbar(x, y, yerr=np.where(np.isfinite(yerr), yerr, 0.0), *args, **kw)
+        cont = ax.errorbar(x, y, *args, yerr=np.where(np.isfinite(yerr), yerr, 0.0), **kw)
         cont.lines[0].set_gid(name)
         lines[name] = (x, y, yerr)
 
@@ -203,8 +251,9 @@ def read_lines(path) -> dict:
     out: dict[str, list] = {}
     with open(path, newline="") as fh:
         for row in csv.DictReader(fh):
-            out.setdefault(row["line"], []).append((float(row["x"]), float(row["y"]),
-                                                     float(row["yerr"])))
+            out.setdefault(row["line"], []).append(
+                (float(row["x"]), float(row["y"]), float(row["yerr"]))
+            )
     return {k: tuple(np.array(c) for c in zip(*v)) for k, v in out.items()}
 
 
@@ -264,16 +313,24 @@ def _aligned_mean(results, flip: bool):
     return t, np.mean(ys, axis=0)
 
 
-def figure2(preset: str = "quick", outdir: str = ".", duration: float | None = None,
-            runs: int | None = None, workers: int | None = None, scheduler=None,
-            progress: bool = False, replot=None) -> FigureResult:
+def figure2(
+    preset: str = "quick",
+    outdir: str = ".",
+    duration: float | None = None,
+    runs: int | None = None,
+    workers: int | None = None,
+    scheduler=None,
+    progress: bool = False,
+    replot=None,
+) -> FigureResult:
     """Paper fig. 2: Delta y(t) from (a) a leveled start and (b) Delta y_0 = 20.86 d,
     with the growth fit on (a) and the paper's decay fit (and the general relaxation
     fit) on (b). With several runs per start the fits use the mean of the runs, each
     turned so that its late-time Delta y is positive for (a). ``replot``: the
     ``fig2_series.h5`` of an earlier run of this figure, drawn again without running."""
-    p, results = _plan_and_results(2, preset, duration, runs, None, workers, scheduler, progress,
-                                   replot, outdir=outdir)
+    p, results = _plan_and_results(
+        2, preset, duration, runs, None, workers, scheduler, progress, replot, outdir=outdir
+    )
     groups = dict(group_by_value(results, p.parameter))
     fig = _new_figure((11, 4.6))
     axes = fig.subplots(1, 2, sharey=False)
@@ -282,50 +339,110 @@ def figure2(preset: str = "quick", outdir: str = ".", duration: float | None = N
     for ax, (panel, start) in zip(axes, (("a", _FIG2_STARTS[0]), ("b", _FIG2_STARTS[1]))):
         rs = groups[float(start)]
         for k, r in enumerate(rs):
-            _plot(ax, lines, f"{panel}/run{k}_seed{r.job.seed}", r.series.t, r.series.dy, "-",
-                  lw=0.8, alpha=0.8 if len(rs) == 1 else 0.5,
-                  label=f"seed {r.job.seed}" if len(rs) <= 4 else None)
-        t, y = (rs[0].series.t, np.asarray(rs[0].series.dy)) if len(rs) == 1 else \
-            _aligned_mean(rs, flip=(panel == "a"))
+            _plot(
+                ax,
+                lines,
+                f"{panel}/run{k}_seed{r.job.seed}",
+                r.series.t,
+                r.series.dy,
+                "-",
+                lw=0.8,
+                alpha=0.8 if len(rs) == 1 else 0.5,
+                label=f"seed {r.job.seed}" if len(rs) <= 4 else None,
+            )
+        t, y = (
+            (rs[0].series.t, np.asarray(rs[0].series.dy))
+            if len(rs) == 1
+            else _aligned_mean(rs, flip=(panel == "a"))
+        )
         if len(rs) > 1:
             _plot(ax, lines, f"{panel}/mean", t, y, "-", color="k", lw=1.2, label="mean of runs")
-        models = (("growth", fit_growth),) if panel == "a" else \
-            (("decay", fit_decay), ("relaxation", fit_relaxation))
+        models = (
+            (("growth", fit_growth),)
+            if panel == "a"
+            else (("decay", fit_decay), ("relaxation", fit_relaxation))
+        )
         tt = np.linspace(float(t[0]), float(t[-1]), 300)
         refusals = []
         for (model, fn), style in zip(models, ("--", ":")):
             res = _try(fn, t, y)
             fits[f"{panel}/{model}"] = res
             if not isinstance(res, str):
-                _plot(ax, lines, f"{panel}/fit_{model}", tt, res.curve(tt), style, color="k",
-                      lw=1.4, label=res.label)
+                _plot(
+                    ax,
+                    lines,
+                    f"{panel}/fit_{model}",
+                    tt,
+                    res.curve(tt),
+                    style,
+                    color="k",
+                    lw=1.4,
+                    label=res.label,
+                )
             else:
                 why = res.split(": ", 1)[1] if res.startswith(f"{model} fit: ") else res
                 refusals.append(textwrap.fill(f"{model} fit refused: {why}", 80))
         if refusals:
             # Below the axes, where it cannot cover the curves.
-            ax.text(0.0, -0.16, "\n".join(refusals), transform=ax.transAxes, fontsize=6.5,
-                    color="firebrick", va="top", ha="left")
+            ax.text(
+                0.0,
+                -0.16,
+                "\n".join(refusals),
+                transform=ax.transAxes,
+                fontsize=6.5,
+                color="firebrick",
+                va="top",
+                ha="left",
+            )
         ax.axhline(0.0, color="0.6", lw=0.5)
         ax.set_xlabel(r"$t$ / $t_0$")
         ax.set_ylabel(r"$\Delta y$ / $d$")
-        ax.set_title(f"({panel}) " + ("leveled start" if panel == "a" else
-                                       rf"unbalanced start, $\Delta y_0$ = {start:g} d"),
-                     fontsize="medium")
+        ax.set_title(
+            f"({panel}) "
+            + (
+                "leveled start"
+                if panel == "a"
+                else rf"unbalanced start, $\Delta y_0$ = {start:g} d"
+            ),
+            fontsize="medium",
+        )
         ax.legend(loc="upper right", fontsize="x-small")
     comparison = _fig2_comparison(groups, fits, p)
     paths = _finish(fig, p, outdir, "fig2", lines, comparison, results)
     paths["fits"] = os.path.join(outdir, "fig2_fits.csv")
     _write_fits(paths["fits"], fits)
-    return FigureResult(plan=p, figure=fig, paths=paths, lines=lines, comparison=comparison,
-                        results=results, fits=fits)
+    return FigureResult(
+        plan=p,
+        figure=fig,
+        paths=paths,
+        lines=lines,
+        comparison=comparison,
+        results=results,
+        fits=fits,
+    )
 
 
 def _write_fits(path, fits):
     with open(path, "w", newline="") as fh:
         w = csv.writer(fh)
-        w.writerow(("panel", "model", "status", "dy_sat", "dy_sat_err", "tau", "tau_err", "dy_0",
-                    "dy_0_err", "reduced_chi2", "r2", "inefficiency", "n", "message"))
+        w.writerow(
+            (
+                "panel",
+                "model",
+                "status",
+                "dy_sat",
+                "dy_sat_err",
+                "tau",
+                "tau_err",
+                "dy_0",
+                "dy_0_err",
+                "reduced_chi2",
+                "r2",
+                "inefficiency",
+                "n",
+                "message",
+            )
+        )
         for key, res in fits.items():
             panel, model = key.split("/")
             if isinstance(res, str):
@@ -333,9 +450,24 @@ def _write_fits(path, fits):
                 continue
             e = res.errors
             d0, d0e = (res.params["dy_0"], e["dy_0"]) if "dy_0" in res.params else (res.dy_0, "")
-            w.writerow((panel, model, "ok", repr(res.dy_sat), repr(e["dy_sat"]), repr(res.tau),
-                        repr(e["tau"]), repr(d0), repr(d0e) if d0e != "" else "",
-                        repr(res.reduced_chi2), repr(res.r2), repr(res.inefficiency), res.n, str(res)))
+            w.writerow(
+                (
+                    panel,
+                    model,
+                    "ok",
+                    repr(res.dy_sat),
+                    repr(e["dy_sat"]),
+                    repr(res.tau),
+                    repr(e["tau"]),
+                    repr(d0),
+                    repr(d0e) if d0e != "" else "",
+                    repr(res.reduced_chi2),
+                    repr(res.r2),
+                    repr(res.inefficiency),
+                    res.n,
+                    str(res),
+                )
+            )
 
 
 def _fig2_comparison(groups, fits, p: Plan):
@@ -346,11 +478,20 @@ def _fig2_comparison(groups, fits, p: Plan):
         e = ensemble(rs)
         sat[panel] = e
         s0 = rs[0].saturation
-        rows.append((f"({panel}) Delta y at t = 0 (after settling)",
-                     "0 d" if panel == "a" else "20.86 d",
-                     ", ".join(f"{r.series.dy[0]:.2f}" for r in rs) + " d"))
-        rows.append((f"({panel}) late-time mean |Delta y| (t >= {s0.t_from:.0f} t0)",
-                     "~ 11 d (saturation)", _pm(e.mean, e.stderr, "d")))
+        rows.append(
+            (
+                f"({panel}) Delta y at t = 0 (after settling)",
+                "0 d" if panel == "a" else "20.86 d",
+                ", ".join(f"{r.series.dy[0]:.2f}" for r in rs) + " d",
+            )
+        )
+        rows.append(
+            (
+                f"({panel}) late-time mean |Delta y| (t >= {s0.t_from:.0f} t0)",
+                "~ 11 d (saturation)",
+                _pm(e.mean, e.stderr, "d"),
+            )
+        )
     ga = fits.get("a/growth")
     db = fits.get("b/decay")
     rb = fits.get("b/relaxation")
@@ -377,19 +518,27 @@ def _fig2_comparison(groups, fits, p: Plan):
     else:
         diff = ga.tau - db.tau
         err = math.hypot(ga.tau_err, db.tau_err)
-        rows.append(("tau_1 > tau_2", "yes", f"{'yes' if diff > 0 else 'no'}: tau_1 - tau_2 = "
-                     + _pm(diff, err, "t0")))
+        rows.append(
+            (
+                "tau_1 > tau_2",
+                "yes",
+                f"{'yes' if diff > 0 else 'no'}: tau_1 - tau_2 = " + _pm(diff, err, "t0"),
+            )
+        )
     if isinstance(ga, str) or ga is None:
         rows.append(("saturated by (3 tau_1, 95 %)", "t ~ 23400 t0", "no fit"))
     else:
-        rows.append(("saturated by (3 tau_1, 95 %)", "t ~ 23400 t0", _pm(3 * ga.tau, 3 * ga.tau_err, "t0")))
+        rows.append(
+            ("saturated by (3 tau_1, 95 %)", "t ~ 23400 t0", _pm(3 * ga.tau, 3 * ga.tau_err, "t0"))
+        )
     rows.append(("run length", f"{_PAPER_DURATION:g} t0 (our paper preset)", f"{p.duration:g} t0"))
     return rows
 
 
 # ---- figs. 3-5 ------------------------------------------------------------------------------
-def _plan_and_results(figure, preset, duration, runs, values, workers, scheduler, progress,
-                      replot, outdir="."):
+def _plan_and_results(
+    figure, preset, duration, runs, values, workers, scheduler, progress, replot, outdir="."
+):
     if replot is None:
         from .sweep_runner import run_sweep
 
@@ -400,8 +549,9 @@ def _plan_and_results(figure, preset, duration, runs, values, workers, scheduler
         results = run_sweep(jobs, workers=workers, scheduler=scheduler, progress=progress)
         failed = [r for r in results if not r.ok]
         if failed:
-            raise RuntimeError(f"{len(failed)} run(s) of figure {figure} failed, the first: "
-                               f"{failed[0].error}")
+            raise RuntimeError(
+                f"{len(failed)} run(s) of figure {figure} failed, the first: {failed[0].error}"
+            )
         return p, results
     from .sweep import load_results
 
@@ -411,22 +561,41 @@ def _plan_and_results(figure, preset, duration, runs, values, workers, scheduler
     p = plan(figure, preset, duration, runs, values)
     key = p.parameter
     if any(key not in r.job.tag_dict for r in results):
-        raise ValueError(f"{replot} is not the output of figure {figure} (its runs have no "
-                         f"{key!r} tag)")
+        raise ValueError(
+            f"{replot} is not the output of figure {figure} (its runs have no {key!r} tag)"
+        )
     durations = {r.job.duration for r in results}
     if len(durations) != 1:
         raise ValueError(f"{replot} mixes run durations {sorted(durations)}")
     groups = group_by_value(results, key)
-    p = Plan(figure=figure, preset=preset, parameter=key, values=tuple(v for v, _ in groups),
-             runs=max(len(rs) for _, rs in groups), duration=durations.pop(),
-             sample_interval=results[0].job.sample_interval, window=results[0].job.window)
+    p = Plan(
+        figure=figure,
+        preset=preset,
+        parameter=key,
+        values=tuple(v for v, _ in groups),
+        runs=max(len(rs) for _, rs in groups),
+        duration=durations.pop(),
+        sample_interval=results[0].job.sample_interval,
+        window=results[0].job.window,
+    )
     return p, results
 
 
-def _sweep_figure(figure: int, preset, outdir, duration, runs, workers, scheduler, progress,
-                  values=None, replot=None) -> FigureResult:
-    p, results = _plan_and_results(figure, preset, duration, runs, values, workers, scheduler,
-                                   progress, replot, outdir=outdir)
+def _sweep_figure(
+    figure: int,
+    preset,
+    outdir,
+    duration,
+    runs,
+    workers,
+    scheduler,
+    progress,
+    values=None,
+    replot=None,
+) -> FigureResult:
+    p, results = _plan_and_results(
+        figure, preset, duration, runs, values, workers, scheduler, progress, replot, outdir=outdir
+    )
     groups = group_by_value(results, p.parameter)
     x = np.array([v for v, _ in groups])
     ens = [ensemble(rs) for _, rs in groups]
@@ -439,26 +608,56 @@ def _sweep_figure(figure: int, preset, outdir, duration, runs, workers, schedule
     ry = np.array([r.saturation.magnitude for r in results])
     if p.runs > 1:
         _plot(ax, lines, "runs", rx, ry, "o", ms=3, color="0.6", label="single runs")
-    _plot(ax, lines, "mean", x, mean, fmt="o-", yerr=err, capsize=3, lw=1,
-          label=rf"mean $|\Delta y|$ over the last {p.window:.0%} of each run")
+    _plot(
+        ax,
+        lines,
+        "mean",
+        x,
+        mean,
+        fmt="o-",
+        yerr=err,
+        capsize=3,
+        lw=1,
+        label=rf"mean $|\Delta y|$ over the last {p.window:.0%} of each run",
+    )
     ax.axhline(0.0, color="0.6", lw=0.5)
     ax.set_xlabel(_XLABEL[p.parameter])
     ax.set_ylabel(r"$|\Delta y_{sat}|$ / $d$")
-    ax.set_title(f"Fig. {figure}: " + {3: r"$\Delta y_{sat}$ vs tube width",
-                                       4: r"$\Delta y_{sat}$ vs grain density",
-                                       5: r"$\Delta y_{sat}$ vs grain-wall restitution"}[figure],
-                 fontsize="medium")
-    ax.text(0.98, 0.02, "paper: " + _PAPER_SAYS[figure], transform=ax.transAxes, ha="right",
-            va="bottom", fontsize="x-small", color="0.3")
+    ax.set_title(
+        f"Fig. {figure}: "
+        + {
+            3: r"$\Delta y_{sat}$ vs tube width",
+            4: r"$\Delta y_{sat}$ vs grain density",
+            5: r"$\Delta y_{sat}$ vs grain-wall restitution",
+        }[figure],
+        fontsize="medium",
+    )
+    ax.text(
+        0.98,
+        0.02,
+        "paper: " + _PAPER_SAYS[figure],
+        transform=ax.transAxes,
+        ha="right",
+        va="bottom",
+        fontsize="x-small",
+        color="0.3",
+    )
     ax.legend(loc="best", fontsize="x-small")
     comparison = _sweep_comparison(figure, x, mean, err, p)
     dy0 = np.array([abs(float(r.series.dy[0])) for r in results])
     k = int(np.argmax(dy0))
-    comparison.insert(-1, ("|Delta y| at t = 0 (leveled start, after settling)", "0",
-                           f"up to {dy0[k]:.2f} d (at {p.parameter} = {rx[k]:g})"))
+    comparison.insert(
+        -1,
+        (
+            "|Delta y| at t = 0 (leveled start, after settling)",
+            "0",
+            f"up to {dy0[k]:.2f} d (at {p.parameter} = {rx[k]:g})",
+        ),
+    )
     paths = _finish(fig, p, outdir, f"fig{figure}", lines, comparison, results)
-    return FigureResult(plan=p, figure=fig, paths=paths, lines=lines, comparison=comparison,
-                        results=results)
+    return FigureResult(
+        plan=p, figure=fig, paths=paths, lines=lines, comparison=comparison, results=results
+    )
 
 
 def _slope(x, y, e):
@@ -480,13 +679,24 @@ def _sweep_comparison(figure, x, mean, err, p: Plan):
     rows = []
     if figure == 3:
         k = int(np.argmax(mean))
-        rows.append(("peak of Delta y_sat", "near d_t = 11 d", f"at d_t = {x[k]:g} ({_pm(mean[k], err[k], 'd')})"))
+        rows.append(
+            (
+                "peak of Delta y_sat",
+                "near d_t = 11 d",
+                f"at d_t = {x[k]:g} ({_pm(mean[k], err[k], 'd')})",
+            )
+        )
         rows.append(("Delta y_sat at d_t = 5.5", "~ 0 (practically no unbalance)", at(5.5)))
         rows.append(("Delta y_sat at d_t = 16.7", "~ 0 (practically no unbalance)", at(16.67)))
     elif figure == 4:
         s, se = _slope(x, mean, err)
-        rows.append(("trend with density", "decreases", f"slope {_pm(s, se, 'd per rho0')}"
-                     if np.isfinite(s) else "needs >= 3 points"))
+        rows.append(
+            (
+                "trend with density",
+                "decreases",
+                f"slope {_pm(s, se, 'd per rho0')}" if np.isfinite(s) else "needs >= 3 points",
+            )
+        )
         rows.append(("Delta y_sat at lowest density", "largest", at(x.min())))
         rows.append(("Delta y_sat at highest density", "smallest", at(x.max())))
     else:
@@ -494,33 +704,73 @@ def _sweep_comparison(figure, x, mean, err, p: Plan):
         s, se = _slope(x[sel], mean[sel], err[sel])
         rows.append(("Delta y_sat at low e_w", "small (accumulation frustrated)", at(x.min())))
         rows.append(("Delta y_sat at high e_w", "plateau", at(x.max())))
-        rows.append(("slope for e_w >= 0.6", "~ 0 (flat)", f"{_pm(s, se, 'd')}" if np.isfinite(s)
-                     else "needs >= 3 points at e_w >= 0.6"))
-    rows.append(("points x runs x duration", "ten runs per point",
-                 f"{len(x)} x {p.runs} x {p.duration:g} t0"))
+        rows.append(
+            (
+                "slope for e_w >= 0.6",
+                "~ 0 (flat)",
+                f"{_pm(s, se, 'd')}" if np.isfinite(s) else "needs >= 3 points at e_w >= 0.6",
+            )
+        )
+    rows.append(
+        (
+            "points x runs x duration",
+            "ten runs per point",
+            f"{len(x)} x {p.runs} x {p.duration:g} t0",
+        )
+    )
     return rows
 
 
-def figure3(preset="quick", outdir=".", duration=None, runs=None, workers=None, scheduler=None,
-            progress=False, values=None, replot=None) -> FigureResult:
-    """Paper fig. 3: |Delta y_sat| against the tube width d_t (L_x from the paper's
+def figure3(
+    preset="quick",
+    outdir=".",
+    duration=None,
+    runs=None,
+    workers=None,
+    scheduler=None,
+    progress=False,
+    values=None,
+    replot=None,
+) -> FigureResult:
+    """Paper fig. 3: abs(Delta y_sat) against the tube width d_t (L_x from the paper's
     widths, N for a fill to L_y/2; ``utube.scenes.paper_point``)."""
-    return _sweep_figure(3, preset, outdir, duration, runs, workers, scheduler, progress, values,
-                         replot)
+    return _sweep_figure(
+        3, preset, outdir, duration, runs, workers, scheduler, progress, values, replot
+    )
 
 
-def figure4(preset="quick", outdir=".", duration=None, runs=None, workers=None, scheduler=None,
-            progress=False, values=None, replot=None) -> FigureResult:
-    """Paper fig. 4: |Delta y_sat| against the grain density, d_t = 11."""
-    return _sweep_figure(4, preset, outdir, duration, runs, workers, scheduler, progress, values,
-                         replot)
+def figure4(
+    preset="quick",
+    outdir=".",
+    duration=None,
+    runs=None,
+    workers=None,
+    scheduler=None,
+    progress=False,
+    values=None,
+    replot=None,
+) -> FigureResult:
+    """Paper fig. 4: abs(Delta y_sat) against the grain density, d_t = 11."""
+    return _sweep_figure(
+        4, preset, outdir, duration, runs, workers, scheduler, progress, values, replot
+    )
 
 
-def figure5(preset="quick", outdir=".", duration=None, runs=None, workers=None, scheduler=None,
-            progress=False, values=None, replot=None) -> FigureResult:
-    """Paper fig. 5: |Delta y_sat| against the grain-wall restitution e_w."""
-    return _sweep_figure(5, preset, outdir, duration, runs, workers, scheduler, progress, values,
-                         replot)
+def figure5(
+    preset="quick",
+    outdir=".",
+    duration=None,
+    runs=None,
+    workers=None,
+    scheduler=None,
+    progress=False,
+    values=None,
+    replot=None,
+) -> FigureResult:
+    """Paper fig. 5: abs(Delta y_sat) against the grain-wall restitution e_w."""
+    return _sweep_figure(
+        5, preset, outdir, duration, runs, workers, scheduler, progress, values, replot
+    )
 
 
 def make(figure: int, preset: str = "quick", outdir: str = ".", **kw) -> FigureResult:

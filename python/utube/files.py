@@ -20,9 +20,23 @@ import numpy as np
 from ._core import __version__
 from .scene import Scene, SceneError
 
-__all__ = ["RUN_FORMAT", "CHECKPOINT_FORMAT", "FORMAT_VERSION", "RunFileError", "WriteError",
-           "git_revision", "open_read", "require", "read_parameters", "write_parameters",
-           "atomic_h5", "fsync", "h5_reason", "ensure_room", "reading"]
+__all__ = [
+    "RUN_FORMAT",
+    "CHECKPOINT_FORMAT",
+    "FORMAT_VERSION",
+    "RunFileError",
+    "WriteError",
+    "git_revision",
+    "open_read",
+    "require",
+    "read_parameters",
+    "write_parameters",
+    "atomic_h5",
+    "fsync",
+    "h5_reason",
+    "ensure_room",
+    "reading",
+]
 
 RUN_FORMAT = "utube-run"
 CHECKPOINT_FORMAT = "utube-checkpoint"
@@ -51,7 +65,7 @@ class WriteError(RunFileError, OSError):
 
 
 # ---- provenance ------------------------------------------------------------------------
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def git_revision() -> str:
     """``git rev-parse HEAD`` of the source tree this package was imported from, with
     ``-dirty`` if tracked files differ from it; for an installed copy, the revision
@@ -119,24 +133,45 @@ def read_parameters(f: h5py.File, path: str) -> tuple[Scene, int]:
 # ---- reading -----------------------------------------------------------------------------
 def h5_reason(exc: BaseException) -> str:
     """One line saying why HDF5 (or the OS) refused a file."""
-    if isinstance(exc, OSError) and exc.errno in (errno.ENOSPC, errno.EFBIG, errno.EIO,
-                                                  errno.EACCES, errno.EPERM, errno.EROFS,
-                                                  errno.EDQUOT):
+    if isinstance(exc, OSError) and exc.errno in (
+        errno.ENOSPC,
+        errno.EFBIG,
+        errno.EIO,
+        errno.EACCES,
+        errno.EPERM,
+        errno.EROFS,
+        errno.EDQUOT,
+    ):
         detail = exc.strerror if exc.strerror and exc.strerror != os.strerror(exc.errno) else ""
-        return (f"{detail or os.strerror(exc.errno)} ({errno.errorcode[exc.errno]})")
+        return f"{detail or os.strerror(exc.errno)} ({errno.errorcode[exc.errno]})"
     text = str(exc)
     low = text.lower()
     if "truncated file" in low:
-        return ("the file is truncated (shorter than its HDF5 header says: cut off by a crash, "
-                "a full disk or an interrupted copy)")
-    if "unable to lock file" in low or "file locking" in low or "resource temporarily unavailable" in low:
+        return (
+            "the file is truncated (shorter than its HDF5 header says: cut off by a crash, "
+            "a full disk or an interrupted copy)"
+        )
+    if (
+        "unable to lock file" in low
+        or "file locking" in low
+        or "resource temporarily unavailable" in low
+    ):
         return "it is open in another process (is a run still writing it?)"
     if "file signature not found" in low:
         return "not an HDF5 file"
-    if ("bad object header" in low or "bad local heap" in low or "bad symbol table" in low
-            or "signature" in low or "checksum" in low or "corrupt" in low
-            or "addr overflow" in low or "unable to load" in low or "can't synchronously read" in low
-            or "bad value" in low or "unable to decode" in low):
+    if (
+        "bad object header" in low
+        or "bad local heap" in low
+        or "bad symbol table" in low
+        or "signature" in low
+        or "checksum" in low
+        or "corrupt" in low
+        or "addr overflow" in low
+        or "unable to load" in low
+        or "can't synchronously read" in low
+        or "bad value" in low
+        or "unable to decode" in low
+    ):
         return "the file is corrupt (HDF5 cannot read its structure)"
     if isinstance(exc, OSError) and exc.errno:
         return os.strerror(exc.errno)  # h5py's own text is a paragraph of HDF5 internals
@@ -179,8 +214,11 @@ class reading:
             self.f.close()
         except Exception:  # noqa: BLE001 - a damaged file may not close cleanly either
             pass
-        if exc_type is not None and issubclass(exc_type, (OSError, KeyError, RuntimeError)) \
-                and not issubclass(exc_type, (RunFileError, FileNotFoundError)):
+        if (
+            exc_type is not None
+            and issubclass(exc_type, (OSError, KeyError, RuntimeError))
+            and not issubclass(exc_type, (RunFileError, FileNotFoundError))
+        ):
             raise RunFileError(f"cannot read {self.path}: {h5_reason(exc)}") from None
         return False
 
@@ -192,8 +230,10 @@ def require(f: h5py.File, path: str, kind: str) -> None:
         raise RunFileError(f"{path} is not {what}" + (f" (it is a {fmt} file)" if fmt else ""))
     version = int(f.attrs.get("utube_format_version", 0))
     if version > FORMAT_VERSION:
-        raise RunFileError(f"{path} has format version {version}; this utube reads up to "
-                           f"{FORMAT_VERSION}: update utube")
+        raise RunFileError(
+            f"{path} has format version {version}; this utube reads up to "
+            f"{FORMAT_VERSION}: update utube"
+        )
 
 
 # ---- writing -----------------------------------------------------------------------------
@@ -217,16 +257,28 @@ def ensure_room(path, payload: int, whole_file: bool = False) -> None:
     st = os.statvfs(directory)
     free = st.f_bavail * st.f_frsize
     if need > free:
-        raise WriteError(path, OSError(errno.ENOSPC, f"{os.strerror(errno.ENOSPC)} "
-                                       f"({free} bytes free on the file system, a write here "
-                                       f"needs about {need})"))
+        raise WriteError(
+            path,
+            OSError(
+                errno.ENOSPC,
+                f"{os.strerror(errno.ENOSPC)} "
+                f"({free} bytes free on the file system, a write here "
+                f"needs about {need})",
+            ),
+        )
     soft, _ = resource.getrlimit(resource.RLIMIT_FSIZE)
     if soft != resource.RLIM_INFINITY:
         size = 0 if whole_file or not os.path.exists(path) else os.path.getsize(path)
         if size + need > soft:
-            raise WriteError(path, OSError(errno.EFBIG, f"{os.strerror(errno.EFBIG)} (the "
-                                           f"process may write files of at most {soft} bytes, "
-                                           f"this one would need about {size + need})"))
+            raise WriteError(
+                path,
+                OSError(
+                    errno.EFBIG,
+                    f"{os.strerror(errno.EFBIG)} (the "
+                    f"process may write files of at most {soft} bytes, "
+                    f"this one would need about {size + need})",
+                ),
+            )
 
 
 def fsync(path: str) -> None:

@@ -15,7 +15,7 @@ Each takes ``(t, dy)`` arrays, a ``TimeSeries``, or the path of a run file (read
 Sign. Delta y is signed (left arm minus right arm) and the fits work on the signed
 data: Delta y_sat comes out with the sign of the arm that gained grains, so a run that
 accumulates on the right has Delta y_sat < 0. Ensemble averages (``utube.sweep``, the
-figures) use |Delta y_sat| of each run (docs/model.md). Pass ``t`` as time since the start
+figures) use abs(Delta y_sat) of each run (docs/model.md). Pass ``t`` as time since the start
 of shaking: the models have their start at t = 0.
 
 Errors. Without ``sigma`` the noise is estimated from the residuals, as curve_fit does
@@ -35,8 +35,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["FitError", "FitResult", "fit_growth", "fit_decay", "fit_relaxation",
-           "statistical_inefficiency"]
+__all__ = [
+    "FitError",
+    "FitResult",
+    "fit_growth",
+    "fit_decay",
+    "fit_relaxation",
+    "statistical_inefficiency",
+]
 
 
 class FitError(ValueError):
@@ -110,14 +116,19 @@ class FitResult:
     @property
     def label(self) -> str:
         e = self.errors
-        return (f"{self.model} fit: $\\Delta y_{{sat}}$ = {_pm(self.dy_sat, e['dy_sat'])} $d$, "
-                f"{self.tau_symbol} = {_pm(self.tau, e['tau'])} $t_0$")
+        return (
+            f"{self.model} fit: $\\Delta y_{{sat}}$ = {_pm(self.dy_sat, e['dy_sat'])} $d$, "
+            f"{self.tau_symbol} = {_pm(self.tau, e['tau'])} $t_0$"
+        )
 
     def __str__(self) -> str:
         parts = [f"{k} = {_pm(v, self.errors[k])}" for k, v in self.params.items()]
-        return (f"{self.model} fit of {self.n} points over {self.t_span:g} t0: " + ", ".join(parts)
-                + f"; reduced chi^2 = {self.reduced_chi2:.3g} (noise {self.noise:.3g} d), "
-                f"R^2 = {self.r2:.4f}, inefficiency g = {self.inefficiency:.3g}")
+        return (
+            f"{self.model} fit of {self.n} points over {self.t_span:g} t0: "
+            + ", ".join(parts)
+            + f"; reduced chi^2 = {self.reduced_chi2:.3g} (noise {self.noise:.3g} d), "
+            f"R^2 = {self.r2:.4f}, inefficiency g = {self.inefficiency:.3g}"
+        )
 
 
 def _pm(value: float, err: float) -> str:
@@ -180,8 +191,10 @@ def _noise_from_differences(dy: np.ndarray) -> float:
 # ---- input -----------------------------------------------------------------------------
 def _as_arrays(t, dy, observable: str = "dy"):
     if observable not in ("dy", "dy_surface"):
-        raise ValueError(f"observable = {observable!r} is invalid: must be 'dy' (centres of "
-                         "mass) or 'dy_surface' (free surfaces)")
+        raise ValueError(
+            f"observable = {observable!r} is invalid: must be 'dy' (centres of "
+            "mass) or 'dy_surface' (free surfaces)"
+        )
     if dy is None:
         if isinstance(t, (str, os.PathLike)):
             from .io import read_series
@@ -194,13 +207,16 @@ def _as_arrays(t, dy, observable: str = "dy"):
     t = np.asarray(t, dtype=float)
     dy = np.asarray(dy, dtype=float)
     if t.ndim != 1 or dy.shape != t.shape:
-        raise FitError(f"t and dy must be 1-D arrays of the same length, got shapes "
-                       f"{t.shape} and {dy.shape}")
+        raise FitError(
+            f"t and dy must be 1-D arrays of the same length, got shapes {t.shape} and {dy.shape}"
+        )
     bad = ~(np.isfinite(t) & np.isfinite(dy))
     if np.any(bad):
         i = int(np.flatnonzero(bad)[0])
-        raise FitError(f"{int(bad.sum())} non-finite value(s) in the data, first at index {i} "
-                       f"(t = {t[i]!r}, dy = {dy[i]!r})")
+        raise FitError(
+            f"{int(bad.sum())} non-finite value(s) in the data, first at index {i} "
+            f"(t = {t[i]!r}, dy = {dy[i]!r})"
+        )
     if np.any(t < 0):
         raise FitError(f"t must be time since the start of shaking (>= 0); min t = {t.min():g}")
     if len(t) > 1 and np.any(np.diff(t) <= 0):
@@ -208,15 +224,25 @@ def _as_arrays(t, dy, observable: str = "dy"):
     return t, dy
 
 
-def _fit(model: str, t, dy, p0, *, sigma=None, max_tau_over_span: float = 1.0,
-         min_points: int = 8, tau_symbol: str = "tau") -> FitResult:
+def _fit(
+    model: str,
+    t,
+    dy,
+    p0,
+    *,
+    sigma=None,
+    max_tau_over_span: float = 1.0,
+    min_points: int = 8,
+    tau_symbol: str = "tau",
+) -> FitResult:
     from scipy.optimize import curve_fit
 
     func, names = _MODELS[model]
     n = len(t)
     if n < max(min_points, len(names) + 2):
-        raise FitError(f"{model} fit needs at least {max(min_points, len(names) + 2)} points, "
-                       f"got {n}")
+        raise FitError(
+            f"{model} fit needs at least {max(min_points, len(names) + 2)} points, got {n}"
+        )
     span = float(t[-1] - t[0])
     if np.ptp(dy) == 0.0:
         raise FitError(f"{model} fit: Delta y is constant ({dy[0]:g}); nothing to fit")
@@ -240,11 +266,22 @@ def _fit(model: str, t, dy, p0, *, sigma=None, max_tau_over_span: float = 1.0,
     ts = t / scale
     p0s = list(p0)
     p0s[itau] /= scale
-    bounds = (lower[:itau] + [lower[itau] / scale] + lower[itau + 1:],
-              upper[:itau] + [upper[itau] / scale] + upper[itau + 1:])
+    bounds = (
+        lower[:itau] + [lower[itau] / scale] + lower[itau + 1 :],
+        upper[:itau] + [upper[itau] / scale] + upper[itau + 1 :],
+    )
     try:
-        popt, pcov = curve_fit(func, ts, dy, p0=p0s, sigma=sigma, absolute_sigma=sigma is not None,
-                               bounds=bounds, method="trf", max_nfev=2000 * len(names))
+        popt, pcov = curve_fit(
+            func,
+            ts,
+            dy,
+            p0=p0s,
+            sigma=sigma,
+            absolute_sigma=sigma is not None,
+            bounds=bounds,
+            method="trf",
+            max_nfev=2000 * len(names),
+        )
     except (RuntimeError, ValueError) as exc:
         raise FitError(f"{model} fit did not converge: {exc}") from None
     popt = np.array(popt, dtype=float)
@@ -259,38 +296,60 @@ def _fit(model: str, t, dy, p0, *, sigma=None, max_tau_over_span: float = 1.0,
 
     tau, tau_err = popt[itau], err[itau]
     if not np.all(np.isfinite(err)):
-        raise FitError(f"{model} fit: the parameters are not constrained by the data "
-                       f"(singular covariance; tau = {tau:.4g} t0)")
+        raise FitError(
+            f"{model} fit: the parameters are not constrained by the data "
+            f"(singular covariance; tau = {tau:.4g} t0)"
+        )
     if tau > max_tau_over_span * span:
-        raise FitError(f"{model} fit: the run is too short: tau = {tau:.4g} t0 exceeds "
-                       f"{max_tau_over_span:g} x the span of the data ({span:.4g} t0), so the "
-                       "saturation is an extrapolation; run longer")
+        raise FitError(
+            f"{model} fit: the run is too short: tau = {tau:.4g} t0 exceeds "
+            f"{max_tau_over_span:g} x the span of the data ({span:.4g} t0), so the "
+            "saturation is an extrapolation; run longer"
+        )
     amplitude, amp_err = _amplitude(model, popt, pcov, names)
     if not abs(amplitude) > 2.0 * amp_err:
-        what = {"growth": "no growth", "decay": "no decay",
-                "relaxation": "no relaxation"}[model]
-        hint = ("; the paper's decay form ties Delta y(0) to 2 Delta y_sat, so it cannot follow "
-                "a decay to a plateau far from half the start: fit_relaxation frees the start"
-                if model == "decay" else "")
-        raise FitError(f"{model} fit: {what}: the change of Delta y, {amplitude:.4g} ± "
-                       f"{amp_err:.2g} d, is within 2 standard errors of zero{hint}")
+        what = {"growth": "no growth", "decay": "no decay", "relaxation": "no relaxation"}[model]
+        hint = (
+            "; the paper's decay form ties Delta y(0) to 2 Delta y_sat, so it cannot follow "
+            "a decay to a plateau far from half the start: fit_relaxation frees the start"
+            if model == "decay"
+            else ""
+        )
+        raise FitError(
+            f"{model} fit: {what}: the change of Delta y, {amplitude:.4g} ± "
+            f"{amp_err:.2g} d, is within 2 standard errors of zero{hint}"
+        )
 
     if tau >= 0.99 * upper[itau]:
-        raise FitError(f"{model} fit: tau ran to the fit's upper bound ({upper[itau]:.4g} t0, 100 x "
-                       "the span of the data): it is not an estimate; the data show no "
-                       "saturation")
+        raise FitError(
+            f"{model} fit: tau ran to the fit's upper bound ({upper[itau]:.4g} t0, 100 x "
+            "the span of the data): it is not an estimate; the data show no "
+            "saturation"
+        )
     if tau <= 1.01 * lower[itau] or not (tau_err < tau):
-        raise FitError(f"{model} fit: tau is not resolved: tau = {tau:.4g} ± {tau_err:.2g} t0 "
-                       f"with samples every {dt_min:.4g} t0 over {span:.4g} t0")
+        raise FitError(
+            f"{model} fit: tau is not resolved: tau = {tau:.4g} ± {tau_err:.2g} t0 "
+            f"with samples every {dt_min:.4g} t0 over {span:.4g} t0"
+        )
     noise = float(np.sqrt(np.mean(sigma**2))) if sigma is not None else _noise_from_differences(dy)
     w = sigma if sigma is not None else noise
     dof = n - len(names)
     chi2 = float(np.sum((resid / w) ** 2)) / dof if noise > 0 else float("inf")
     ss_tot = float(np.sum((dy - dy.mean()) ** 2))
     r2 = 1.0 - float(np.sum(resid**2)) / ss_tot
-    return FitResult(model=model, names=names, values=tuple(float(v) for v in popt), cov=pcov,
-                     n=n, t_span=span, noise=noise, reduced_chi2=chi2, r2=r2, inefficiency=g,
-                     tau_symbol=tau_symbol)
+    return FitResult(
+        model=model,
+        names=names,
+        values=tuple(float(v) for v in popt),
+        cov=pcov,
+        n=n,
+        t_span=span,
+        noise=noise,
+        reduced_chi2=chi2,
+        r2=r2,
+        inefficiency=g,
+        tau_symbol=tau_symbol,
+    )
 
 
 def _amplitude(model, popt, pcov, names):
@@ -318,8 +377,9 @@ def _tau_guess(t, dy, start, end):
     return float(t[hit[0]] - t[0]) if len(hit) and t[hit[0]] > t[0] else (t[-1] - t[0]) / 3
 
 
-def fit_growth(t, dy=None, *, sigma=None, max_tau_over_span: float = 1.0,
-            observable: str = "dy") -> FitResult:
+def fit_growth(
+    t, dy=None, *, sigma=None, max_tau_over_span: float = 1.0, observable: str = "dy"
+) -> FitResult:
     """Fit Delta y(t) = Delta y_sat (1 - exp(-t/tau_1)) (paper, fig. 2a).
 
     ``t``, ``dy``: arrays (t in t0 since the start of shaking), or a TimeSeries or a
@@ -332,12 +392,20 @@ def fit_growth(t, dy=None, *, sigma=None, max_tau_over_span: float = 1.0,
     """
     t, dy = _as_arrays(t, dy, observable)
     sat = _tail_mean(t, dy) if len(t) else 0.0
-    return _fit("growth", t, dy, [sat, _tau_guess(t, dy, 0.0, sat) if len(t) else 1.0],
-                sigma=sigma, max_tau_over_span=max_tau_over_span, tau_symbol=r"$\tau_1$")
+    return _fit(
+        "growth",
+        t,
+        dy,
+        [sat, _tau_guess(t, dy, 0.0, sat) if len(t) else 1.0],
+        sigma=sigma,
+        max_tau_over_span=max_tau_over_span,
+        tau_symbol=r"$\tau_1$",
+    )
 
 
-def fit_decay(t, dy=None, *, sigma=None, max_tau_over_span: float = 1.0,
-            observable: str = "dy") -> FitResult:
+def fit_decay(
+    t, dy=None, *, sigma=None, max_tau_over_span: float = 1.0, observable: str = "dy"
+) -> FitResult:
     """Fit the paper's decay form Delta y(t) = Delta y_sat (1 + exp(-t/tau_2)) (fig. 2b).
 
     The form starts at 2 Delta y_sat; for a start that is not twice the saturation use
@@ -346,12 +414,20 @@ def fit_decay(t, dy=None, *, sigma=None, max_tau_over_span: float = 1.0,
     """
     t, dy = _as_arrays(t, dy, observable)
     sat = _tail_mean(t, dy) if len(t) else 0.0
-    return _fit("decay", t, dy, [sat, _tau_guess(t, dy, 2 * sat, sat) if len(t) else 1.0],
-                sigma=sigma, max_tau_over_span=max_tau_over_span, tau_symbol=r"$\tau_2$")
+    return _fit(
+        "decay",
+        t,
+        dy,
+        [sat, _tau_guess(t, dy, 2 * sat, sat) if len(t) else 1.0],
+        sigma=sigma,
+        max_tau_over_span=max_tau_over_span,
+        tau_symbol=r"$\tau_2$",
+    )
 
 
-def fit_relaxation(t, dy=None, *, sigma=None, max_tau_over_span: float = 1.0,
-            observable: str = "dy") -> FitResult:
+def fit_relaxation(
+    t, dy=None, *, sigma=None, max_tau_over_span: float = 1.0, observable: str = "dy"
+) -> FitResult:
     """Fit Delta y(t) = Delta y_sat + (Delta y_0 - Delta y_sat) exp(-t/tau), start free.
 
     Arguments and refusals as :func:`fit_growth` ("no relaxation" when
@@ -362,5 +438,12 @@ def fit_relaxation(t, dy=None, *, sigma=None, max_tau_over_span: float = 1.0,
         return _fit("relaxation", t, dy, [0.0, 0.0, 1.0], sigma=sigma)
     sat = _tail_mean(t, dy)
     start = float(np.mean(dy[: max(1, len(dy) // 20)]))
-    return _fit("relaxation", t, dy, [sat, start, _tau_guess(t, dy, start, sat)], sigma=sigma,
-                max_tau_over_span=max_tau_over_span, tau_symbol=r"$\tau$")
+    return _fit(
+        "relaxation",
+        t,
+        dy,
+        [sat, start, _tau_guess(t, dy, start, sat)],
+        sigma=sigma,
+        max_tau_over_span=max_tau_over_span,
+        tau_symbol=r"$\tau$",
+    )

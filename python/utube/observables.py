@@ -30,8 +30,9 @@ CONTACT_TOLERANCE = 0.1  # d
 BIN_WIDTH = 1.0  # d
 
 
-def _arm_surface(pos: np.ndarray, diam: np.ndarray, x0: float, x1: float, y0: float,
-                 tol: float, bin_width: float) -> float:
+def _arm_surface(
+    pos: np.ndarray, diam: np.ndarray, x0: float, x1: float, y0: float, tol: float, bin_width: float
+) -> float:
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import connected_components
     from scipy.spatial import cKDTree
@@ -69,21 +70,30 @@ def _arm_surface(pos: np.ndarray, diam: np.ndarray, x0: float, x1: float, y0: fl
     return float(np.mean(tops[np.isfinite(tops)]))
 
 
-def surface_heights(positions, diameters, arms, contact_tolerance: float = CONTACT_TOLERANCE,
-                    bin_width: float = BIN_WIDTH) -> tuple[float, float]:
+def surface_heights(
+    positions,
+    diameters,
+    arms,
+    contact_tolerance: float = CONTACT_TOLERANCE,
+    bin_width: float = BIN_WIDTH,
+) -> tuple[float, float]:
     """(h_left, h_right): the free-surface height (d) of each arm's bed (module
     docstring). ``arms`` = (left_x0, left_x1, right_x0, right_x1, y0), as
     ``utube.fill.arm_ranges`` gives it; None (a box) gives (nan, nan)."""
     if arms is None:
         return math.nan, math.nan
     if not (contact_tolerance >= 0 and bin_width > 0):
-        raise ValueError(f"contact_tolerance = {contact_tolerance!r} must be >= 0 and "
-                         f"bin_width = {bin_width!r} > 0 (d)")
+        raise ValueError(
+            f"contact_tolerance = {contact_tolerance!r} must be >= 0 and "
+            f"bin_width = {bin_width!r} > 0 (d)"
+        )
     pos = np.asarray(positions, dtype=float)
     diam = np.broadcast_to(np.asarray(diameters, dtype=float), (len(pos),))
     lx0, lx1, rx0, rx1, y0 = arms
-    return (_arm_surface(pos, diam, lx0, lx1, y0, contact_tolerance, bin_width),
-            _arm_surface(pos, diam, rx0, rx1, y0, contact_tolerance, bin_width))
+    return (
+        _arm_surface(pos, diam, lx0, lx1, y0, contact_tolerance, bin_width),
+        _arm_surface(pos, diam, rx0, rx1, y0, contact_tolerance, bin_width),
+    )
 
 
 def surface_height_difference(positions, diameters, arms, **kwargs) -> float:

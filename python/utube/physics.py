@@ -45,7 +45,9 @@ def reduced_mass(m_i: float, m_j: float) -> float:
 
 def _damped_frequency(kn: float, gamma_n: float, mass: float, label: str) -> float:
     if kn <= 0 or mass <= 0 or gamma_n < 0:
-        raise ValueError(f"need k_n > 0, {label} > 0 and gamma_n >= 0 (got {kn}, {mass}, {gamma_n})")
+        raise ValueError(
+            f"need k_n > 0, {label} > 0 and gamma_n >= 0 (got {kn}, {mass}, {gamma_n})"
+        )
     w2 = kn / mass - gamma_n**2 / 4.0
     if w2 <= 0.0:
         raise OverdampedError(
@@ -154,7 +156,9 @@ def stability_limit(
                     hi = mid
             h_n = lo
     else:
-        raise ValueError(f"dashpot_velocity must be 'half_step' or 'predicted', got {dashpot_velocity!r}")
+        raise ValueError(
+            f"dashpot_velocity must be 'half_step' or 'predicted', got {dashpot_velocity!r}"
+        )
     # Tangential viscous friction alone: u_{n+1} = (1 - h f gamma_s) u_n.
     gs = f * gamma_s + wall_gamma_s
     h_s = 2.0 / gs if gs > 0 else math.inf

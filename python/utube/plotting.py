@@ -32,7 +32,6 @@ def _pyplot():
     return plt
 
 
-
 def _scene_and_container(sim_or_scene):
     if hasattr(sim_or_scene, "positions"):
         return sim_or_scene.scene, sim_or_scene.container
@@ -67,19 +66,35 @@ def _grain_collection(ax, scene, positions, diameters, color_by, velocities, vma
         cmap, vmin, vmax = "coolwarm", 0.0, 1.0
     else:
         raise ValueError(f"color_by = {color_by!r} is invalid: must be 'arm' or 'speed'")
-    coll = EllipseCollection(diam, diam, np.zeros(len(pos)), units="xy", offsets=pos,
-                             offset_transform=ax.transData, cmap=cmap, edgecolors="none")
+    coll = EllipseCollection(
+        diam,
+        diam,
+        np.zeros(len(pos)),
+        units="xy",
+        offsets=pos,
+        offset_transform=ax.transData,
+        cmap=cmap,
+        edgecolors="none",
+    )
     coll.set_array(values)
     coll.set_clim(vmin, vmax if vmax > vmin else vmin + 1.0)
     ax.add_collection(coll)
     return coll
 
 
-def draw_tube(sim_or_scene, positions=None, diameters=None, color_by: str = "arm", ax=None,
-              velocities=None, title: str | None = None, colorbar: bool = True):
+def draw_tube(
+    sim_or_scene,
+    positions=None,
+    diameters=None,
+    color_by: str = "arm",
+    ax=None,
+    velocities=None,
+    title: str | None = None,
+    colorbar: bool = True,
+):
     """Draw the container walls and the grains of a Simulation (its current state)
     or of a Scene with ``positions`` (N, 2). ``color_by``: ``"arm"`` (left blue,
-    right red, channel grey) or ``"speed"`` (|v| in sqrt(g d), needs velocities)."""
+    right red, channel grey) or ``"speed"`` (abs(v) in sqrt(g d), needs velocities)."""
     from matplotlib.collections import LineCollection
 
     plt = _pyplot()
@@ -115,22 +130,32 @@ def arm_legend(ax, loc: str = "upper right"):
     from matplotlib.patches import Patch
 
     cmap = _pyplot().get_cmap("coolwarm")
-    handles = [Patch(color=cmap(0.0), label=r"left arm (in $\Delta y$)"),
-               Patch(color=cmap(1.0), label=r"right arm (in $\Delta y$)"),
-               Patch(color=cmap(0.5), label="channel (not counted)")]
+    handles = [
+        Patch(color=cmap(0.0), label=r"left arm (in $\Delta y$)"),
+        Patch(color=cmap(1.0), label=r"right arm (in $\Delta y$)"),
+        Patch(color=cmap(0.5), label="channel (not counted)"),
+    ]
     return ax.legend(handles=handles, loc=loc, fontsize="small", framealpha=0.9)
 
 
-def plot_series(series, ax=None, fit=None, label: str | None = None, title: str | None = None,
-                **line_kw):
+def plot_series(
+    series, ax=None, fit=None, label: str | None = None, title: str | None = None, **line_kw
+):
     """Delta y(t) of a TimeSeries (anything with ``t`` and ``dy``), with fitted curves:
     ``fit`` is a FitResult, a list of them, or a (t, y) pair."""
     plt = _pyplot()
     if ax is None:
         _, ax = plt.subplots(figsize=(7, 4))
     ax.plot(series.t, series.dy, lw=1, label=label or "simulation", **line_kw)
-    fits = [] if fit is None else (list(fit) if isinstance(fit, (list, tuple)) and
-                                   (not fit or hasattr(fit[0], "curve")) else [fit])
+    fits = (
+        []
+        if fit is None
+        else (
+            list(fit)
+            if isinstance(fit, (list, tuple)) and (not fit or hasattr(fit[0], "curve"))
+            else [fit]
+        )
+    )
     styles = ["--", ":", "-."]
     for k, f in enumerate(fits):
         if hasattr(f, "curve"):
@@ -147,16 +172,29 @@ def plot_series(series, ax=None, fit=None, label: str | None = None, title: str 
     return ax
 
 
-def plot_sweep(values, means, errors, ax=None, xlabel: str = "", label: str = "this model",
-               title: str | None = None, **errorbar_kw):
-    """|Delta y_sat| (means with one-sigma error bars) against a swept parameter."""
+def plot_sweep(
+    values,
+    means,
+    errors,
+    ax=None,
+    xlabel: str = "",
+    label: str = "this model",
+    title: str | None = None,
+    **errorbar_kw,
+):
+    """abs(Delta y_sat) (means with one-sigma error bars) against a swept parameter."""
     plt = _pyplot()
     if ax is None:
         _, ax = plt.subplots(figsize=(7, 4.5))
     kw = dict(fmt="o-", capsize=3, lw=1)
     kw.update(errorbar_kw)
-    ax.errorbar(np.asarray(values, dtype=float), np.asarray(means, dtype=float),
-                yerr=np.asarray(errors, dtype=float), label=label, **kw)
+    ax.errorbar(
+        np.asarray(values, dtype=float),
+        np.asarray(means, dtype=float),
+        yerr=np.asarray(errors, dtype=float),
+        label=label,
+        **kw,
+    )
     ax.set_xlabel(xlabel)
     ax.set_ylabel(r"$|\Delta y_{sat}|$ / $d$")
     ax.axhline(0.0, color="0.6", lw=0.5)
@@ -166,8 +204,17 @@ def plot_sweep(values, means, errors, ax=None, xlabel: str = "", label: str = "t
     return ax
 
 
-def animate(scene, positions, path, times=None, velocities=None, diameters=None,
-            color_by: str = "arm", fps: int = 10, dpi: int = 80) -> str:
+def animate(
+    scene,
+    positions,
+    path,
+    times=None,
+    velocities=None,
+    diameters=None,
+    color_by: str = "arm",
+    fps: int = 10,
+    dpi: int = 80,
+) -> str:
     """Write an animation of snapshot frames: ``positions`` (S, N, 2), optional
     ``velocities`` (S, N, 2) for ``color_by="speed"``, ``times`` (S,) for the titles.
     ``path`` ending in ``.gif`` is written with Pillow, ``.mp4`` with ffmpeg (an
@@ -180,7 +227,9 @@ def animate(scene, positions, path, times=None, velocities=None, diameters=None,
         raise ValueError(f"positions must have shape (S, N, 2) with S >= 1, got {frames.shape}")
     vel = None if velocities is None else np.asarray(velocities, dtype=float)
     if vel is not None and vel.shape != frames.shape:
-        raise ValueError(f"velocities must have the shape of positions {frames.shape}, got {vel.shape}")
+        raise ValueError(
+            f"velocities must have the shape of positions {frames.shape}, got {vel.shape}"
+        )
     if color_by == "speed" and vel is None:
         raise ValueError("color_by='speed' needs velocities")
     if times is not None and len(times) != len(frames):
@@ -191,8 +240,10 @@ def animate(scene, positions, path, times=None, velocities=None, diameters=None,
         writer = animation.PillowWriter(fps=fps)
     elif ext == ".mp4":
         if not animation.writers.is_available("ffmpeg"):
-            raise RuntimeError(f"cannot write {path}: MP4 needs ffmpeg, which is not installed; "
-                               "write a .gif instead or install ffmpeg")
+            raise RuntimeError(
+                f"cannot write {path}: MP4 needs ffmpeg, which is not installed; "
+                "write a .gif instead or install ffmpeg"
+            )
         writer = animation.FFMpegWriter(fps=fps)
     else:
         raise ValueError(f"animation path {path!r} must end in .gif or .mp4")
@@ -201,10 +252,15 @@ def animate(scene, positions, path, times=None, velocities=None, diameters=None,
     aspect = c.L_y / c.L_x
     fig = Figure(figsize=(min(6.0, 7.0 / aspect + 1.0), min(8.0, 6.0 * aspect)))
     ax = fig.add_subplot()
-    vmax = float(np.percentile(np.hypot(vel[..., 0], vel[..., 1]), 99)) if color_by == "speed" else None
+    vmax = (
+        float(np.percentile(np.hypot(vel[..., 0], vel[..., 1]), 99))
+        if color_by == "speed"
+        else None
+    )
     draw_tube(scene, ax=ax)
-    coll = _grain_collection(ax, scene, frames[0], diameters, color_by,
-                             None if vel is None else vel[0], vmax=vmax)
+    coll = _grain_collection(
+        ax, scene, frames[0], diameters, color_by, None if vel is None else vel[0], vmax=vmax
+    )
     if color_by == "speed":
         fig.colorbar(coll, ax=ax, label="speed (sqrt(g d))")
 

@@ -52,10 +52,16 @@ class Progress:
             return
         from tqdm.auto import tqdm
 
-        self.bar = tqdm(total=duration, initial=initial, unit="t0", disable=None, desc=desc,
-                        dynamic_ncols=True,
-                        bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.1f}/{total:.1f} t0 "
-                                   "[{elapsed}<{remaining}{postfix}]")
+        self.bar = tqdm(
+            total=duration,
+            initial=initial,
+            unit="t0",
+            disable=None,
+            desc=desc,
+            dynamic_ncols=True,
+            bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.1f}/{total:.1f} t0 "
+            "[{elapsed}<{remaining}{postfix}]",
+        )
 
     def update(self, done: float, steps: int, dy: float) -> None:
         """``done``: simulated time since the start of the run (t0); ``steps``: steps

@@ -16,8 +16,9 @@ import io
 import math
 import os
 import sys
+from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
-from typing import Any, Mapping
+from typing import Any
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -50,8 +51,18 @@ def _fail(name: str, value: Any, allowed: str) -> None:
     raise SceneError(f"{name} = {value!r} is invalid: {allowed}")
 
 
-def _number(section: str, obj: Any, name: str, *, lo=None, hi=None, lo_open=False,
-            hi_open=False, optional=False, integer=False) -> None:
+def _number(
+    section: str,
+    obj: Any,
+    name: str,
+    *,
+    lo=None,
+    hi=None,
+    lo_open=False,
+    hi_open=False,
+    optional=False,
+    integer=False,
+) -> None:
     value = getattr(obj, name)
     full = f"{section}.{name}"
     if value is None:
@@ -135,11 +146,18 @@ class Container(_Section):
             _number(s, self, "h_b", lo=0, hi=self.L_y, lo_open=True, hi_open=True, optional=True)
             if self.bottom == "round":
                 if self.h_b is not None:
-                    _fail(f"{s}.h_b", self.h_b, "must not be set with container.bottom = 'round' "
-                          "(the bend's width is d_t)")
+                    _fail(
+                        f"{s}.h_b",
+                        self.h_b,
+                        "must not be set with container.bottom = 'round' (the bend's width is d_t)",
+                    )
                 if not self.L_y > self.L_x / 2:
-                    _fail(f"{s}.L_y", self.L_y, f"must be > L_x/2 = {self.L_x / 2:g} with "
-                          "container.bottom = 'round' (the bend is a half circle of radius L_x/2)")
+                    _fail(
+                        f"{s}.L_y",
+                        self.L_y,
+                        f"must be > L_x/2 = {self.L_x / 2:g} with "
+                        "container.bottom = 'round' (the bend is a half circle of radius L_x/2)",
+                    )
         elif self.bottom != "flat":
             _fail(f"{s}.bottom", self.bottom, "must be 'flat' unless container.kind = 'utube'")
 
@@ -226,11 +244,11 @@ class Walls(_Section):
     """Grain-wall collisions (docs/model.md quotes the paper beside each reading).
 
     ``model``: ``"rough"`` (paper: outgoing direction at a uniform random angle in
-    [0, pi], speed e_w |v|), ``"specular"`` (v_n -> -e_w v_n), or ``"soft"``: walls as
+    [0, pi], speed e_w abs(v)), ``"specular"`` (v_n -> -e_w v_n), or ``"soft"``: walls as
     contacts with the grain law (eq. 1, the wall an infinitely heavy partner, m_r = m_i),
     spring ``k_n`` (m0 g/d; default contact.k_n), normal dashpot set so that a disc's
     normal restitution on the wall is ``e_w``, tangential dashpot ``gamma_s`` (1/t0;
-    default contact.gamma_s) capped by ``mu`` |F_n| (default contact.mu).
+    default contact.gamma_s) capped by ``mu`` abs(F_n) (default contact.mu).
 
     Hard walls only: ``frame``, the velocity the rule sees, ``"tube"`` (relative to
     the tube, default) or ``"lab"``; ``trigger``, the rule fires ``"approach"`` (only
@@ -257,15 +275,21 @@ class Walls(_Section):
             _number(s, self, "mu", lo=0, optional=True)
             for name, default in (("frame", "tube"), ("trigger", "approach")):
                 if getattr(self, name) != default:
-                    _fail(f"{s}.{name}", getattr(self, name),
-                          f"must be {default!r} with walls.model = 'soft' (it reads the hard "
-                          "walls' rule; a soft wall is at rest in the tube and always in contact)")
+                    _fail(
+                        f"{s}.{name}",
+                        getattr(self, name),
+                        f"must be {default!r} with walls.model = 'soft' (it reads the hard "
+                        "walls' rule; a soft wall is at rest in the tube and always in contact)",
+                    )
         else:
             _number(s, self, "e_w", lo=0, hi=1)
             for name in ("k_n", "gamma_s", "mu"):
                 if getattr(self, name) is not None:
-                    _fail(f"{s}.{name}", getattr(self, name),
-                          "only used with walls.model = 'soft': leave it out")
+                    _fail(
+                        f"{s}.{name}",
+                        getattr(self, name),
+                        "only used with walls.model = 'soft': leave it out",
+                    )
 
 
 @dataclass(frozen=True)
@@ -285,9 +309,12 @@ class Drive(_Section):
         if self.waveform != "none":
             for name in ("amplitude", "omega"):
                 if getattr(self, name) == 0:
-                    _fail(f"{self._name}.{name}", getattr(self, name),
-                          f"must be > 0 with drive.waveform = {self.waveform!r} (a zero would "
-                          "switch the drive off unseen; for no drive set drive.waveform = 'none')")
+                    _fail(
+                        f"{self._name}.{name}",
+                        getattr(self, name),
+                        f"must be > 0 with drive.waveform = {self.waveform!r} (a zero would "
+                        "switch the drive off unseen; for no drive set drive.waveform = 'none')",
+                    )
 
     @property
     def enabled(self) -> bool:
@@ -342,7 +369,9 @@ class Integrator(_Section):
                 "give one of the two, not both"
             )
         if self.dt is None and self.dt_over_tcol is None:
-            raise SceneError("integrator.dt is not set: give integrator.dt or integrator.dt_over_tcol")
+            raise SceneError(
+                "integrator.dt is not set: give integrator.dt or integrator.dt_over_tcol"
+            )
         _number(s, self, "dt", lo=0, lo_open=True, optional=True)
         _number(s, self, "dt_over_tcol", lo=0, hi=1, lo_open=True, optional=True)
         _choice(s, self, "precision", ("double", "mixed"))
@@ -462,28 +491,44 @@ class Scene:
             if c.d_t <= d_max:
                 _fail("container.d_t", c.d_t, f"must be > the largest grain diameter {d_max:g}")
             if c.bottom_height <= d_max:
-                _fail("container.h_b", c.bottom_height,
-                      f"must be > the largest grain diameter {d_max:g} (h_b defaults to d_t)")
+                _fail(
+                    "container.h_b",
+                    c.bottom_height,
+                    f"must be > the largest grain diameter {d_max:g} (h_b defaults to d_t)",
+                )
         else:
             if min(c.L_x, c.L_y) <= d_max:
-                _fail("container.L_x" if c.L_x <= d_max else "container.L_y",
-                      min(c.L_x, c.L_y), f"must be > the largest grain diameter {d_max:g}")
+                _fail(
+                    "container.L_x" if c.L_x <= d_max else "container.L_y",
+                    min(c.L_x, c.L_y),
+                    f"must be > the largest grain diameter {d_max:g}",
+                )
         fill = self.fill_height
         if g.fill_height is not None and not (d_max <= fill <= c.L_y):
             _fail("grains.fill_height", fill, f"must be in [{d_max:g}, L_y = {c.L_y:g}]")
         if c.kind == "utube" and g.n is None and fill <= c.bottom_height:
-            _fail("grains.fill_height", fill,
-                  f"must be > h_b = {c.bottom_height:g} so that the arms hold grains")
+            _fail(
+                "grains.fill_height",
+                fill,
+                f"must be > h_b = {c.bottom_height:g} so that the arms hold grains",
+            )
         if c.kind != "utube" and g.height_difference != 0.0:
-            _fail("grains.height_difference", g.height_difference,
-                  "must be 0 unless container.kind = 'utube'")
+            _fail(
+                "grains.height_difference",
+                g.height_difference,
+                "must be 0 unless container.kind = 'utube'",
+            )
         if g.n is not None:
             # Densest packing of discs is pi/(2 sqrt 3) = 0.9069 of the area.
             area = self.container_area
             cap = int(area * math.pi / (2 * math.sqrt(3)) / (math.pi * g.min_diameter**2 / 4))
             if g.n > cap:
-                _fail("grains.n", g.n, f"must be <= {cap}, the most discs of diameter "
-                      f"{g.min_diameter:g} the container's area {area:g} can hold")
+                _fail(
+                    "grains.n",
+                    g.n,
+                    f"must be <= {cap}, the most discs of diameter "
+                    f"{g.min_diameter:g} the container's area {area:g} can hold",
+                )
 
     def _check_time_step(self) -> None:
         if not self.integrator.check_stability:
@@ -492,7 +537,11 @@ class Scene:
         dt = self.dt
         if dt >= limit:
             which = "integrator.dt" if self.integrator.dt is not None else "integrator.dt_over_tcol"
-            value = self.integrator.dt if self.integrator.dt is not None else self.integrator.dt_over_tcol
+            value = (
+                self.integrator.dt
+                if self.integrator.dt is not None
+                else self.integrator.dt_over_tcol
+            )
             raise SceneError(
                 f"{which} = {value!r} gives dt = {dt:.6g} t0, past the explicit stability limit "
                 f"{limit:.6g} t0 of k_n = {self.contact.k_n:g}, gamma_n = {self.contact.gamma_n:g}, "
@@ -503,7 +552,9 @@ class Scene:
     # ---- derived quantities --------------------------------------------------------
     @property
     def fill_height(self) -> float:
-        return self.container.L_y / 2 if self.grains.fill_height is None else self.grains.fill_height
+        return (
+            self.container.L_y / 2 if self.grains.fill_height is None else self.grains.fill_height
+        )
 
     @property
     def container_area(self) -> float:
@@ -542,7 +593,9 @@ class Scene:
         try:
             return i.dt_over_tcol * self.t_col
         except physics.OverdampedError as exc:
-            raise SceneError(f"integrator.dt_over_tcol cannot be used: {exc}; give integrator.dt") from None
+            raise SceneError(
+                f"integrator.dt_over_tcol cannot be used: {exc}; give integrator.dt"
+            ) from None
 
     @property
     def wall_k_n(self) -> float:
@@ -569,14 +622,22 @@ class Scene:
         extra = {}
         if self.walls.model == "soft":
             m = physics.grain_mass(self.grains.density, self.grains.min_diameter)
-            extra = dict(wall_w2=self.wall_k_n / m,
-                         wall_gamma=physics.soft_wall_gamma_n(self.wall_k_n, self.walls.e_w, m),
-                         wall_gamma_s=self.wall_gamma_s)
-        return physics.stability_limit(c.k_n, f * c.gamma_n, f * c.gamma_s, self.min_reduced_mass,
-                                       self.integrator.dashpot_velocity, **extra)
+            extra = dict(
+                wall_w2=self.wall_k_n / m,
+                wall_gamma=physics.soft_wall_gamma_n(self.wall_k_n, self.walls.e_w, m),
+                wall_gamma_s=self.wall_gamma_s,
+            )
+        return physics.stability_limit(
+            c.k_n,
+            f * c.gamma_n,
+            f * c.gamma_s,
+            self.min_reduced_mass,
+            self.integrator.dashpot_velocity,
+            **extra,
+        )
 
     # ---- editing and serialisation ----------------------------------------------------
-    def replace(self, **changes) -> "Scene":
+    def replace(self, **changes) -> Scene:
         """A new scene with changes. Keys are section names (a section object or a
         mapping of its fields to change) or field names unique across sections
         (``scene.replace(d_t=5.5, e_w=0.5)``)."""
@@ -594,16 +655,20 @@ class Scene:
             if not owners:
                 raise SceneError(f"{key}: not a section or field of a Scene")
             if len(owners) > 1:
-                raise SceneError(f"{key}: ambiguous, a field of " + " and ".join(owners)
-                                 + "; pass it as section={...}")
+                raise SceneError(
+                    f"{key}: ambiguous, a field of "
+                    + " and ".join(owners)
+                    + "; pass it as section={...}"
+                )
             per_section.setdefault(owners[0], {})[_ALIASES.get((owners[0], key), key)] = value
         for name, upd in per_section.items():
             base = sections[name].to_dict()
             for key in upd:
                 key = _ALIASES.get((name, key), key)
                 if key not in base:
-                    raise SceneError(f"{name}.{key}: unknown key; the keys of [{name}] are "
-                                     + ", ".join(base))
+                    raise SceneError(
+                        f"{name}.{key}: unknown key; the keys of [{name}] are " + ", ".join(base)
+                    )
             base.update({_ALIASES.get((name, k), k): v for k, v in upd.items()})
             sections[name] = _SECTIONS[name](**base)
         return Scene(**sections)
@@ -612,18 +677,22 @@ class Scene:
         return {name: getattr(self, name).to_dict() for name in _SECTIONS}
 
     @classmethod
-    def from_dict(cls, data: Mapping) -> "Scene":
+    def from_dict(cls, data: Mapping) -> Scene:
         if not isinstance(data, Mapping):
             raise SceneError("a scene must be a table of sections")
         for name in data:
             if name not in _SECTIONS:
-                raise SceneError(f"[{name}]: unknown section; the sections are " + ", ".join(_SECTIONS))
+                raise SceneError(
+                    f"[{name}]: unknown section; the sections are " + ", ".join(_SECTIONS)
+                )
         return cls(**{name: _section_from_mapping(name, value) for name, value in data.items()})
 
     def to_toml(self, path: str | os.PathLike | None = None) -> str:
         """The scene as TOML text (unset fields omitted); also written to ``path``."""
-        data = {name: {k: v for k, v in sec.items() if v is not None}
-                for name, sec in self.to_dict().items()}
+        data = {
+            name: {k: v for k, v in sec.items() if v is not None}
+            for name, sec in self.to_dict().items()
+        }
         text = tomli_w.dumps(data)
         if path is not None:
             with open(path, "w", encoding="utf-8") as fh:
@@ -631,9 +700,13 @@ class Scene:
         return text
 
     @classmethod
-    def from_toml(cls, source: str | os.PathLike) -> "Scene":
+    def from_toml(cls, source: str | os.PathLike) -> Scene:
         """Read a scene from a TOML file path (or from TOML text containing a newline)."""
-        if isinstance(source, str) and ("\n" in source or "=" in source) and not os.path.exists(source):
+        if (
+            isinstance(source, str)
+            and ("\n" in source or "=" in source)
+            and not os.path.exists(source)
+        ):
             text = source
         else:
             with open(source, "rb") as fh:

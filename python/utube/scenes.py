@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .scene import Container, Contact, Drive, Grains, Integrator, Output, Scene, Walls
+from .scene import Contact, Container, Drive, Grains, Integrator, Output, Scene, Walls
 
 __all__ = ["paper", "demo", "sweep_values", "paper_point", "PRESETS"]
 

@@ -47,12 +47,18 @@ class TimeSeries:
         return {f.name: getattr(self, f.name) for f in fields(self)}
 
     @classmethod
-    def concatenate(cls, parts: list["TimeSeries"]) -> "TimeSeries":
-        return cls(**{f.name: np.concatenate([getattr(p, f.name) for p in parts])
-                      for f in fields(cls)})
+    def concatenate(cls, parts: list[TimeSeries]) -> TimeSeries:
+        return cls(
+            **{f.name: np.concatenate([getattr(p, f.name) for p in parts]) for f in fields(cls)}
+        )
 
     @classmethod
-    def empty(cls) -> "TimeSeries":
-        return cls(t=np.zeros(0), dy=np.zeros(0), n_left=np.zeros(0, dtype=np.int64),
-                   n_right=np.zeros(0, dtype=np.int64), kinetic_energy=np.zeros(0),
-                   dy_surface=np.zeros(0))
+    def empty(cls) -> TimeSeries:
+        return cls(
+            t=np.zeros(0),
+            dy=np.zeros(0),
+            n_left=np.zeros(0, dtype=np.int64),
+            n_right=np.zeros(0, dtype=np.int64),
+            kinetic_energy=np.zeros(0),
+            dy_surface=np.zeros(0),
+        )

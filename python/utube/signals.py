@@ -16,8 +16,10 @@ class RunInterrupted(KeyboardInterrupt):
     def __init__(self, path: str, t: float, step: int, signum: int, checkpoint: str = ""):
         self.path, self.t, self.step, self.signum = path, t, step, signum
         name = signal.Signals(signum).name
-        super().__init__(f"stopped by {name} at t = {t:.6g} t0 (step {step}); "
-                         f"checkpoint written to {checkpoint or path}")
+        super().__init__(
+            f"stopped by {name} at t = {t:.6g} t0 (step {step}); "
+            f"checkpoint written to {checkpoint or path}"
+        )
 
 
 class StopOnSignal:

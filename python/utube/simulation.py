@@ -17,8 +17,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import _core, checkpoint
-from .fill import arm_ranges, make_container, make_fill
 from .files import WriteError
+from .fill import arm_ranges, make_container, make_fill
 from .progress import Chunker
 from .scene import Scene
 from .series import TimeSeries
@@ -29,8 +29,14 @@ from .writers import ProgressWriter, RunInfo, Sample, SeriesWriter, Writer, rows
 
 SimulationError = _core.SimulationError
 
-__all__ = ["Simulation", "SimulationError", "SettleResult", "Diagnostics", "engine_config",
-           "register_output"]
+__all__ = [
+    "Simulation",
+    "SimulationError",
+    "SettleResult",
+    "Diagnostics",
+    "engine_config",
+    "register_output",
+]
 
 # run(out=...) -> a Writer; registered by utube.io (the file layer depends on this
 # module, not the other way round).
@@ -68,7 +74,7 @@ class Diagnostics:
     soft_walls: bool
 
 
-def engine_config(scene: Scene, seed: int, specialise: bool = True) -> "_core.Config":
+def engine_config(scene: Scene, seed: int, specialise: bool = True) -> _core.Config:
     """The engine's configuration for ``scene`` and ``seed``: the one place where scene
     fields become engine fields (named, typed, no defaults on the C++ side, so a field
     left out or misspelt here is an error). ``specialise=False`` runs the general
@@ -76,20 +82,40 @@ def engine_config(scene: Scene, seed: int, specialise: bool = True) -> "_core.Co
     c, w = scene.contact, scene.walls
     arms = arm_ranges(scene)
     return _core.Config(
-        contact=_core.ContactParams(k_n=c.k_n, gamma_n=c.gamma_n, gamma_s=c.gamma_s, mu=c.mu,
-                                    dashpot_mass=_core.DashpotMass.__members__[c.dashpot_mass]),
-        walls=_core.WallParams(model=_core.WallModel.__members__[w.model], e_w=w.e_w,
-                               frame=_core.WallFrame.__members__[w.frame],
-                               trigger=_core.WallTrigger.__members__[w.trigger],
-                               k_n=scene.wall_k_n, gamma_s=scene.wall_gamma_s, mu=scene.wall_mu),
-        drive=_core.Drive(g=scene.gravity.g, amplitude=scene.drive.amplitude,
-                          omega=scene.drive.omega, enabled=scene.drive.enabled),
-        arms=_core.Arms.none() if arms is None else _core.Arms(
-            left_x0=arms[0], left_x1=arms[1], right_x0=arms[2], right_x1=arms[3], y0=arms[4]),
-        dt=scene.dt, skin=scene.integrator.skin, max_overlap=scene.integrator.max_overlap,
+        contact=_core.ContactParams(
+            k_n=c.k_n,
+            gamma_n=c.gamma_n,
+            gamma_s=c.gamma_s,
+            mu=c.mu,
+            dashpot_mass=_core.DashpotMass.__members__[c.dashpot_mass],
+        ),
+        walls=_core.WallParams(
+            model=_core.WallModel.__members__[w.model],
+            e_w=w.e_w,
+            frame=_core.WallFrame.__members__[w.frame],
+            trigger=_core.WallTrigger.__members__[w.trigger],
+            k_n=scene.wall_k_n,
+            gamma_s=scene.wall_gamma_s,
+            mu=scene.wall_mu,
+        ),
+        drive=_core.Drive(
+            g=scene.gravity.g,
+            amplitude=scene.drive.amplitude,
+            omega=scene.drive.omega,
+            enabled=scene.drive.enabled,
+        ),
+        arms=_core.Arms.none()
+        if arms is None
+        else _core.Arms(
+            left_x0=arms[0], left_x1=arms[1], right_x0=arms[2], right_x1=arms[3], y0=arms[4]
+        ),
+        dt=scene.dt,
+        skin=scene.integrator.skin,
+        max_overlap=scene.integrator.max_overlap,
         dashpot=_core.DashpotVelocity.__members__[scene.integrator.dashpot_velocity],
         precision=_core.Precision.__members__[scene.integrator.precision],
-        specialise=bool(specialise), seed=int(seed),
+        specialise=bool(specialise),
+        seed=int(seed),
     )
 
 
@@ -109,8 +135,15 @@ class Simulation:
     same bits; it pays for large N (docs/performance.md).
     """
 
-    def __init__(self, scene: Scene, seed: int = 0, positions=None, velocities=None,
-                 diameters=None, threads: int = 1):
+    def __init__(
+        self,
+        scene: Scene,
+        seed: int = 0,
+        positions=None,
+        velocities=None,
+        diameters=None,
+        threads: int = 1,
+    ):
         if not isinstance(scene, Scene):
             raise TypeError("scene must be a utube.Scene")
         if not isinstance(seed, (int, np.integer)) or seed < 0 or seed >= 2**64:
@@ -127,8 +160,11 @@ class Simulation:
             pos = np.array(positions, dtype=np.float64)
             if pos.ndim != 2 or pos.shape[1] != 2 or len(pos) == 0:
                 raise ValueError(f"positions must have shape (N, 2) with N >= 1, got {pos.shape}")
-            diam = (np.full(len(pos), scene.grains.diameter) if diameters is None
-                    else np.array(diameters, dtype=np.float64))
+            diam = (
+                np.full(len(pos), scene.grains.diameter)
+                if diameters is None
+                else np.array(diameters, dtype=np.float64)
+            )
             if diam.shape != (len(pos),) or not np.all(diam > 0):
                 raise ValueError("diameters must have shape (N,) and be > 0")
         n = len(pos)
@@ -141,8 +177,15 @@ class Simulation:
         if positions is not None:
             self._check_placement(pos)
         mass = np.pi * scene.grains.density * diam**2 / 4.0
-        self._engine = _core.Engine(self._container, engine_config(scene, self.seed), pos, vel,
-                                    0.5 * diam, mass, threads=_check_threads(threads))
+        self._engine = _core.Engine(
+            self._container,
+            engine_config(scene, self.seed),
+            pos,
+            vel,
+            0.5 * diam,
+            mass,
+            threads=_check_threads(threads),
+        )
 
     def _check_placement(self, pos) -> None:
         inside = self._container.inside(pos)
@@ -224,11 +267,17 @@ class Simulation:
 
     def diagnostics(self) -> Diagnostics:
         e = self._engine
-        return Diagnostics(wall_collisions=e.wall_collisions, wall_put_backs=e.wall_put_backs,
-                           neighbour_builds=e.neighbour_builds, neighbour_pairs=e.neighbour_pairs,
-                           neighbour_slots=e.neighbour_slots, memory_bytes=e.memory_bytes(),
-                           monodisperse=e.monodisperse, friction=e.friction,
-                           soft_walls=e.soft_walls)
+        return Diagnostics(
+            wall_collisions=e.wall_collisions,
+            wall_put_backs=e.wall_put_backs,
+            neighbour_builds=e.neighbour_builds,
+            neighbour_pairs=e.neighbour_pairs,
+            neighbour_slots=e.neighbour_slots,
+            memory_bytes=e.memory_bytes(),
+            monodisperse=e.monodisperse,
+            friction=e.friction,
+            soft_walls=e.soft_walls,
+        )
 
     def wall_candidates(self) -> np.ndarray:
         """(K, 2) (grain, wall id) pairs the walls are checked for until the next
@@ -242,21 +291,33 @@ class Simulation:
         them as the next step would), so ``set_state`` continues bit-identically."""
         e = self._engine
         e.prepare()
-        return SimState(positions=np.array(e.positions), velocities=np.array(e.velocities),
-                        forces=np.array(e.forces), reference_positions=np.array(e.reference_positions),
-                        step=e.step_count, step_origin=e.step_origin,
-                        drive_enabled=e.drive_enabled)
+        return SimState(
+            positions=np.array(e.positions),
+            velocities=np.array(e.velocities),
+            forces=np.array(e.forces),
+            reference_positions=np.array(e.reference_positions),
+            step=e.step_count,
+            step_origin=e.step_origin,
+            drive_enabled=e.drive_enabled,
+        )
 
     def set_state(self, state: SimState) -> None:
         """Put a state from ``get_state`` back (of this scene's N grains)."""
         if not isinstance(state, SimState):
             raise TypeError("set_state takes a utube.SimState (from get_state)")
         if state.n_grains != self.n_grains:
-            raise ValueError(f"the state holds {state.n_grains} grains, this simulation "
-                             f"{self.n_grains}")
+            raise ValueError(
+                f"the state holds {state.n_grains} grains, this simulation {self.n_grains}"
+            )
         e = self._engine
-        e.restore(state.positions, state.velocities, state.forces, state.reference_positions,
-                  state.step, state.step_origin)
+        e.restore(
+            state.positions,
+            state.velocities,
+            state.forces,
+            state.reference_positions,
+            state.step,
+            state.step_origin,
+        )
         e.drive_enabled = state.drive_enabled
 
     # ---- stepping --------------------------------------------------------------------
@@ -266,21 +327,28 @@ class Simulation:
             raise ValueError(f"n = {n!r} is invalid: must be a whole number of steps >= 0")
         self._engine.step(int(n))
 
-    def settle(self, max_time: float | None = None, ke_per_grain: float | None = None,
-               progress: bool = False) -> SettleResult:
+    def settle(
+        self,
+        max_time: float | None = None,
+        ke_per_grain: float | None = None,
+        progress: bool = False,
+    ) -> SettleResult:
         """Let the grains come to rest under plain gravity (drive off), then set t = 0.
 
         Stops when the kinetic energy per grain falls below ``ke_per_grain`` (m0 g d;
         default ``scene.settle.ke_per_grain``) after at least ``settle.min_time``, or at
         ``max_time`` (t0; default ``settle.max_time``). Hard rough walls keep the
-        grains pressed against them jiggling at about |F| dt / m, so "at rest" is a
+        grains pressed against them jiggling at about abs(F) dt / m, so "at rest" is a
         floor, not zero. ``progress``: a tqdm bar of the settling time against
         ``max_time`` with the kinetic energy per grain (on a terminal).
         """
         cfg = self.scene.settle
         max_time = cfg.max_time if max_time is None else _positive("max_time", max_time, "t0")
-        tol = cfg.ke_per_grain if ke_per_grain is None else _positive("ke_per_grain", ke_per_grain,
-                                                                       "m0 g d")
+        tol = (
+            cfg.ke_per_grain
+            if ke_per_grain is None
+            else _positive("ke_per_grain", ke_per_grain, "m0 g d")
+        )
         chunk = steps_near(cfg.check_interval, self.dt, minimum=1)
         min_steps = steps_near(cfg.min_time, self.dt)
         max_steps = steps_near(max_time, self.dt, minimum=1)
@@ -293,9 +361,14 @@ class Simulation:
         if progress:
             from tqdm.auto import tqdm
 
-            bar = tqdm(total=max_steps * self.dt, unit="t0", disable=None, desc="settling",
-                       dynamic_ncols=True, bar_format="{desc}: {n:.1f}/{total:.0f} t0 at most "
-                       "[{elapsed}{postfix}]")
+            bar = tqdm(
+                total=max_steps * self.dt,
+                unit="t0",
+                disable=None,
+                desc="settling",
+                dynamic_ncols=True,
+                bar_format="{desc}: {n:.1f}/{total:.0f} t0 at most [{elapsed}{postfix}]",
+            )
         try:
             while done < max_steps:
                 k = min(chunk, max_steps - done)
@@ -314,9 +387,17 @@ class Simulation:
         eng.set_time_origin_here()
         return SettleResult(time=done * self.dt, kinetic_energy_per_grain=ke, converged=ke < tol)
 
-    def run(self, duration: float, sample_interval: float = 1.0, progress: bool = True,
-            out=None, *, writers=(), snapshot_interval=None,
-            checkpoint_every: float | None = None) -> TimeSeries:
+    def run(
+        self,
+        duration: float,
+        sample_interval: float = 1.0,
+        progress: bool = True,
+        out=None,
+        *,
+        writers=(),
+        snapshot_interval=None,
+        checkpoint_every: float | None = None,
+    ) -> TimeSeries:
         """Shake for ``duration`` (t0), sampling every ``sample_interval`` (t0).
 
         Returns the TimeSeries of the samples at t_start, t_start + sample_interval,
@@ -331,18 +412,25 @@ class Simulation:
         writers = list(writers)
         for w in writers:
             if not isinstance(w, Writer):
-                raise TypeError(f"writers must be utube.writers.Writer objects, got {type(w).__name__}")
+                raise TypeError(
+                    f"writers must be utube.writers.Writer objects, got {type(w).__name__}"
+                )
         if out is not None and snapshot_interval is None:
             snapshot_interval = self.scene.output.snapshot_interval
-        grid = plan(self.dt, self.step_count, duration, sample_interval, snapshot_interval,
-                    checkpoint_every)
+        grid = plan(
+            self.dt, self.step_count, duration, sample_interval, snapshot_interval, checkpoint_every
+        )
         if out is not None:
             if _OUTPUT_FACTORY is None:  # pragma: no cover - utube/__init__ imports utube.io
                 from . import io  # noqa: F401  (registers the run-file writer)
             writers.append(_OUTPUT_FACTORY(out, self))
-        info = RunInfo(grid=grid, t_start=self.t, duration=float(duration),
-                       sample_interval=float(sample_interval),
-                       snapshot_interval=None if snapshot_interval is None else float(snapshot_interval))
+        info = RunInfo(
+            grid=grid,
+            t_start=self.t,
+            duration=float(duration),
+            sample_interval=float(sample_interval),
+            snapshot_interval=None if snapshot_interval is None else float(snapshot_interval),
+        )
         series = SeriesWriter()
         self.run_grid(grid, info, [series, ProgressWriter(progress)] + writers)
         return series.series
@@ -359,8 +447,10 @@ class Simulation:
         eng = self._engine
         step = self.step_count
         if not grid.start <= step <= grid.end:
-            raise ValueError(f"the run's plan spans steps {grid.start}..{grid.end}, the "
-                             f"simulation is at step {step}")
+            raise ValueError(
+                f"the run's plan spans steps {grid.start}..{grid.end}, the "
+                f"simulation is at step {step}"
+            )
         snap_ws = [w for w in ws if w.snapshots]
         walls = [w.checkpoint_wall for w in ws if w.checkpoint_wall is not None]
         ckpt_wall = min(walls) if walls else None
@@ -381,8 +471,12 @@ class Simulation:
                 last_ckpt = time.monotonic()
                 chunker = Chunker()
                 while step < grid.end and stop.signum is None:
-                    target = min(next_sample, next_snap, grid.end,
-                                 grid.end if next_ckpt is None else next_ckpt)
+                    target = min(
+                        next_sample,
+                        next_snap,
+                        grid.end,
+                        grid.end if next_ckpt is None else next_ckpt,
+                    )
                     k = chunker.next(target - step)
                     wall = time.perf_counter()
                     eng.step(k)
@@ -397,8 +491,11 @@ class Simulation:
                                 w.snapshot(self)
                         next_snap = grid.next_snapshot(step)
                     if step < grid.end:
-                        due = next_ckpt == step or (next_ckpt is None and ckpt_wall is not None
-                                                    and time.monotonic() - last_ckpt >= ckpt_wall)
+                        due = next_ckpt == step or (
+                            next_ckpt is None
+                            and ckpt_wall is not None
+                            and time.monotonic() - last_ckpt >= ckpt_wall
+                        )
                         if next_ckpt == step:
                             next_ckpt = grid.next_checkpoint(step)
                         if due:
@@ -432,27 +529,40 @@ class Simulation:
 
     def _sample_row(self) -> Sample:
         dy, nl, nr = self._engine.height_difference()
-        return Sample(self.step_count, self.t, dy, nl, nr, self._engine.kinetic_energy(),
-                      self.surface_height_difference())
+        return Sample(
+            self.step_count,
+            self.t,
+            dy,
+            nl,
+            nr,
+            self._engine.kinetic_energy(),
+            self.surface_height_difference(),
+        )
 
     # ---- checkpoints ------------------------------------------------------------------
     def save_checkpoint(self, path) -> None:
         """Write the full dynamical state to ``path`` (HDF5, written to a temporary
         file and renamed, so ``path`` always holds a whole checkpoint).
         ``Simulation.load_checkpoint(path)`` continues bit-identically."""
-        checkpoint.write_checkpoint(path, self.scene, self.seed, self.get_state(),
-                                    self.diameters, self.masses)
+        checkpoint.write_checkpoint(
+            path, self.scene, self.seed, self.get_state(), self.diameters, self.masses
+        )
 
     @classmethod
-    def load_checkpoint(cls, path) -> "Simulation":
+    def load_checkpoint(cls, path) -> Simulation:
         """The Simulation saved by ``save_checkpoint(path)`` (or the checkpoint that
         ``utube run`` keeps beside its output, ``run.h5.ckpt``; the run file's path
         works too)."""
         from .files import RunFileError
 
         scene, seed, state, diameters, masses, _, where = checkpoint.read_checkpoint(path)
-        sim = cls(scene, seed=seed, positions=state.positions, velocities=state.velocities,
-                  diameters=diameters)
+        sim = cls(
+            scene,
+            seed=seed,
+            positions=state.positions,
+            velocities=state.velocities,
+            diameters=diameters,
+        )
         if not np.array_equal(sim.masses, masses):
             raise RunFileError(f"{where}: the masses do not follow from the scene's grains.density")
         sim.set_state(state)
@@ -539,16 +649,20 @@ class Simulation:
         return out[0], out[1]
 
     def __repr__(self) -> str:
-        return (f"<utube.Simulation N={self.n_grains} t={self.t:.6g} "
-                f"container={self.scene.container.kind} seed={self.seed}>")
+        return (
+            f"<utube.Simulation N={self.n_grains} t={self.t:.6g} "
+            f"container={self.scene.container.kind} seed={self.seed}>"
+        )
 
 
 def _check_threads(threads) -> int:
     if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or threads < 1:
         raise ValueError(f"threads = {threads!r} is invalid: must be a whole number >= 1")
     if threads > 1 and not _core.openmp:
-        raise ValueError(f"threads = {threads} is invalid: this build of utube has no OpenMP, "
-                         "so threads must be 1")
+        raise ValueError(
+            f"threads = {threads} is invalid: this build of utube has no OpenMP, "
+            "so threads must be 1"
+        )
     return int(threads)
 
 
@@ -558,8 +672,12 @@ def _rows_to_series(rows) -> TimeSeries:
 
 
 def _positive(name: str, value, unit: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value) \
-            or not value > 0:
+    if (
+        isinstance(value, bool)
+        or not isinstance(value, numbers.Real)
+        or not math.isfinite(value)
+        or not value > 0
+    ):
         raise ValueError(f"{name} = {value!r} is invalid: must be a finite number > 0 ({unit})")
     return float(value)
 

@@ -32,8 +32,10 @@ class SimState:
                 raise ValueError(f"SimState.{name} must have shape (N, 2), got {a.shape}")
             a.setflags(write=False)
             object.__setattr__(self, name, a)
-        n = {getattr(self, k).shape[0] for k in ("positions", "velocities", "forces",
-                                                 "reference_positions")}
+        n = {
+            getattr(self, k).shape[0]
+            for k in ("positions", "velocities", "forces", "reference_positions")
+        }
         if len(n) != 1:
             raise ValueError("SimState arrays disagree in the number of grains")
         if int(self.step) < 0 or int(self.step_origin) < 0:

@@ -13,10 +13,10 @@ the signed Delta y over the last ``window`` fraction of the run (default the las
 fifth, i.e. t >= 24000 t0 of a 30000 t0 run, after the paper's "saturated by
 t = 23400 t0"), with the standard error of that mean corrected for the correlation of
 successive samples (``utube.fits.statistical_inefficiency``). An ensemble averages
-|Delta y_sat| over its runs (docs/model.md: accumulation happens in either arm); its error is
+abs(Delta y_sat) over its runs (docs/model.md: accumulation happens in either arm); its error is
 the standard error of that mean over the runs (one run: the run's own error). For a
-run too short to saturate the same number is simply the late-time mean |Delta y|;
-note that |mean| of pure noise is biased above zero by about its standard error.
+run too short to saturate the same number is simply the late-time mean abs(Delta y);
+note that abs(mean) of pure noise is biased above zero by about its standard error.
 """
 
 from __future__ import annotations
@@ -25,17 +25,32 @@ import csv
 import math
 import os
 import time
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
-from typing import Iterable, Sequence
 
 import numpy as np
 
 from .scene import Scene, SceneError
 from .series import TimeSeries
 
-__all__ = ["Job", "JobResult", "Saturation", "Ensemble", "saturation", "ensemble", "run_job",
-           "run_jobs", "write_results", "read_results", "load_results", "DEFAULT_WINDOW",
-           "Variant", "SweepSpec", "InvalidJob", "load_spec"]
+__all__ = [
+    "Job",
+    "JobResult",
+    "Saturation",
+    "Ensemble",
+    "saturation",
+    "ensemble",
+    "run_job",
+    "run_jobs",
+    "write_results",
+    "read_results",
+    "load_results",
+    "DEFAULT_WINDOW",
+    "Variant",
+    "SweepSpec",
+    "InvalidJob",
+    "load_spec",
+]
 
 DEFAULT_WINDOW = 0.2
 
@@ -70,16 +85,20 @@ class Job:
         if not (isinstance(self.duration, (int, float)) and self.duration > 0):
             raise ValueError(f"Job.duration = {self.duration!r} is invalid: must be > 0")
         if not (0 < self.sample_interval <= self.duration):
-            raise ValueError(f"Job.sample_interval = {self.sample_interval!r} is invalid: "
-                             f"must be > 0 and <= duration = {self.duration!r}")
+            raise ValueError(
+                f"Job.sample_interval = {self.sample_interval!r} is invalid: "
+                f"must be > 0 and <= duration = {self.duration!r}"
+            )
         dt = self.scene.dt
         timing.steps(self.duration, dt, "Job.duration", positive=True)
         timing.steps(self.sample_interval, dt, "Job.sample_interval", positive=True)
         if not (0 < self.window <= 1):
             raise ValueError(f"Job.window = {self.window!r} is invalid: must be in (0, 1]")
         if self.window_time is not None and not (0 < self.window_time <= self.duration):
-            raise ValueError(f"Job.window_time = {self.window_time!r} is invalid: must be > 0 "
-                             f"and <= duration = {self.duration!r} (t0)")
+            raise ValueError(
+                f"Job.window_time = {self.window_time!r} is invalid: must be > 0 "
+                f"and <= duration = {self.duration!r} (t0)"
+            )
 
     @property
     def tag_dict(self) -> dict:
@@ -102,8 +121,9 @@ class Saturation:
         return abs(self.value)
 
 
-def saturation(series, window: float = DEFAULT_WINDOW, window_time: float | None = None,
-               observable: str = "dy") -> Saturation:
+def saturation(
+    series, window: float = DEFAULT_WINDOW, window_time: float | None = None, observable: str = "dy"
+) -> Saturation:
     """The saturation estimate of one run: mean Delta y over its last ``window``
     fraction of time, or over its last ``window_time`` t0 when given (see the module
     docstring). ``observable``: ``"dy"`` (centres of mass) or ``"dy_surface"``."""
@@ -124,8 +144,14 @@ def saturation(series, window: float = DEFAULT_WINDOW, window_time: float | None
     x = dy[sel]
     g = statistical_inefficiency(x)
     err = math.sqrt(g * float(np.var(x, ddof=1)) / len(x)) if len(x) > 1 else float("nan")
-    return Saturation(value=float(np.mean(x)), stderr=err, t_from=float(t[sel][0]),
-                      t_to=float(t[-1]), n=int(len(x)), inefficiency=g)
+    return Saturation(
+        value=float(np.mean(x)),
+        stderr=err,
+        t_from=float(t[sel][0]),
+        t_to=float(t[-1]),
+        n=int(len(x)),
+        inefficiency=g,
+    )
 
 
 @dataclass(frozen=True)
@@ -161,7 +187,7 @@ class JobResult:
 
 @dataclass(frozen=True)
 class Ensemble:
-    """|Delta y_sat| averaged over the runs of one point."""
+    """abs(Delta y_sat) averaged over the runs of one point."""
 
     mean: float
     stderr: float
@@ -181,16 +207,24 @@ def ensemble(results: Sequence[JobResult]) -> Ensemble:
     else:
         std = float("nan")
         err = results[0].saturation.stderr
-    return Ensemble(mean=float(mags.mean()), stderr=err, std=std, n=len(mags),
-                    values=tuple(float(v) for v in signed))
+    return Ensemble(
+        mean=float(mags.mean()),
+        stderr=err,
+        std=std,
+        n=len(mags),
+        values=tuple(float(v) for v in signed),
+    )
 
 
 def _estimates(job: Job, series: TimeSeries):
     if len(series) == 0:
         return None, None
     sat = saturation(series, job.window, job.window_time)
-    surf = (saturation(series, job.window, job.window_time, observable="dy_surface")
-            if np.all(np.isfinite(series.dy_surface)) else None)
+    surf = (
+        saturation(series, job.window, job.window_time, observable="dy_surface")
+        if np.all(np.isfinite(series.dy_surface))
+        else None
+    )
     return sat, surf
 
 
@@ -205,17 +239,24 @@ def run_job(job: Job) -> JobResult:
     settled = sim.settle()
     series = sim.run(job.duration, sample_interval=job.sample_interval, progress=False)
     sat, surf = _estimates(job, series)
-    return JobResult(job=job, series=series, saturation=sat, surface=surf,
-                     n_grains=sim.n_grains, settle_time=settled.time,
-                     settle_converged=settled.converged,
-                     wall_time=time.perf_counter() - start)
+    return JobResult(
+        job=job,
+        series=series,
+        saturation=sat,
+        surface=surf,
+        n_grains=sim.n_grains,
+        settle_time=settled.time,
+        settle_converged=settled.converged,
+        wall_time=time.perf_counter() - start,
+    )
 
 
 _WALL_ATTR = "utube_wall_seconds"
 
 
-def _file_result(job: Job, status: str, error: str | None = None, kept: bool = False,
-                 extra_wall: float = 0.0) -> JobResult:
+def _file_result(
+    job: Job, status: str, error: str | None = None, kept: bool = False, extra_wall: float = 0.0
+) -> JobResult:
     """The result of a job as its run file holds it."""
     import h5py
 
@@ -228,9 +269,19 @@ def _file_result(job: Job, status: str, error: str | None = None, kept: bool = F
         converged = bool(f.attrs.get("settle_converged", False))
         n = int(f["particles/all/diameter"].shape[0]) if "particles/all/diameter" in f else 0
     sat, surf = _estimates(job, series)
-    return JobResult(job=job, series=series, saturation=sat, surface=surf, n_grains=n,
-                     settle_time=settle_time, settle_converged=converged, wall_time=wall,
-                     status=status, error=error, kept=kept)
+    return JobResult(
+        job=job,
+        series=series,
+        saturation=sat,
+        surface=surf,
+        n_grains=n,
+        settle_time=settle_time,
+        settle_converged=converged,
+        wall_time=wall,
+        status=status,
+        error=error,
+        kept=kept,
+    )
 
 
 def _add_wall(path: str, seconds: float) -> None:
@@ -258,11 +309,15 @@ def _check_same_run(job: Job, path: str) -> None:
                 if got != job.sample_interval:
                     diff = f"sample_interval = {got!r} in the file, {job.sample_interval!r} given"
                 elif float(f["parameters/run"].attrs["duration"]) > job.duration:
-                    diff = (f"duration = {float(f['parameters/run'].attrs['duration'])!r} in the "
-                            f"file, {job.duration!r} given")
+                    diff = (
+                        f"duration = {float(f['parameters/run'].attrs['duration'])!r} in the "
+                        f"file, {job.duration!r} given"
+                    )
     if diff is not None:
-        raise io.RunFileError(f"{path} holds another run ({diff}); it is not overwritten: "
-                              "move it away or give the sweep another output folder")
+        raise io.RunFileError(
+            f"{path} holds another run ({diff}); it is not overwritten: "
+            "move it away or give the sweep another output folder"
+        )
 
 
 def _run_job_file(job: Job) -> JobResult:
@@ -283,13 +338,16 @@ def _run_job_file(job: Job) -> JobResult:
             try:
                 _check_same_run(job, path)
             except io.RunFileError as exc:
-                if "stopped before its scene was written" not in str(exc) and \
-                        "with its scene" not in str(exc):
+                if "stopped before its scene was written" not in str(
+                    exc
+                ) and "with its scene" not in str(exc):
                     raise
                 status = None
         if status is not None and status != "created":
             with _h5(path) as f:
-                held = float(f["parameters/run"].attrs["duration"]) if "parameters/run" in f else None
+                held = (
+                    float(f["parameters/run"].attrs["duration"]) if "parameters/run" in f else None
+                )
             if status == "complete" and held == job.duration:
                 return _file_result(job, "complete", kept=True)
             if status == "failed":
@@ -297,8 +355,15 @@ def _run_job_file(job: Job) -> JobResult:
             # interrupted, killed, or stopped while settling: resume (settling is redone)
             io.resume(path, job.duration, progress=False, checkpoint_wall=job.checkpoint_wall)
         else:
-            io.new_run(path, job.scene, job.seed, job.duration, job.sample_interval,
-                       overwrite=True, checkpoint_wall=job.checkpoint_wall)
+            io.new_run(
+                path,
+                job.scene,
+                job.seed,
+                job.duration,
+                job.sample_interval,
+                overwrite=True,
+                checkpoint_wall=job.checkpoint_wall,
+            )
         _add_wall(path, time.perf_counter() - start)
         return _file_result(job, "complete")
     except SimulationError as exc:
@@ -315,9 +380,17 @@ def _h5(path):
 
 
 def _failed_result(job: Job, error: str, status: str = "failed") -> JobResult:
-    return JobResult(job=job, series=TimeSeries.empty(), saturation=None, n_grains=0,
-                     settle_time=math.nan, settle_converged=False, wall_time=0.0,
-                     status=status, error=error)
+    return JobResult(
+        job=job,
+        series=TimeSeries.empty(),
+        saturation=None,
+        n_grains=0,
+        settle_time=math.nan,
+        settle_converged=False,
+        wall_time=0.0,
+        status=status,
+        error=error,
+    )
 
 
 def default_workers() -> int:
@@ -327,8 +400,9 @@ def default_workers() -> int:
         return max(1, os.cpu_count() or 1)
 
 
-def run_jobs(jobs: Iterable[Job], workers: int | None = None, scheduler=None,
-             progress: bool = False) -> list[JobResult]:
+def run_jobs(
+    jobs: Iterable[Job], workers: int | None = None, scheduler=None, progress: bool = False
+) -> list[JobResult]:
     """Run jobs and return their results in the order of ``jobs``.
 
     ``workers``: local processes (default: one per available core; 1 runs the jobs
@@ -413,14 +487,38 @@ def _tick(bar) -> None:
 
 
 # ---- output ------------------------------------------------------------------------------
-SUMMARY_COLUMNS = ("value", "runs", "dy_sat_mean_abs", "dy_sat_stderr", "dy_sat_std",
-                   "dy_sat_signed", "n_grains", "duration", "window_from")
-RUNS_COLUMNS = ("run", "value", "seed", "n_grains", "duration", "dy_sat", "dy_sat_stderr",
-                "window_from", "window_to", "dy_initial", "dy_final", "settle_time",
-                "settle_converged", "wall_time")
+SUMMARY_COLUMNS = (
+    "value",
+    "runs",
+    "dy_sat_mean_abs",
+    "dy_sat_stderr",
+    "dy_sat_std",
+    "dy_sat_signed",
+    "n_grains",
+    "duration",
+    "window_from",
+)
+RUNS_COLUMNS = (
+    "run",
+    "value",
+    "seed",
+    "n_grains",
+    "duration",
+    "dy_sat",
+    "dy_sat_stderr",
+    "window_from",
+    "window_to",
+    "dy_initial",
+    "dy_final",
+    "settle_time",
+    "settle_converged",
+    "wall_time",
+)
 
 
-def group_by_value(results: Sequence[JobResult], parameter: str) -> list[tuple[float, list[JobResult]]]:
+def group_by_value(
+    results: Sequence[JobResult], parameter: str
+) -> list[tuple[float, list[JobResult]]]:
     """Results grouped by their ``parameter`` tag, in order of first appearance."""
     groups: dict[float, list[JobResult]] = {}
     for r in results:
@@ -431,8 +529,13 @@ def group_by_value(results: Sequence[JobResult], parameter: str) -> list[tuple[f
     return list(groups.items())
 
 
-def write_results(results: Sequence[JobResult], directory: str | os.PathLike, parameter: str,
-                  spec_text: str | None = None, basename: str = "") -> dict[str, str]:
+def write_results(
+    results: Sequence[JobResult],
+    directory: str | os.PathLike,
+    parameter: str,
+    spec_text: str | None = None,
+    basename: str = "",
+) -> dict[str, str]:
     """Write a sweep's results into ``directory``: ``summary.csv`` (one row per value
     of ``parameter``), ``runs.csv`` (one row per run) and ``series.h5`` (every run's
     time series with its scene and seed; layout in docs/sweeps.md). ``basename``
@@ -443,28 +546,52 @@ def write_results(results: Sequence[JobResult], directory: str | os.PathLike, pa
 
     os.makedirs(directory, exist_ok=True)
     pre = f"{basename}_" if basename else ""
-    paths = {k: os.path.join(os.fspath(directory), f"{pre}{k}.{ext}")
-             for k, ext in (("summary", "csv"), ("runs", "csv"), ("series", "h5"))}
+    paths = {
+        k: os.path.join(os.fspath(directory), f"{pre}{k}.{ext}")
+        for k, ext in (("summary", "csv"), ("runs", "csv"), ("series", "h5"))
+    }
     groups = group_by_value(results, parameter)
     with open(paths["summary"], "w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow((parameter,) + SUMMARY_COLUMNS[1:])
         for value, rs in groups:
             e = ensemble(rs)
-            w.writerow([repr(value), e.n, repr(e.mean), repr(e.stderr), repr(e.std),
-                        " ".join(repr(v) for v in e.values),
-                        " ".join(str(r.n_grains) for r in rs),
-                        repr(rs[0].job.duration), repr(rs[0].saturation.t_from)])
+            w.writerow(
+                [
+                    repr(value),
+                    e.n,
+                    repr(e.mean),
+                    repr(e.stderr),
+                    repr(e.std),
+                    " ".join(repr(v) for v in e.values),
+                    " ".join(str(r.n_grains) for r in rs),
+                    repr(rs[0].job.duration),
+                    repr(rs[0].saturation.t_from),
+                ]
+            )
     with open(paths["runs"], "w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(("run", parameter) + RUNS_COLUMNS[2:])
         for k, r in enumerate(results):
             s = r.saturation
-            w.writerow([k, repr(float(r.job.tag_dict[parameter])), r.job.seed, r.n_grains,
-                        repr(r.job.duration), repr(s.value), repr(s.stderr), repr(s.t_from),
-                        repr(s.t_to), repr(float(r.series.dy[0])), repr(float(r.series.dy[-1])),
-                        repr(r.settle_time),
-                        int(r.settle_converged), f"{r.wall_time:.3f}"])
+            w.writerow(
+                [
+                    k,
+                    repr(float(r.job.tag_dict[parameter])),
+                    r.job.seed,
+                    r.n_grains,
+                    repr(r.job.duration),
+                    repr(s.value),
+                    repr(s.stderr),
+                    repr(s.t_from),
+                    repr(s.t_to),
+                    repr(float(r.series.dy[0])),
+                    repr(float(r.series.dy[-1])),
+                    repr(r.settle_time),
+                    int(r.settle_converged),
+                    f"{r.wall_time:.3f}",
+                ]
+            )
     with h5py.File(paths["series"], "w") as f:
         f.attrs["utube_version"] = __version__
         f.attrs["parameter"] = parameter
@@ -478,15 +605,24 @@ def write_results(results: Sequence[JobResult], directory: str | os.PathLike, pa
             for name, arr in r.series.to_dict().items():
                 g.create_dataset(name, data=arr)
             s = r.saturation
-            g.attrs.update({
-                "value": float(r.job.tag_dict[parameter]), "seed": r.job.seed,
-                "duration": r.job.duration, "sample_interval": r.job.sample_interval,
-                "window": r.job.window, "n_grains": r.n_grains, "dy_sat": s.value,
-                "dy_sat_stderr": s.stderr, "window_from": s.t_from,
-                "settle_time": r.settle_time, "settle_converged": r.settle_converged,
-                "wall_time": r.wall_time, "scene": r.job.scene.to_toml(),
-                "tags": repr(r.job.tags),
-            })
+            g.attrs.update(
+                {
+                    "value": float(r.job.tag_dict[parameter]),
+                    "seed": r.job.seed,
+                    "duration": r.job.duration,
+                    "sample_interval": r.job.sample_interval,
+                    "window": r.job.window,
+                    "n_grains": r.n_grains,
+                    "dy_sat": s.value,
+                    "dy_sat_stderr": s.stderr,
+                    "window_from": s.t_from,
+                    "settle_time": r.settle_time,
+                    "settle_converged": r.settle_converged,
+                    "wall_time": r.wall_time,
+                    "scene": r.job.scene.to_toml(),
+                    "tags": repr(r.job.tags),
+                }
+            )
     return paths
 
 
@@ -497,14 +633,25 @@ def load_results(path: str | os.PathLike) -> list[JobResult]:
 
     out = []
     for rec in read_results(path):
-        job = Job(rec["scene"], seed=int(rec["seed"]), duration=float(rec["duration"]),
-                  sample_interval=float(rec["sample_interval"]), window=float(rec["window"]),
-                  tags=ast.literal_eval(rec["tags"]))
-        out.append(JobResult(job=job, series=rec["series"],
-                             saturation=saturation(rec["series"], job.window),
-                             n_grains=int(rec["n_grains"]), settle_time=float(rec["settle_time"]),
-                             settle_converged=bool(rec["settle_converged"]),
-                             wall_time=float(rec["wall_time"])))
+        job = Job(
+            rec["scene"],
+            seed=int(rec["seed"]),
+            duration=float(rec["duration"]),
+            sample_interval=float(rec["sample_interval"]),
+            window=float(rec["window"]),
+            tags=ast.literal_eval(rec["tags"]),
+        )
+        out.append(
+            JobResult(
+                job=job,
+                series=rec["series"],
+                saturation=saturation(rec["series"], job.window),
+                n_grains=int(rec["n_grains"]),
+                settle_time=float(rec["settle_time"]),
+                settle_converged=bool(rec["settle_converged"]),
+                wall_time=float(rec["wall_time"]),
+            )
+        )
     return out
 
 
@@ -519,17 +666,38 @@ def read_results(path: str | os.PathLike) -> list[dict]:
             g = f["runs"][key]
             rec = {k: (v.item() if hasattr(v, "item") else v) for k, v in g.attrs.items()}
             rec["scene"] = Scene.from_toml(rec["scene"])
-            rec["series"] = TimeSeries(**{name: g[name][()] for name in
-                                          ("t", "dy", "n_left", "n_right", "kinetic_energy",
-                                           "dy_surface") if name in g})
+            rec["series"] = TimeSeries(
+                **{
+                    name: g[name][()]
+                    for name in ("t", "dy", "n_left", "n_right", "kinetic_energy", "dy_surface")
+                    if name in g
+                }
+            )
             out.append(rec)
     return out
 
 
 # ---- sweep files --------------------------------------------------------------------------
-SPEC_KEYS = ("base", "parameter", "values", "seeds", "duration", "sample_interval", "window",
-             "window_time", "output", "prefix", "runs", "workers", "scheduler", "outer_width",
-             "scene", "variants", "description", "checkpoint_wall")
+SPEC_KEYS = (
+    "base",
+    "parameter",
+    "values",
+    "seeds",
+    "duration",
+    "sample_interval",
+    "window",
+    "window_time",
+    "output",
+    "prefix",
+    "runs",
+    "workers",
+    "scheduler",
+    "outer_width",
+    "scene",
+    "variants",
+    "description",
+    "checkpoint_wall",
+)
 _NAME_CHARS = set("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_-")
 
 
@@ -548,8 +716,13 @@ class Variant:
         parts = []
         for section, fields_ in self.changes.items():
             for key, value in fields_.items():
-                v = f'"{value}"' if isinstance(value, str) else repr(value).lower() \
-                    if isinstance(value, bool) else repr(value)
+                v = (
+                    f'"{value}"'
+                    if isinstance(value, str)
+                    else repr(value).lower()
+                    if isinstance(value, bool)
+                    else repr(value)
+                )
                 parts.append(f"{section}.{key} = {v}")
         return "; ".join(parts) if parts else "(none)"
 
@@ -586,7 +759,7 @@ class SweepSpec:
     runs_explicit: bool = False
     checkpoint_wall: float = 60.0
 
-    def with_output(self, output: str) -> "SweepSpec":
+    def with_output(self, output: str) -> SweepSpec:
         """The same sweep writing into ``output`` (its run files too, unless the file
         named a ``runs`` folder of its own)."""
         import dataclasses
@@ -597,12 +770,12 @@ class SweepSpec:
     @property
     def named_variants(self) -> bool:
         """True when the file lists readings (otherwise one implicit "base" variant)."""
-        return bool(self.variants) and self.variants[0].name != "" 
+        return bool(self.variants) and self.variants[0].name != ""
 
     def _variants(self) -> tuple:
         return self.variants or (Variant("", {}),)
 
-    def scene_for(self, value=None, variant: "Variant | None" = None) -> Scene:
+    def scene_for(self, value=None, variant: Variant | None = None) -> Scene:
         scene = self.base
         if variant is not None and variant.changes:
             try:
@@ -619,7 +792,7 @@ class SweepSpec:
         values = self.values if self.parameter is not None else (None,)
         return [(v, x) for v in self._variants() for x in values]
 
-    def run_path(self, variant: "Variant", value, seed: int) -> str:
+    def run_path(self, variant: Variant, value, seed: int) -> str:
         parts = [self.runs]
         if variant.name:
             parts.append(variant.name)
@@ -647,11 +820,19 @@ class SweepSpec:
                 out += [InvalidJob(tags=tags, seed=s, error=str(exc)) for s in self.seeds]
                 continue
             for s in self.seeds:
-                out.append(Job(scene, seed=s, duration=self.duration,
-                               sample_interval=self.sample_interval, window=self.window,
-                               window_time=self.window_time, tags=tags,
-                               path=self.run_path(variant, value, s) if files else None,
-                               checkpoint_wall=self.checkpoint_wall))
+                out.append(
+                    Job(
+                        scene,
+                        seed=s,
+                        duration=self.duration,
+                        sample_interval=self.sample_interval,
+                        window=self.window,
+                        window_time=self.window_time,
+                        tags=tags,
+                        path=self.run_path(variant, value, s) if files else None,
+                        checkpoint_wall=self.checkpoint_wall,
+                    )
+                )
         return out
 
 
@@ -692,8 +873,10 @@ def _changes_table(path: str, where: str, table) -> dict:
     out = {}
     for section, fields_ in table.items():
         if not isinstance(fields_, dict):
-            raise SceneError(f"{path}: {where}.{section} must be a table of fields "
-                             f"(e.g. {where}.walls = {{ model = \"soft\" }})")
+            raise SceneError(
+                f"{path}: {where}.{section} must be a table of fields "
+                f'(e.g. {where}.walls = {{ model = "soft" }})'
+            )
         out[section] = dict(fields_)
     return out
 
@@ -730,21 +913,32 @@ def load_spec(path: str | os.PathLike) -> SweepSpec:
     required = ("base",) if "variants" in data else ("base", "parameter", "values")
     for key in required:
         if key not in data:
-            raise SceneError(f"{path}: {key} is missing (the required keys are "
-                             + ", ".join(required) + ")")
+            raise SceneError(
+                f"{path}: {key} is missing (the required keys are " + ", ".join(required) + ")"
+            )
     if ("parameter" in data) != ("values" in data):
         raise SceneError(f"{path}: parameter and values go together")
     base_name = data["base"]
     if not isinstance(base_name, str):
-        fail("base", base_name, "must be a preset name (" + ", ".join(scenes.PRESETS)
-             + ") or the path of a scene TOML file")
+        fail(
+            "base",
+            base_name,
+            "must be a preset name ("
+            + ", ".join(scenes.PRESETS)
+            + ") or the path of a scene TOML file",
+        )
     if base_name in scenes.PRESETS:
         base = scenes.paper(base_name)
     else:
         scene_path = os.path.join(here, base_name)
         if not os.path.exists(scene_path):
-            fail("base", base_name, "must be a preset name (" + ", ".join(scenes.PRESETS)
-                 + ") or the path of an existing scene TOML file")
+            fail(
+                "base",
+                base_name,
+                "must be a preset name ("
+                + ", ".join(scenes.PRESETS)
+                + ") or the path of an existing scene TOML file",
+            )
         base = Scene.from_toml(scene_path)
     common = _changes_table(path, "scene", data.get("scene", {}))
     if common:
@@ -757,8 +951,11 @@ def load_spec(path: str | os.PathLike) -> SweepSpec:
     if parameter is not None:
         if not isinstance(parameter, str) or not parameter:
             fail("parameter", parameter, "must be a scene field name such as 'd_t' or 'walls.e_w'")
-        if (not isinstance(values, list) or not values
-                or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values)):
+        if (
+            not isinstance(values, list)
+            or not values
+            or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values)
+        ):
             fail("values", values, "must be a non-empty list of numbers")
         if len(set(values)) != len(values):
             fail("values", values, "must not repeat a value")
@@ -769,9 +966,13 @@ def load_spec(path: str | os.PathLike) -> SweepSpec:
             fail("variants", table, "must be a table of named readings, [variants.NAME]")
         for name, body in table.items():
             if not name or not set(name) <= _NAME_CHARS:
-                fail(f"variants.{name}", name, "a variant's name may hold letters, digits, "
-                     "'_' and '-' only (it names a folder of run files; a '.' would nest TOML "
-                     "tables)")
+                fail(
+                    f"variants.{name}",
+                    name,
+                    "a variant's name may hold letters, digits, "
+                    "'_' and '-' only (it names a folder of run files; a '.' would nest TOML "
+                    "tables)",
+                )
             if not isinstance(body, dict):
                 fail(f"variants.{name}", body, "must be a table of scene changes")
             body = dict(body)
@@ -794,18 +995,28 @@ def load_spec(path: str | os.PathLike) -> SweepSpec:
     interval = data.get("sample_interval", base.output.sample_interval)
     window = data.get("window", DEFAULT_WINDOW)
     window_time = data.get("window_time")
-    for key, v, ok, allowed in (("duration", duration, lambda x: x > 0, "must be > 0 (t0)"),
-                                ("sample_interval", interval, lambda x: 0 < x <= duration,
-                                 "must be > 0 and <= duration (t0)"),
-                                ("window", window, lambda x: 0 < x <= 1, "must be in (0, 1]")):
+    for key, v, ok, allowed in (
+        ("duration", duration, lambda x: x > 0, "must be > 0 (t0)"),
+        (
+            "sample_interval",
+            interval,
+            lambda x: 0 < x <= duration,
+            "must be > 0 and <= duration (t0)",
+        ),
+        ("window", window, lambda x: 0 < x <= 1, "must be in (0, 1]"),
+    ):
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not ok(v):
             fail(key, v, allowed)
-    if window_time is not None and (isinstance(window_time, bool)
-                                    or not isinstance(window_time, (int, float))
-                                    or not 0 < window_time <= duration):
+    if window_time is not None and (
+        isinstance(window_time, bool)
+        or not isinstance(window_time, (int, float))
+        or not 0 < window_time <= duration
+    ):
         fail("window_time", window_time, "must be > 0 and <= duration (t0)")
     workers = data.get("workers")
-    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
+    if workers is not None and (
+        isinstance(workers, bool) or not isinstance(workers, int) or workers < 1
+    ):
         fail("workers", workers, "must be an integer >= 1")
     scheduler = data.get("scheduler")
     if scheduler is not None and not isinstance(scheduler, str):
@@ -833,21 +1044,40 @@ def load_spec(path: str | os.PathLike) -> SweepSpec:
         fail("description", description, "must be a string")
     ckpt = data.get("checkpoint_wall", 60.0)
     if isinstance(ckpt, bool) or not isinstance(ckpt, (int, float)) or not ckpt > 0:
-        fail("checkpoint_wall", ckpt, "must be > 0 (seconds of wall time between a run's "
-             "checkpoints)")
-    spec = SweepSpec(base=base, base_name=base_name, parameter=parameter,
-                     values=tuple(values), seeds=seeds, duration=float(duration),
-                     sample_interval=float(interval), window=float(window),
-                     output=output, workers=workers, scheduler=scheduler,
-                     outer_width=outer, text=raw.decode("utf-8"), variants=tuple(variants),
-                     window_time=None if window_time is None else float(window_time),
-                     prefix=prefix, runs=runs, description=description, common=common,
-                     runs_explicit=runs_explicit, checkpoint_wall=float(ckpt))
+        fail(
+            "checkpoint_wall",
+            ckpt,
+            "must be > 0 (seconds of wall time between a run's checkpoints)",
+        )
+    spec = SweepSpec(
+        base=base,
+        base_name=base_name,
+        parameter=parameter,
+        values=tuple(values),
+        seeds=seeds,
+        duration=float(duration),
+        sample_interval=float(interval),
+        window=float(window),
+        output=output,
+        workers=workers,
+        scheduler=scheduler,
+        outer_width=outer,
+        text=raw.decode("utf-8"),
+        variants=tuple(variants),
+        window_time=None if window_time is None else float(window_time),
+        prefix=prefix,
+        runs=runs,
+        description=description,
+        common=common,
+        runs_explicit=runs_explicit,
+        checkpoint_wall=float(ckpt),
+    )
     if parameter is not None:
         for v in spec.values:  # the swept values themselves must be valid on the base
             _point_scene(spec.base, parameter, v, outer)
     table = spec.job_table(files=False)
     if not any(isinstance(j, Job) for j in table):
-        raise SceneError(f"{path}: no point of the sweep has a valid scene: "
-                         + next(j.error for j in table))
+        raise SceneError(
+            f"{path}: no point of the sweep has a valid scene: " + next(j.error for j in table)
+        )
     return spec

@@ -29,19 +29,62 @@ from .sweep import Job, JobResult, SweepSpec, ensemble
 __all__ = ["summarise", "write_sweep", "plot_readings", "SUMMARY_COLUMNS"]
 
 SUMMARY_COLUMNS = (
-    "reading", "changes", "runs", "failed", "seeds", "duration", "window_from", "n_grains",
-    "dy_initial_mean", "dy_late_mean", "dy_late_stderr", "dy_late_abs_mean",
-    "dy_late_abs_stderr", "dy_surface_late_mean", "dy_surface_late_stderr",
-    "dy_sat_mean_abs", "dy_sat_stderr", "dy_sat_std", "dy_sat_signed",
-    "fit_dy_sat", "fit_dy_sat_err", "fit_dy_0", "fit_tau", "fit_tau_err", "fit_r2", "fit_note",
-    "fit_surface_sat", "fit_surface_sat_err", "fit_surface_tau", "fit_surface_tau_err",
-    "fit_surface_note", "particle_steps_per_run", "error",
+    "reading",
+    "changes",
+    "runs",
+    "failed",
+    "seeds",
+    "duration",
+    "window_from",
+    "n_grains",
+    "dy_initial_mean",
+    "dy_late_mean",
+    "dy_late_stderr",
+    "dy_late_abs_mean",
+    "dy_late_abs_stderr",
+    "dy_surface_late_mean",
+    "dy_surface_late_stderr",
+    "dy_sat_mean_abs",
+    "dy_sat_stderr",
+    "dy_sat_std",
+    "dy_sat_signed",
+    "fit_dy_sat",
+    "fit_dy_sat_err",
+    "fit_dy_0",
+    "fit_tau",
+    "fit_tau_err",
+    "fit_r2",
+    "fit_note",
+    "fit_surface_sat",
+    "fit_surface_sat_err",
+    "fit_surface_tau",
+    "fit_surface_tau_err",
+    "fit_surface_note",
+    "particle_steps_per_run",
+    "error",
 )
 RUN_COLUMNS = (
-    "run", "reading", "seed", "status", "kept", "n_grains", "duration", "dy_initial",
-    "dy_late", "dy_late_stderr", "dy_surface_late", "dy_surface_late_stderr", "window_from",
-    "window_to", "dy_final", "settle_time", "settle_converged", "particle_steps", "wall_time",
-    "path", "error",
+    "run",
+    "reading",
+    "seed",
+    "status",
+    "kept",
+    "n_grains",
+    "duration",
+    "dy_initial",
+    "dy_late",
+    "dy_late_stderr",
+    "dy_surface_late",
+    "dy_surface_late_stderr",
+    "window_from",
+    "window_to",
+    "dy_final",
+    "settle_time",
+    "settle_converged",
+    "particle_steps",
+    "wall_time",
+    "path",
+    "error",
 )
 
 
@@ -78,8 +121,15 @@ def _fit_columns(results: list[JobResult], observable: str) -> dict:
     except FitError as exc:
         return {"note": str(exc).replace(",", ";")}
     p, e = fit.params, fit.errors
-    return {"sat": p["dy_sat"], "sat_err": e["dy_sat"], "dy_0": p["dy_0"], "tau": p["tau"],
-            "tau_err": e["tau"], "r2": fit.r2, "note": ""}
+    return {
+        "sat": p["dy_sat"],
+        "sat_err": e["dy_sat"],
+        "dy_0": p["dy_0"],
+        "tau": p["tau"],
+        "tau_err": e["tau"],
+        "r2": fit.r2,
+        "note": "",
+    }
 
 
 def summarise(spec: SweepSpec, jobs: list, results: list[JobResult]) -> list[dict]:
@@ -108,44 +158,62 @@ def summarise(spec: SweepSpec, jobs: list, results: list[JobResult]) -> list[dic
         fit = _fit_columns(ok, "dy")
         sfit = _fit_columns(ok, "dy_surface")
         errors = sorted({r.error for r in rs if r.error})
-        row.update({
-            "runs": str(len(ok)),
-            "failed": str(len(rs) - len(ok)),
-            "seeds": " ".join(str(r.job.seed) for r in ok),
-            "duration": _r(spec.duration),
-            "window_from": _r(ok[0].saturation.t_from) if ok else "nan",
-            "n_grains": " ".join(sorted({str(r.n_grains) for r in ok})),
-            "dy_initial_mean": _r(np.mean([r.series.dy[0] for r in ok])) if ok else "nan",
-            "dy_late_mean": _r(m), "dy_late_stderr": _r(e),
-            "dy_late_abs_mean": _r(am), "dy_late_abs_stderr": _r(ae),
-            "dy_surface_late_mean": _r(sm), "dy_surface_late_stderr": _r(se),
-            "dy_sat_mean_abs": _r(ens.mean) if ens else "nan",
-            "dy_sat_stderr": _r(ens.stderr) if ens else "nan",
-            "dy_sat_std": _r(ens.std) if ens else "nan",
-            "dy_sat_signed": " ".join(_r(v) for v in ens.values) if ens else "",
-            "fit_dy_sat": _r(fit.get("sat")), "fit_dy_sat_err": _r(fit.get("sat_err")),
-            "fit_dy_0": _r(fit.get("dy_0")), "fit_tau": _r(fit.get("tau")),
-            "fit_tau_err": _r(fit.get("tau_err")), "fit_r2": _r(fit.get("r2")),
-            "fit_note": fit["note"],
-            "fit_surface_sat": _r(sfit.get("sat")), "fit_surface_sat_err": _r(sfit.get("sat_err")),
-            "fit_surface_tau": _r(sfit.get("tau")), "fit_surface_tau_err": _r(sfit.get("tau_err")),
-            "fit_surface_note": sfit["note"],
-            "particle_steps_per_run": str(int(np.mean([r.particle_steps for r in ok]))) if ok else "0",
-            "error": " | ".join(errors),
-        })
+        row.update(
+            {
+                "runs": str(len(ok)),
+                "failed": str(len(rs) - len(ok)),
+                "seeds": " ".join(str(r.job.seed) for r in ok),
+                "duration": _r(spec.duration),
+                "window_from": _r(ok[0].saturation.t_from) if ok else "nan",
+                "n_grains": " ".join(sorted({str(r.n_grains) for r in ok})),
+                "dy_initial_mean": _r(np.mean([r.series.dy[0] for r in ok])) if ok else "nan",
+                "dy_late_mean": _r(m),
+                "dy_late_stderr": _r(e),
+                "dy_late_abs_mean": _r(am),
+                "dy_late_abs_stderr": _r(ae),
+                "dy_surface_late_mean": _r(sm),
+                "dy_surface_late_stderr": _r(se),
+                "dy_sat_mean_abs": _r(ens.mean) if ens else "nan",
+                "dy_sat_stderr": _r(ens.stderr) if ens else "nan",
+                "dy_sat_std": _r(ens.std) if ens else "nan",
+                "dy_sat_signed": " ".join(_r(v) for v in ens.values) if ens else "",
+                "fit_dy_sat": _r(fit.get("sat")),
+                "fit_dy_sat_err": _r(fit.get("sat_err")),
+                "fit_dy_0": _r(fit.get("dy_0")),
+                "fit_tau": _r(fit.get("tau")),
+                "fit_tau_err": _r(fit.get("tau_err")),
+                "fit_r2": _r(fit.get("r2")),
+                "fit_note": fit["note"],
+                "fit_surface_sat": _r(sfit.get("sat")),
+                "fit_surface_sat_err": _r(sfit.get("sat_err")),
+                "fit_surface_tau": _r(sfit.get("tau")),
+                "fit_surface_tau_err": _r(sfit.get("tau_err")),
+                "fit_surface_note": sfit["note"],
+                "particle_steps_per_run": str(int(np.mean([r.particle_steps for r in ok])))
+                if ok
+                else "0",
+                "error": " | ".join(errors),
+            }
+        )
         rows.append(row)
     return rows
 
 
 def _paths(spec: SweepSpec, directory: str) -> dict[str, str]:
     pre = f"{spec.prefix}_" if spec.prefix else ""
-    return {k: os.path.join(directory, f"{pre}{k}.{ext}")
-            for k, ext in (("summary", "csv"), ("runs", "csv"), ("series", "h5"),
-                           ("figure", "png"))}
+    return {
+        k: os.path.join(directory, f"{pre}{k}.{ext}")
+        for k, ext in (("summary", "csv"), ("runs", "csv"), ("series", "h5"), ("figure", "png"))
+    }
 
 
-def write_sweep(spec: SweepSpec, jobs: list, results: list[JobResult],
-                directory: str | None = None, figure: bool = True) -> dict[str, str]:
+def write_sweep(
+    spec: SweepSpec,
+    jobs: list,
+    results: list[JobResult],
+    directory: str | None = None,
+    figure: bool = True,
+) -> dict[str, str]:
     """Write ``summary.csv``, ``runs.csv``, ``series.h5`` (and ``figure.png``) of a
     sweep into ``directory`` (default the spec's output), each name prefixed by the
     spec's ``prefix``. Returns the paths written."""
@@ -157,14 +225,18 @@ def write_sweep(spec: SweepSpec, jobs: list, results: list[JobResult],
     os.makedirs(directory, exist_ok=True)
     paths = _paths(spec, directory)
     rows = summarise(spec, jobs, results)
-    cols = list(SUMMARY_COLUMNS[:2]) + ([spec.parameter] if spec.parameter else []) + \
-        list(SUMMARY_COLUMNS[2:])
+    cols = (
+        list(SUMMARY_COLUMNS[:2])
+        + ([spec.parameter] if spec.parameter else [])
+        + list(SUMMARY_COLUMNS[2:])
+    )
     with open(paths["summary"], "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=cols)
         w.writeheader()
         w.writerows(rows)
-    rcols = list(RUN_COLUMNS[:2]) + ([spec.parameter] if spec.parameter else []) + \
-        list(RUN_COLUMNS[2:])
+    rcols = (
+        list(RUN_COLUMNS[:2]) + ([spec.parameter] if spec.parameter else []) + list(RUN_COLUMNS[2:])
+    )
     with open(paths["runs"], "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=rcols)
         w.writeheader()
@@ -183,24 +255,32 @@ def write_sweep(spec: SweepSpec, jobs: list, results: list[JobResult],
                 g.create_dataset(name, data=arr)
             row = _run_row(spec, k, j, r)
             tags = dict(j.tags)
-            g.attrs.update({
-                "reading": row["reading"], "status": r.status, "error": r.error or "",
-                "kept": bool(r.kept), "seed": j.seed,
-                "value": float(tags[spec.parameter]) if spec.parameter else math.nan,
-                "duration": spec.duration, "sample_interval": spec.sample_interval,
-                "window": spec.window,
-                "window_time": math.nan if spec.window_time is None else spec.window_time,
-                "n_grains": r.n_grains,
-                "dy_sat": r.saturation.value if r.saturation else math.nan,
-                "dy_sat_stderr": r.saturation.stderr if r.saturation else math.nan,
-                "window_from": r.saturation.t_from if r.saturation else math.nan,
-                "dy_surface_late": r.surface.value if r.surface else math.nan,
-                "dy_surface_late_stderr": r.surface.stderr if r.surface else math.nan,
-                "settle_time": r.settle_time, "settle_converged": r.settle_converged,
-                "wall_time": r.wall_time, "tags": repr(tuple(j.tags)),
-                "scene": j.scene.to_toml() if isinstance(j, Job) else "",
-                "path": getattr(j, "path", None) or "",
-            })
+            g.attrs.update(
+                {
+                    "reading": row["reading"],
+                    "status": r.status,
+                    "error": r.error or "",
+                    "kept": bool(r.kept),
+                    "seed": j.seed,
+                    "value": float(tags[spec.parameter]) if spec.parameter else math.nan,
+                    "duration": spec.duration,
+                    "sample_interval": spec.sample_interval,
+                    "window": spec.window,
+                    "window_time": math.nan if spec.window_time is None else spec.window_time,
+                    "n_grains": r.n_grains,
+                    "dy_sat": r.saturation.value if r.saturation else math.nan,
+                    "dy_sat_stderr": r.saturation.stderr if r.saturation else math.nan,
+                    "window_from": r.saturation.t_from if r.saturation else math.nan,
+                    "dy_surface_late": r.surface.value if r.surface else math.nan,
+                    "dy_surface_late_stderr": r.surface.stderr if r.surface else math.nan,
+                    "settle_time": r.settle_time,
+                    "settle_converged": r.settle_converged,
+                    "wall_time": r.wall_time,
+                    "tags": repr(tuple(j.tags)),
+                    "scene": j.scene.to_toml() if isinstance(j, Job) else "",
+                    "path": getattr(j, "path", None) or "",
+                }
+            )
     if figure:
         try:
             plot_readings(spec, jobs, results, rows, paths["figure"])
@@ -216,16 +296,25 @@ def _run_row(spec, k, j, r: JobResult) -> dict:
     tags = dict(j.tags)
     s, sf = r.saturation, r.surface
     row = {
-        "run": k, "reading": tags.get("variant") or "base", "seed": j.seed, "status": r.status,
-        "kept": int(r.kept), "n_grains": r.n_grains, "duration": _r(spec.duration),
+        "run": k,
+        "reading": tags.get("variant") or "base",
+        "seed": j.seed,
+        "status": r.status,
+        "kept": int(r.kept),
+        "n_grains": r.n_grains,
+        "duration": _r(spec.duration),
         "dy_initial": _r(r.series.dy[0]) if len(r.series) else "nan",
-        "dy_late": _r(s.value) if s else "nan", "dy_late_stderr": _r(s.stderr) if s else "nan",
+        "dy_late": _r(s.value) if s else "nan",
+        "dy_late_stderr": _r(s.stderr) if s else "nan",
         "dy_surface_late": _r(sf.value) if sf else "nan",
         "dy_surface_late_stderr": _r(sf.stderr) if sf else "nan",
-        "window_from": _r(s.t_from) if s else "nan", "window_to": _r(s.t_to) if s else "nan",
+        "window_from": _r(s.t_from) if s else "nan",
+        "window_to": _r(s.t_to) if s else "nan",
         "dy_final": _r(r.series.dy[-1]) if len(r.series) else "nan",
-        "settle_time": _r(r.settle_time), "settle_converged": int(r.settle_converged),
-        "particle_steps": r.particle_steps if r.ok else 0, "wall_time": f"{r.wall_time:.1f}",
+        "settle_time": _r(r.settle_time),
+        "settle_converged": int(r.settle_converged),
+        "particle_steps": r.particle_steps if r.ok else 0,
+        "wall_time": f"{r.wall_time:.1f}",
         "path": os.path.relpath(j.path, spec.output) if getattr(j, "path", None) else "",
         "error": r.error or "",
     }
@@ -234,8 +323,9 @@ def _run_row(spec, k, j, r: JobResult) -> dict:
     return row
 
 
-def plot_readings(spec: SweepSpec, jobs: list, results: list[JobResult], rows: list[dict],
-                  path: str) -> str:
+def plot_readings(
+    spec: SweepSpec, jobs: list, results: list[JobResult], rows: list[dict], path: str
+) -> str:
     """The sweep on one page: (a) each point's seed-averaged Delta y(t) (dashed:
     dy_surface / 2, which a uniform column makes equal to Delta y), (b) each point's
     late means of Delta y and dy_surface with the standard error over seeds."""
@@ -243,14 +333,16 @@ def plot_readings(spec: SweepSpec, jobs: list, results: list[JobResult], rows: l
 
     plt = _pyplot()
     n = len(rows)
-    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(13, max(4.5, 0.38 * n + 1.5)),
-                                   gridspec_kw={"width_ratios": [1.4, 1]})
+    fig, (ax1, ax2) = plt.subplots(
+        1, 2, figsize=(13, max(4.5, 0.38 * n + 1.5)), gridspec_kw={"width_ratios": [1.4, 1]}
+    )
     cmap = plt.get_cmap("tab20")
     groups: dict[str, list[JobResult]] = {}
     for j, r in zip(jobs, results):
         tags = dict(j.tags)
-        key = (tags.get("variant") or "base") + (f", {spec.parameter} = {tags[spec.parameter]:g}"
-                                                 if spec.parameter else "")
+        key = (tags.get("variant") or "base") + (
+            f", {spec.parameter} = {tags[spec.parameter]:g}" if spec.parameter else ""
+        )
         groups.setdefault(key, []).append(r)
     labels = list(groups)
     for k, label in enumerate(labels):
@@ -259,15 +351,27 @@ def plot_readings(spec: SweepSpec, jobs: list, results: list[JobResult], rows: l
             continue
         t = ok[0].series.t
         color = cmap(k % 20)
-        ax1.plot(t, np.mean([r.series.dy for r in ok], axis=0), color=color, lw=1.2,
-                 label=f"{label} ({len(ok)})")
+        ax1.plot(
+            t,
+            np.mean([r.series.dy for r in ok], axis=0),
+            color=color,
+            lw=1.2,
+            label=f"{label} ({len(ok)})",
+        )
         surf = np.mean([r.series.dy_surface for r in ok], axis=0)
         if np.all(np.isfinite(surf)):
             ax1.plot(t, surf / 2, color=color, lw=0.7, ls="--")
     ax1.axhline(0, color="k", lw=0.5)
     ax1.axhline(11, color="0.5", lw=0.8, ls=":")
-    ax1.text(t[-1] if len(results) and len(results[0].series) else 1, 11.2,
-             "paper: 11 d", ha="right", va="bottom", color="0.4", fontsize=8)
+    ax1.text(
+        t[-1] if len(results) and len(results[0].series) else 1,
+        11.2,
+        "paper: 11 d",
+        ha="right",
+        va="bottom",
+        color="0.4",
+        fontsize=8,
+    )
     ax1.set_xlabel(r"$t$ / $t_0$")
     ax1.set_ylabel(r"$\Delta y$ / $d$ (mean over seeds; dashed: $\Delta y_{surface}/2$)")
     ax1.legend(fontsize=7, loc="upper right", ncol=1)
@@ -277,16 +381,31 @@ def plot_readings(spec: SweepSpec, jobs: list, results: list[JobResult], rows: l
     def col(name):
         return np.array([float(r[name]) for r in rows])
 
-    ax2.errorbar(col("dy_late_mean"), y + 0.15, xerr=np.nan_to_num(col("dy_late_stderr")),
-                 fmt="o", ms=4, capsize=3, label=r"$\Delta y$ (centres of mass)")
-    ax2.errorbar(col("dy_surface_late_mean") / 2, y - 0.15,
-                 xerr=np.nan_to_num(col("dy_surface_late_stderr")) / 2, fmt="s", ms=4,
-                 capsize=3, label=r"$\Delta y_{surface}/2$")
+    ax2.errorbar(
+        col("dy_late_mean"),
+        y + 0.15,
+        xerr=np.nan_to_num(col("dy_late_stderr")),
+        fmt="o",
+        ms=4,
+        capsize=3,
+        label=r"$\Delta y$ (centres of mass)",
+    )
+    ax2.errorbar(
+        col("dy_surface_late_mean") / 2,
+        y - 0.15,
+        xerr=np.nan_to_num(col("dy_surface_late_stderr")) / 2,
+        fmt="s",
+        ms=4,
+        capsize=3,
+        label=r"$\Delta y_{surface}/2$",
+    )
     ax2.axvline(0, color="k", lw=0.5)
     ax2.axvline(11, color="0.5", lw=0.8, ls=":")
     ax2.set_yticks(y)
     ax2.set_yticklabels(labels, fontsize=8)
-    late = f"last {spec.window_time:g} t0" if spec.window_time else f"last {spec.window:g} of each run"
+    late = (
+        f"last {spec.window_time:g} t0" if spec.window_time else f"last {spec.window:g} of each run"
+    )
     ax2.set_xlabel(rf"late mean / $d$ ({late}; ± standard error over seeds)")
     ax2.legend(fontsize=8, loc="lower right")
     ax2.set_title("(b) plateau per reading", fontsize=10)

@@ -66,8 +66,14 @@ class Progress:
         if self.tty:
             from tqdm.auto import tqdm
 
-            self.bar = tqdm(total=self.grand, unit=" grain-steps", unit_scale=True,
-                            desc="utube sweep", dynamic_ncols=True, file=self.stream)
+            self.bar = tqdm(
+                total=self.grand,
+                unit=" grain-steps",
+                unit_scale=True,
+                desc="utube sweep",
+                dynamic_ncols=True,
+                file=self.stream,
+            )
 
     def _counts(self) -> tuple[int, int, int, int]:
         done = sum(1 for r in self.finished.values() if r.ok)
@@ -107,29 +113,41 @@ class Progress:
             extra = "".join(f", {key} = {v:g}" for key, v in tags.items() if key != "variant")
             if result.ok:
                 sat = result.saturation
-                what = (f"complete{' (kept)' if result.kept else ''}, late Delta y = "
-                        f"{sat.value:+.3f} ± {sat.stderr:.3f} d" if sat else "complete")
+                what = (
+                    f"complete{' (kept)' if result.kept else ''}, late Delta y = "
+                    f"{sat.value:+.3f} ± {sat.stderr:.3f} d"
+                    if sat
+                    else "complete"
+                )
             else:
                 what = f"FAILED: {result.error}"
             n_done = len(self.finished)
-            print(f"[{n_done}/{len(self.jobs)}] {name}{extra}, seed {j.seed}: {what} "
-                  f"({result.wall_time:.0f} s)", file=self.stream, flush=True)
+            print(
+                f"[{n_done}/{len(self.jobs)}] {name}{extra}, seed {j.seed}: {what} "
+                f"({result.wall_time:.0f} s)",
+                file=self.stream,
+                flush=True,
+            )
         self._show()
 
     def _show(self) -> None:
         done_steps = sum(self.done_steps.values())
         done, running, failed, kept = self._counts()
         if self.bar is not None:
-            self.bar.set_postfix_str(f"runs {done} done ({kept} kept), {running} running, "
-                                     f"{failed} failed", refresh=False)
+            self.bar.set_postfix_str(
+                f"runs {done} done ({kept} kept), {running} running, {failed} failed", refresh=False
+            )
             self.bar.update(done_steps - self.bar.n)
         elif self.enabled and time.monotonic() - self._last_line >= self.line_every:
             self._last_line = time.monotonic()
             elapsed = time.monotonic() - self.start
             frac = done_steps / self.grand if self.grand else 1.0
-            print(f"utube sweep: {100 * frac:.1f} % of {self.grand:.3g} grain-steps; runs "
-                  f"{done} done, {running} running, {failed} failed; {elapsed / 60:.1f} min",
-                  file=self.stream, flush=True)
+            print(
+                f"utube sweep: {100 * frac:.1f} % of {self.grand:.3g} grain-steps; runs "
+                f"{done} done, {running} running, {failed} failed; {elapsed / 60:.1f} min",
+                file=self.stream,
+                flush=True,
+            )
 
     def close(self) -> None:
         if self.bar is not None:
@@ -137,9 +155,16 @@ class Progress:
             self.bar = None
 
 
-def run_sweep(jobs: list, *, workers: int | None = None, scheduler=None,
-              local_cluster: int | None = None, executor=None, progress: bool = True,
-              stream=None) -> list[JobResult]:
+def run_sweep(
+    jobs: list,
+    *,
+    workers: int | None = None,
+    scheduler=None,
+    local_cluster: int | None = None,
+    executor=None,
+    progress: bool = True,
+    stream=None,
+) -> list[JobResult]:
     """Run a sweep's job table (``SweepSpec.job_table()``: Jobs with run files, and
     InvalidJobs, which come back as failed results) and return one result per entry,
     in order. A job that fails does not stop the others."""
@@ -156,8 +181,16 @@ def run_sweep(jobs: list, *, workers: int | None = None, scheduler=None,
             bar.finish(k, r)
     try:
         if todo:
-            _dispatch(jobs, todo, results, bar, workers=workers, scheduler=scheduler,
-                      local_cluster=local_cluster, executor=executor)
+            _dispatch(
+                jobs,
+                todo,
+                results,
+                bar,
+                workers=workers,
+                scheduler=scheduler,
+                local_cluster=local_cluster,
+                executor=executor,
+            )
     finally:
         bar.close()
     return results  # type: ignore[return-value]
@@ -185,8 +218,12 @@ def _dispatch(jobs, todo, results, bar, *, workers, scheduler, local_cluster, ex
         elif scheduler is not None:
             client, own = Client(scheduler), True
         else:
-            cluster = LocalCluster(n_workers=int(local_cluster), threads_per_worker=1,
-                                   processes=True, dashboard_address=None)
+            cluster = LocalCluster(
+                n_workers=int(local_cluster),
+                threads_per_worker=1,
+                processes=True,
+                dashboard_address=None,
+            )
             client, own = Client(cluster), True
         try:
             # pure=False: two equal jobs are still two runs.

@@ -27,8 +27,9 @@ def steps(value, dt: float, name: str, *, positive: bool = False) -> int:
     if not math.isfinite(v):
         raise ValueError(f"{name} = {value!r} is invalid: must be a finite number of t0")
     if v < 0 or (positive and v == 0):
-        raise ValueError(f"{name} = {value!r} is invalid: must be "
-                         + ("> 0" if positive else ">= 0") + " t0")
+        raise ValueError(
+            f"{name} = {value!r} is invalid: must be " + ("> 0" if positive else ">= 0") + " t0"
+        )
     n = int(round(v / dt))
     if abs(n * dt - v) > 1e-9 * max(v, dt):
         raise ValueError(f"{name} = {value!r} is not a whole number of time steps dt = {dt!r}")
@@ -72,19 +73,41 @@ class Grid:
         return None if self.checkpoint == 0 else self._next(step, self.checkpoint)
 
 
-def plan(dt: float, start_step: int, duration, sample_interval, snapshot_interval=None,
-         checkpoint_every=None, names: dict | None = None) -> Grid:
+def plan(
+    dt: float,
+    start_step: int,
+    duration,
+    sample_interval,
+    snapshot_interval=None,
+    checkpoint_every=None,
+    names: dict | None = None,
+) -> Grid:
     """The Grid of a run of ``duration`` t0 from ``start_step``, every interval
     checked by :func:`steps` before any work starts (``names``: how the caller calls
     each argument, for the messages)."""
-    names = {"duration": "duration", "sample_interval": "sample_interval",
-             "snapshot_interval": "snapshot_interval", "checkpoint_every": "checkpoint_every",
-             **(names or {})}
+    names = {
+        "duration": "duration",
+        "sample_interval": "sample_interval",
+        "snapshot_interval": "snapshot_interval",
+        "checkpoint_every": "checkpoint_every",
+        **(names or {}),
+    }
     n_total = steps(duration, dt, names["duration"])
     n_sample = steps(sample_interval, dt, names["sample_interval"], positive=True)
-    n_snap = (0 if snapshot_interval is None
-              else steps(snapshot_interval, dt, names["snapshot_interval"], positive=True))
-    n_ckpt = (0 if checkpoint_every is None
-              else steps(checkpoint_every, dt, names["checkpoint_every"], positive=True))
-    return Grid(start=start_step, sample=n_sample, snapshot=n_snap, end=start_step + n_total,
-                checkpoint=n_ckpt)
+    n_snap = (
+        0
+        if snapshot_interval is None
+        else steps(snapshot_interval, dt, names["snapshot_interval"], positive=True)
+    )
+    n_ckpt = (
+        0
+        if checkpoint_every is None
+        else steps(checkpoint_every, dt, names["checkpoint_every"], positive=True)
+    )
+    return Grid(
+        start=start_step,
+        sample=n_sample,
+        snapshot=n_snap,
+        end=start_step + n_total,
+        checkpoint=n_ckpt,
+    )

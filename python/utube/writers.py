@@ -105,10 +105,14 @@ def rows_to_series(rows) -> TimeSeries:
     if not rows:
         return TimeSeries.empty()
     c = list(zip(*rows))
-    return TimeSeries(t=np.array(c[1], dtype=float), dy=np.array(c[2], dtype=float),
-                      n_left=np.array(c[3], dtype=np.int64), n_right=np.array(c[4], dtype=np.int64),
-                      kinetic_energy=np.array(c[5], dtype=float),
-                      dy_surface=np.array(c[6], dtype=float))
+    return TimeSeries(
+        t=np.array(c[1], dtype=float),
+        dy=np.array(c[2], dtype=float),
+        n_left=np.array(c[3], dtype=np.int64),
+        n_right=np.array(c[4], dtype=np.int64),
+        kinetic_energy=np.array(c[5], dtype=float),
+        dy_surface=np.array(c[6], dtype=float),
+    )
 
 
 class ProgressWriter(Writer):
@@ -132,10 +136,16 @@ class ProgressWriter(Writer):
             return
         from tqdm.auto import tqdm
 
-        self.bar = tqdm(total=total, initial=min(sim.t - info.t_start, total), unit="t0",
-                        disable=None, desc=self.desc, dynamic_ncols=True,
-                        bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.1f}/{total:.1f} t0 "
-                                   "[{elapsed}<{remaining}{postfix}]")
+        self.bar = tqdm(
+            total=total,
+            initial=min(sim.t - info.t_start, total),
+            unit="t0",
+            disable=None,
+            desc=self.desc,
+            dynamic_ncols=True,
+            bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.1f}/{total:.1f} t0 "
+            "[{elapsed}<{remaining}{postfix}]",
+        )
 
     def sample(self, sim, row: Sample) -> None:
         self._dy = row.dy

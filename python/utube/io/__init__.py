@@ -16,8 +16,14 @@ from __future__ import annotations
 
 from .. import simulation as _simulation
 from ..checkpoint import CHECKPOINT_SUFFIX, checkpoint_path
-from ..files import (CHECKPOINT_FORMAT, FORMAT_VERSION, RUN_FORMAT, RunFileError, WriteError,
-                     git_revision)
+from ..files import (
+    CHECKPOINT_FORMAT,
+    FORMAT_VERSION,
+    RUN_FORMAT,
+    RunFileError,
+    WriteError,
+    git_revision,
+)
 from ..signals import RunInterrupted
 from ..timing import Grid
 from .readers import read_error, read_scene, read_series, read_snapshots, read_status

@@ -17,8 +17,7 @@ from ..files import RUN_FORMAT, RunFileError
 from ..series import TimeSeries
 from .runfile import ROWS_ATTR, SERIES
 
-__all__ = ["read_series", "read_snapshots", "read_scene", "read_status", "read_error",
-           "rows_held"]
+__all__ = ["read_series", "read_snapshots", "read_scene", "read_status", "read_error", "rows_held"]
 
 
 def rows_held(datasets, committed=None) -> int:
@@ -50,6 +49,7 @@ def _reading(path, fn):
 def read_series(path) -> TimeSeries:
     """The time series of a run file, as far as it was written (also of a run still
     going: then as of its last flush)."""
+
     def read(f):
         if "observables" not in f:
             return TimeSeries.empty()
@@ -64,12 +64,17 @@ def read_series(path) -> TimeSeries:
 
 def read_snapshots(path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(t (S,), positions (S, N, 2), velocities (S, N, 2)) of a run file."""
+
     def read(f):
         if "particles/all/position" not in f:
             return np.zeros(0), np.zeros((0, 0, 2)), np.zeros((0, 0, 2))
         part = f["particles/all"]
-        ds = [part["position/step"], part["position/time"], part["position/value"],
-              part["velocity/value"]]
+        ds = [
+            part["position/step"],
+            part["position/time"],
+            part["position/value"],
+            part["velocity/value"],
+        ]
         n = rows_held(ds, part.attrs.get(ROWS_ATTR))
         return ds[1][:n], ds[2][:n], ds[3][:n]
 
@@ -81,9 +86,10 @@ def read_scene(path):
     with files.reading(path, live=True) as f:
         fmt = f.attrs.get("utube_format")
         if fmt not in (RUN_FORMAT, files.CHECKPOINT_FORMAT) or "parameters" not in f:
-            raise RunFileError(f"{path} is not a utube run file or checkpoint"
-                               + (" with its scene (stopped before it was written)"
-                                  if fmt == RUN_FORMAT else ""))
+            raise RunFileError(
+                f"{path} is not a utube run file or checkpoint"
+                + (" with its scene (stopped before it was written)" if fmt == RUN_FORMAT else "")
+            )
         return files.read_parameters(f, os.fspath(path))
 
 
@@ -95,6 +101,7 @@ def read_status(path) -> str:
 
 def read_error(path) -> str | None:
     """The error a failed run file recorded (None if it has none)."""
+
     def read(f):
         err = f.attrs.get("utube_error")
         return None if err is None else str(err)

@@ -54,24 +54,40 @@ def _check_writable(path: str, overwrite: bool) -> None:
         what = "is not a directory" if os.path.exists(parent) else "does not exist"
         raise RunFileError(f"cannot write {path}: {parent} {what}")
     if os.path.exists(path) and not overwrite:
-        raise RunFileError(f"{path} already exists; a run is never overwritten by accident: "
-                           "resume it (utube run --resume) or pass --overwrite / overwrite=True")
+        raise RunFileError(
+            f"{path} already exists; a run is never overwritten by accident: "
+            "resume it (utube run --resume) or pass --overwrite / overwrite=True"
+        )
     if not os.access(parent, os.W_OK):
         raise RunFileError(f"cannot write {path}: directory {parent} is not writable")
 
 
-def _resizable(group: h5py.Group, name: str, shape: tuple, dtype, unit: str | None,
-               chunk_rows: int) -> h5py.Dataset:
+def _resizable(
+    group: h5py.Group, name: str, shape: tuple, dtype, unit: str | None, chunk_rows: int
+) -> h5py.Dataset:
     fill = -1 if np.issubdtype(dtype, np.integer) else np.nan
-    ds = group.create_dataset(name, shape=(0,) + shape, maxshape=(None,) + shape, dtype=dtype,
-                              chunks=(chunk_rows,) + shape, fillvalue=fill)
+    ds = group.create_dataset(
+        name,
+        shape=(0,) + shape,
+        maxshape=(None,) + shape,
+        dtype=dtype,
+        chunks=(chunk_rows,) + shape,
+        fillvalue=fill,
+    )
     if unit is not None:
         ds.attrs["unit"] = unit
     return ds
 
 
-def _time_dependent(parent: h5py.Group, name: str, shape: tuple, dtype, unit: str,
-                    chunk_rows: int, share: h5py.Group | None = None) -> h5py.Group:
+def _time_dependent(
+    parent: h5py.Group,
+    name: str,
+    shape: tuple,
+    dtype,
+    unit: str,
+    chunk_rows: int,
+    share: h5py.Group | None = None,
+) -> h5py.Group:
     """An H5MD time-dependent element {step, time, value}; ``share``: another element
     whose step and time datasets this one links to (sampled together: one copy)."""
     g = parent.create_group(name)
@@ -102,8 +118,13 @@ class RunFile(Writer):
     snapshots = True
     handles_signals = True
 
-    def __init__(self, path: str, h5: h5py.File, flush_interval: float = FLUSH_INTERVAL,
-                 checkpoint_wall: float | None = CHECKPOINT_WALL):
+    def __init__(
+        self,
+        path: str,
+        h5: h5py.File,
+        flush_interval: float = FLUSH_INTERVAL,
+        checkpoint_wall: float | None = CHECKPOINT_WALL,
+    ):
         self.path = path
         self.checkpoint_path = ckpt.checkpoint_path(path)
         self.h5 = h5
@@ -131,9 +152,17 @@ class RunFile(Writer):
 
     # ---- opening ----
     @classmethod
-    def create(cls, path, overwrite: bool = False, flush_interval: float = FLUSH_INTERVAL,
-               checkpoint_wall: float | None = CHECKPOINT_WALL, *, scene=None, seed=None,
-               planned: dict | None = None) -> "RunFile":
+    def create(
+        cls,
+        path,
+        overwrite: bool = False,
+        flush_interval: float = FLUSH_INTERVAL,
+        checkpoint_wall: float | None = CHECKPOINT_WALL,
+        *,
+        scene=None,
+        seed=None,
+        planned: dict | None = None,
+    ) -> RunFile:
         """A new run file. With ``scene`` and ``seed`` (and the run's ``planned``
         duration and intervals, t0) the file holds them from its first moment, so that
         a run killed at any moment, even before settling, can be resumed from it."""
@@ -171,8 +200,12 @@ class RunFile(Writer):
         return cls(path, h5, flush_interval, checkpoint_wall)
 
     @classmethod
-    def reopen(cls, path, flush_interval: float = FLUSH_INTERVAL,
-               checkpoint_wall: float | None = CHECKPOINT_WALL) -> "RunFile":
+    def reopen(
+        cls,
+        path,
+        flush_interval: float = FLUSH_INTERVAL,
+        checkpoint_wall: float | None = CHECKPOINT_WALL,
+    ) -> RunFile:
         path = os.fspath(path)
         try:
             h5 = h5py.File(path, "a")
@@ -199,11 +232,15 @@ class RunFile(Writer):
 
     def _segment(self, sim) -> None:
         """Note in the file which code ran which stretch of it."""
-        line = (f"from step {sim.step_count} (t = {sim.t:.6g} t0): utube {__version__}, "
-                f"git {files.git_revision()}, h5py {h5py.version.version}, "
-                f"HDF5 {h5py.version.hdf5_version}")
-        old = [s.decode() if isinstance(s, bytes) else str(s)
-               for s in self.h5.attrs.get("utube_segments", [])]
+        line = (
+            f"from step {sim.step_count} (t = {sim.t:.6g} t0): utube {__version__}, "
+            f"git {files.git_revision()}, h5py {h5py.version.version}, "
+            f"HDF5 {h5py.version.hdf5_version}"
+        )
+        old = [
+            s.decode() if isinstance(s, bytes) else str(s)
+            for s in self.h5.attrs.get("utube_segments", [])
+        ]
         with self._writing():
             self.h5.attrs["utube_segments"] = old + [line]
 
@@ -268,8 +305,9 @@ class RunFile(Writer):
         run.attrs["sample_steps"] = grid.sample
         run.attrs["sample_interval"] = float(info.sample_interval)
         run.attrs["snapshot_steps"] = grid.snapshot
-        run.attrs["snapshot_interval"] = (math.nan if info.snapshot_interval is None
-                                          else float(info.snapshot_interval))
+        run.attrs["snapshot_interval"] = (
+            math.nan if info.snapshot_interval is None else float(info.snapshot_interval)
+        )
         self._set_end(grid, info.duration)
         run.attrs["checkpoint"] = os.path.basename(self.checkpoint_path)
 
@@ -279,7 +317,9 @@ class RunFile(Writer):
         box = part.create_group("box")
         box.attrs["dimension"] = np.int32(2)
         box.attrs["boundary"] = np.array([b"none", b"none"])
-        edges = box.create_dataset("edges", data=np.array([scene.container.L_x, scene.container.L_y]))
+        edges = box.create_dataset(
+            "edges", data=np.array([scene.container.L_x, scene.container.L_y])
+        )
         edges.attrs["unit"] = "d"
         box.attrs["container"] = scene.container.kind
         part.create_dataset("diameter", data=np.array(sim.diameters)).attrs["unit"] = "d"
@@ -352,13 +392,21 @@ class RunFile(Writer):
         self.flush()
         with self._writing():
             files.fsync(self.path)
-            ckpt.write_checkpoint(self.checkpoint_path, sim.scene, sim.seed, sim.get_state(),
-                                  sim.diameters, sim.masses,
-                                  attrs={"run_id": self.run_id,
-                                         "series_rows": self.series_rows,
-                                         "last_sample_step": self._last_sample_step,
-                                         "snapshot_rows": self.snapshot_rows,
-                                         "last_snapshot_step": self._last_snapshot_step})
+            ckpt.write_checkpoint(
+                self.checkpoint_path,
+                sim.scene,
+                sim.seed,
+                sim.get_state(),
+                sim.diameters,
+                sim.masses,
+                attrs={
+                    "run_id": self.run_id,
+                    "series_rows": self.series_rows,
+                    "last_sample_step": self._last_sample_step,
+                    "snapshot_rows": self.snapshot_rows,
+                    "last_snapshot_step": self._last_snapshot_step,
+                },
+            )
 
     def end(self, sim, status: str, error: BaseException | None = None) -> None:
         try:

@@ -35,18 +35,35 @@ def whole_steps(value, dt: float, name: str) -> int:
     return timing.steps(value, dt, name, positive=True)
 
 
-def plan(scene: Scene, start_step: int, duration, sample_interval, snapshot_interval,
-         names: dict | None = None, checkpoint_every=None) -> timing.Grid:
+def plan(
+    scene: Scene,
+    start_step: int,
+    duration,
+    sample_interval,
+    snapshot_interval,
+    names: dict | None = None,
+    checkpoint_every=None,
+) -> timing.Grid:
     """The Grid of a run of ``duration`` t0 of ``scene`` starting at ``start_step``
     (``utube.timing.plan``)."""
-    return timing.plan(scene.dt, start_step, duration, sample_interval, snapshot_interval,
-                       checkpoint_every, names)
+    return timing.plan(
+        scene.dt, start_step, duration, sample_interval, snapshot_interval, checkpoint_every, names
+    )
 
 
-def run_to_file(sim, duration: float, sample_interval: float = 1.0, progress: bool = True,
-                out="run.h5", *, snapshot_interval=_FROM_SCENE, checkpoint_every: float | None = None,
-                checkpoint_wall: float = CHECKPOINT_WALL, flush_interval: float = FLUSH_INTERVAL,
-                overwrite: bool = False):
+def run_to_file(
+    sim,
+    duration: float,
+    sample_interval: float = 1.0,
+    progress: bool = True,
+    out="run.h5",
+    *,
+    snapshot_interval=_FROM_SCENE,
+    checkpoint_every: float | None = None,
+    checkpoint_wall: float = CHECKPOINT_WALL,
+    flush_interval: float = FLUSH_INTERVAL,
+    overwrite: bool = False,
+):
     """Shake ``sim`` for ``duration`` t0 and write the run to ``out`` as it goes (what
     ``Simulation.run(..., out=path)`` does). Returns the samples taken.
 
@@ -65,38 +82,73 @@ def run_to_file(sim, duration: float, sample_interval: float = 1.0, progress: bo
     if snapshot_interval is _FROM_SCENE:
         snapshot_interval = sim.scene.output.snapshot_interval
     # Everything is checked before the file is created.
-    timing.plan(sim.dt, sim.step_count, duration, sample_interval, snapshot_interval,
-                checkpoint_every)
+    timing.plan(
+        sim.dt, sim.step_count, duration, sample_interval, snapshot_interval, checkpoint_every
+    )
     rf = out if isinstance(out, RunFile) else RunFile.create(out, overwrite, flush_interval)
     rf.flush_interval = flush_interval
     rf.checkpoint_wall = None if checkpoint_every is not None else checkpoint_wall
     if rf.started:
         rf.close()
         raise RunFileError(f"{rf.path} already holds a run; continue it with resume()")
-    return sim.run(duration, sample_interval, progress, writers=[rf],
-                   snapshot_interval=snapshot_interval, checkpoint_every=checkpoint_every)
+    return sim.run(
+        duration,
+        sample_interval,
+        progress,
+        writers=[rf],
+        snapshot_interval=snapshot_interval,
+        checkpoint_every=checkpoint_every,
+    )
 
 
-def new_run(path, scene: Scene, seed: int, duration, sample_interval, snapshot_interval=None,
-            checkpoint_every=None, *, progress: bool = False, overwrite: bool = False,
-            checkpoint_wall: float = CHECKPOINT_WALL, on_settled=None):
+def new_run(
+    path,
+    scene: Scene,
+    seed: int,
+    duration,
+    sample_interval,
+    snapshot_interval=None,
+    checkpoint_every=None,
+    *,
+    progress: bool = False,
+    overwrite: bool = False,
+    checkpoint_wall: float = CHECKPOINT_WALL,
+    on_settled=None,
+):
     """A whole run into a file: fill, settle (recorded, with the plan, so that a kill
     while settling can be resumed), shake. Returns (sim, series of the samples)."""
     from ..simulation import Simulation
 
     timing.plan(scene.dt, 0, duration, sample_interval, snapshot_interval, checkpoint_every)
-    planned = {"duration": duration, "sample_interval": sample_interval,
-               "snapshot_interval": snapshot_interval, "checkpoint_every": checkpoint_every}
-    rf = RunFile.create(path, overwrite=overwrite, checkpoint_wall=checkpoint_wall, scene=scene,
-                        seed=seed, planned=planned)
+    planned = {
+        "duration": duration,
+        "sample_interval": sample_interval,
+        "snapshot_interval": snapshot_interval,
+        "checkpoint_every": checkpoint_every,
+    }
+    rf = RunFile.create(
+        path,
+        overwrite=overwrite,
+        checkpoint_wall=checkpoint_wall,
+        scene=scene,
+        seed=seed,
+        planned=planned,
+    )
     with rf:
         sim = Simulation(scene, seed=seed)
         res = rf.settle(sim)
         if on_settled is not None:
             on_settled(sim, res)
-        series = run_to_file(sim, duration, sample_interval, progress, rf,
-                             snapshot_interval=snapshot_interval,
-                             checkpoint_every=checkpoint_every, checkpoint_wall=checkpoint_wall)
+        series = run_to_file(
+            sim,
+            duration,
+            sample_interval,
+            progress,
+            rf,
+            snapshot_interval=snapshot_interval,
+            checkpoint_every=checkpoint_every,
+            checkpoint_wall=checkpoint_wall,
+        )
     return sim, series
 
 
@@ -146,22 +198,32 @@ def _check_resumable(path: str, duration, scene, seed, checkpoint_every):
         status = str(f.attrs["utube_status"])
         run_id = str(f.attrs["utube_run_id"])
         if status == "failed":
-            raise RunFileError(f"{path} failed ({f.attrs.get('utube_error', 'no message')}); "
-                               "resuming would repeat the failure: start a new run")
+            raise RunFileError(
+                f"{path} failed ({f.attrs.get('utube_error', 'no message')}); "
+                "resuming would repeat the failure: start a new run"
+            )
         if "parameters" not in f:
-            raise RunFileError(f"{path} was stopped before its scene was written (status "
-                               f"{status}): start it again")
+            raise RunFileError(
+                f"{path} was stopped before its scene was written (status {status}): start it again"
+            )
         file_scene, file_seed = files.read_parameters(f, path)
         # Killed after laying out the run but before its first checkpoint counts as
         # stopped before shaking: nothing of the shaking can be continued.
-        started = ("observables" in f and "parameters/run" in f
-                   and os.path.exists(ckpt.checkpoint_path(path)))
+        started = (
+            "observables" in f
+            and "parameters/run" in f
+            and os.path.exists(ckpt.checkpoint_path(path))
+        )
         if started:
             run = dict(f["parameters/run"].attrs)
-        planned = {k: _planned(f, k) for k in ("duration", "sample_interval",
-                                               "snapshot_interval", "checkpoint_every")}
-        version, revision = (str(f["parameters"].attrs["utube_version"]),
-                             str(f["parameters"].attrs["git_revision"]))
+        planned = {
+            k: _planned(f, k)
+            for k in ("duration", "sample_interval", "snapshot_interval", "checkpoint_every")
+        }
+        version, revision = (
+            str(f["parameters"].attrs["utube_version"]),
+            str(f["parameters"].attrs["git_revision"]),
+        )
         f_keys = set(f.keys())
     if scene is not None:
         diff = scene_difference(file_scene, scene)
@@ -170,26 +232,46 @@ def _check_resumable(path: str, duration, scene, seed, checkpoint_every):
     if seed is not None and int(seed) != file_seed:
         raise RunFileError(f"{path} is a run with seed {file_seed}, not {seed}")
     if version != __version__ or revision != files.git_revision():
-        warnings.warn(f"{path} was started by utube {version} (git {revision}), this is "
-                      f"{__version__} (git {files.git_revision()}): the continuation is "
-                      "bit-identical only if the engine did not change", RuntimeWarning,
-                      stacklevel=4)
+        warnings.warn(
+            f"{path} was started by utube {version} (git {revision}), this is "
+            f"{__version__} (git {files.git_revision()}): the continuation is "
+            "bit-identical only if the engine did not change",
+            RuntimeWarning,
+            stacklevel=4,
+        )
     if not started:
         if planned["sample_interval"] is None:
-            what = ("has no checkpoint " + ckpt.checkpoint_path(path) if "observables" in f_keys
-                    else f"was stopped before shaking began (status {status})")
-            raise RunFileError(f"{path} {what} and does not record its plan: it cannot be "
-                               "resumed; start it again")
+            what = (
+                "has no checkpoint " + ckpt.checkpoint_path(path)
+                if "observables" in f_keys
+                else f"was stopped before shaking began (status {status})"
+            )
+            raise RunFileError(
+                f"{path} {what} and does not record its plan: it cannot be resumed; start it again"
+            )
         if duration is None:
             duration = planned["duration"]
         if checkpoint_every is None:
             checkpoint_every = planned["checkpoint_every"]
-        timing.plan(file_scene.dt, 0, duration, planned["sample_interval"],
-                    planned["snapshot_interval"], checkpoint_every)
-        return ("restart", file_scene, file_seed,
-                dict(duration=duration, sample_interval=planned["sample_interval"],
-                     snapshot_interval=planned["snapshot_interval"],
-                     checkpoint_every=checkpoint_every))
+        timing.plan(
+            file_scene.dt,
+            0,
+            duration,
+            planned["sample_interval"],
+            planned["snapshot_interval"],
+            checkpoint_every,
+        )
+        return (
+            "restart",
+            file_scene,
+            file_seed,
+            dict(
+                duration=duration,
+                sample_interval=planned["sample_interval"],
+                snapshot_interval=planned["snapshot_interval"],
+                checkpoint_every=checkpoint_every,
+            ),
+        )
     ckpt_file = ckpt.checkpoint_path(path)
     if not os.path.exists(ckpt_file):
         raise RunFileError(f"{path} has no checkpoint {ckpt_file}: it cannot be resumed")
@@ -197,8 +279,10 @@ def _check_resumable(path: str, duration, scene, seed, checkpoint_every):
         files.require(c, ckpt_file, files.CHECKPOINT_FORMAT)
         if str(c.attrs.get("run_id", "")) != run_id:
             raise RunFileError(f"{ckpt_file} is not the checkpoint of {path} (another run's)")
-        counts = [int(c.attrs[k]) for k in ("series_rows", "last_sample_step", "snapshot_rows",
-                                             "last_snapshot_step")]
+        counts = [
+            int(c.attrs[k])
+            for k in ("series_rows", "last_sample_step", "snapshot_rows", "last_snapshot_step")
+        ]
     sim = Simulation.load_checkpoint(ckpt_file)
     if scene_difference(file_scene, sim.scene) is not None or sim.seed != file_seed:
         raise RunFileError(f"{ckpt_file} does not hold the scene and seed of {path}")
@@ -206,20 +290,36 @@ def _check_resumable(path: str, duration, scene, seed, checkpoint_every):
         duration = float(run["duration"])
     snap = float(run["snapshot_interval"])
     snap = None if math.isnan(snap) else snap
-    grid = timing.plan(sim.dt, int(run["start_step"]), duration, float(run["sample_interval"]),
-                       snap, checkpoint_every)
+    grid = timing.plan(
+        sim.dt,
+        int(run["start_step"]),
+        duration,
+        float(run["sample_interval"]),
+        snap,
+        checkpoint_every,
+    )
     t_start = float(run["start_time"])
     if grid.end < sim.step_count:
-        raise RunFileError(f"duration = {duration:g} ends before the checkpoint of {path} "
-                           f"at t = {sim.t - t_start:.6g} t0")
-    return _Resumable(sim, status, grid, float(duration), t_start, float(run["sample_interval"]),
-                      snap, *counts)
+        raise RunFileError(
+            f"duration = {duration:g} ends before the checkpoint of {path} "
+            f"at t = {sim.t - t_start:.6g} t0"
+        )
+    return _Resumable(
+        sim, status, grid, float(duration), t_start, float(run["sample_interval"]), snap, *counts
+    )
 
 
-def resume(path, duration: float | None = None, progress: bool = True, *,
-           scene: Scene | None = None, seed: int | None = None,
-           checkpoint_every: float | None = None, checkpoint_wall: float = CHECKPOINT_WALL,
-           flush_interval: float = FLUSH_INTERVAL):
+def resume(
+    path,
+    duration: float | None = None,
+    progress: bool = True,
+    *,
+    scene: Scene | None = None,
+    seed: int | None = None,
+    checkpoint_every: float | None = None,
+    checkpoint_wall: float = CHECKPOINT_WALL,
+    flush_interval: float = FLUSH_INTERVAL,
+):
     """Continue the run in ``path`` from its checkpoint (``path + ".ckpt"``) to a total
     shaking time ``duration`` (t0 from the run's start; default the one it was started
     with; a longer one extends a finished run). Rows and snapshots written after the
@@ -231,23 +331,38 @@ def resume(path, duration: float | None = None, progress: bool = True, *,
     r = _check_resumable(path, duration, scene, seed, checkpoint_every)
     if isinstance(r, tuple):  # stopped before shaking began: settle again, in the same file
         _, file_scene, file_seed, p = r
-        sim, _ = new_run(path, file_scene, file_seed, p["duration"], p["sample_interval"],
-                         p["snapshot_interval"], p["checkpoint_every"], progress=progress,
-                         overwrite=True, checkpoint_wall=checkpoint_wall)
+        sim, _ = new_run(
+            path,
+            file_scene,
+            file_seed,
+            p["duration"],
+            p["sample_interval"],
+            p["snapshot_interval"],
+            p["checkpoint_every"],
+            progress=progress,
+            overwrite=True,
+            checkpoint_wall=checkpoint_wall,
+        )
         return sim, read_series(path)
     if r.grid.end == r.sim.step_count and r.status == "complete":
         return r.sim, read_series(path)  # nothing left to do
-    rf = RunFile.reopen(path, flush_interval,
-                        None if checkpoint_every is not None else checkpoint_wall)
+    rf = RunFile.reopen(
+        path, flush_interval, None if checkpoint_every is not None else checkpoint_wall
+    )
     try:
         _truncate(rf, path, r)
         _remove_stale_temporaries(rf.checkpoint_path)
     except BaseException:
         rf.close()
         raise
-    info = RunInfo(grid=r.grid, t_start=r.t_start, duration=r.duration,
-                   sample_interval=r.sample_interval, snapshot_interval=r.snapshot_interval,
-                   resumed=True)
+    info = RunInfo(
+        grid=r.grid,
+        t_start=r.t_start,
+        duration=r.duration,
+        sample_interval=r.sample_interval,
+        snapshot_interval=r.snapshot_interval,
+        resumed=True,
+    )
     from ..writers import ProgressWriter
 
     r.sim.run_grid(r.grid, info, [ProgressWriter(progress), rf])
@@ -257,17 +372,21 @@ def resume(path, duration: float | None = None, progress: bool = True, *,
 def _truncate(rf: RunFile, path: str, r: _Resumable) -> None:
     """Cut the series and snapshots back to the rows the checkpoint counted."""
     f = rf.h5
-    groups = [(f["observables"], [n for n, *_ in SERIES if n in f["observables"]], r.rows,
-               r.last_sample),
-              (f["particles/all"], ["position", "velocity"], r.snapshots, r.last_snapshot)]
+    groups = [
+        (f["observables"], [n for n, *_ in SERIES if n in f["observables"]], r.rows, r.last_sample),
+        (f["particles/all"], ["position", "velocity"], r.snapshots, r.last_snapshot),
+    ]
     with rf._writing():
         for parent, names, n, last_step in groups:
-            datasets = ([parent[names[0]]["step"], parent[names[0]]["time"]]
-                        + [parent[x]["value"] for x in names])
+            datasets = [parent[names[0]]["step"], parent[names[0]]["time"]] + [
+                parent[x]["value"] for x in names
+            ]
             held = min(d.shape[0] for d in datasets)
             if held < n or (n > 0 and int(datasets[0][n - 1]) != last_step):
-                raise RunFileError(f"{path} does not hold the {n} rows of {parent.name} its "
-                                   f"checkpoint refers to (it has {held}): the file was damaged")
+                raise RunFileError(
+                    f"{path} does not hold the {n} rows of {parent.name} its "
+                    f"checkpoint refers to (it has {held}): the file was damaged"
+                )
             for d in datasets:
                 d.resize(n, axis=0)
             parent.attrs[ROWS_ATTR] = n

@@ -1,0 +1,556 @@
+"""
+utube engine (private; use the utube package)
+"""
+from __future__ import annotations
+import collections.abc
+import numpy
+import numpy.typing
+import typing
+__all__: list[str] = ['Arms', 'Config', 'ContactParams', 'Container', 'DashpotMass', 'DashpotVelocity', 'Drive', 'Engine', 'Precision', 'SimulationError', 'WallFrame', 'WallModel', 'WallParams', 'WallTrigger', 'avx512', 'cos_sin_pi', 'openmp', 'philox_uniform', 'rough_directions']
+class SimulationError(RuntimeError):
+    pass
+class Container:
+    @staticmethod
+    def box(L_x: typing.SupportsFloat | typing.SupportsIndex, L_y: typing.SupportsFloat | typing.SupportsIndex) -> Container:
+        ...
+    @staticmethod
+    def utube(L_x: typing.SupportsFloat | typing.SupportsIndex, L_y: typing.SupportsFloat | typing.SupportsIndex, d_t: typing.SupportsFloat | typing.SupportsIndex, h_b: typing.SupportsFloat | typing.SupportsIndex, lid: bool) -> Container:
+        ...
+    @staticmethod
+    def utube_round(L_x: typing.SupportsFloat | typing.SupportsIndex, L_y: typing.SupportsFloat | typing.SupportsIndex, d_t: typing.SupportsFloat | typing.SupportsIndex, lid: bool, sagitta: typing.SupportsFloat | typing.SupportsIndex) -> Container:
+        """
+        U-tube with a round bend: polyline half circles within `sagitta` of the circle
+        """
+    def arrays(self) -> tuple:
+        """
+        (outline (M,2), segments (S,6) as ax, ay, bx, by, nx, ny, corners (C,2))
+        """
+    def clearance(self, arg0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> numpy.typing.NDArray[numpy.float64]:
+        ...
+    def inside(self, arg0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> numpy.typing.NDArray[numpy.bool]:
+        ...
+    @property
+    def n_corners(self) -> int:
+        ...
+    @property
+    def n_segments(self) -> int:
+        ...
+    @property
+    def n_walls(self) -> int:
+        ...
+class WallModel:
+    """
+    Members:
+    
+      rough
+    
+      specular
+    
+      soft
+    """
+    __members__: typing.ClassVar[dict[str, WallModel]]
+    rough: typing.ClassVar[WallModel]
+    soft: typing.ClassVar[WallModel]
+    specular: typing.ClassVar[WallModel]
+    @typing.overload
+    def __eq__(self, other: WallModel) -> bool:
+        ...
+    @typing.overload
+    def __eq__(self, other: typing.Any) -> bool:
+        ...
+    def __getstate__(self) -> int:
+        ...
+    def __hash__(self) -> int:
+        ...
+    def __index__(self) -> int:
+        ...
+    def __init__(self, value: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def __int__(self) -> int:
+        ...
+    @typing.overload
+    def __ne__(self, other: WallModel) -> bool:
+        ...
+    @typing.overload
+    def __ne__(self, other: typing.Any) -> bool:
+        ...
+    def __repr__(self) -> str:
+        ...
+    def __setstate__(self, state: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def __str__(self) -> str:
+        ...
+    @property
+    def name(self) -> str:
+        ...
+    @property
+    def value(self) -> int:
+        ...
+class WallFrame:
+    """
+    Members:
+    
+      tube
+    
+      lab
+    """
+    __members__: typing.ClassVar[dict[str, WallFrame]]
+    lab: typing.ClassVar[WallFrame]
+    tube: typing.ClassVar[WallFrame]
+    @typing.overload
+    def __eq__(self, other: WallFrame) -> bool:
+        ...
+    @typing.overload
+    def __eq__(self, other: typing.Any) -> bool:
+        ...
+    def __getstate__(self) -> int:
+        ...
+    def __hash__(self) -> int:
+        ...
+    def __index__(self) -> int:
+        ...
+    def __init__(self, value: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def __int__(self) -> int:
+        ...
+    @typing.overload
+    def __ne__(self, other: WallFrame) -> bool:
+        ...
+    @typing.overload
+    def __ne__(self, other: typing.Any) -> bool:
+        ...
+    def __repr__(self) -> str:
+        ...
+    def __setstate__(self, state: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def __str__(self) -> str:
+        ...
+    @property
+    def name(self) -> str:
+        ...
+    @property
+    def value(self) -> int:
+        ...
+class WallTrigger:
+    """
+    Members:
+    
+      approach
+    
+      contact
+    """
+    __members__: typing.ClassVar[dict[str, WallTrigger]]
+    approach: typing.ClassVar[WallTrigger]
+    contact: typing.ClassVar[WallTrigger]
+    @typing.overload
+    def __eq__(self, other: WallTrigger) -> bool:
+        ...
+    @typing.overload
+    def __eq__(self, other: typing.Any) -> bool:
+        ...
+    def __getstate__(self) -> int:
+        ...
+    def __hash__(self) -> int:
+        ...
+    def __index__(self) -> int:
+        ...
+    def __init__(self, value: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def __int__(self) -> int:
+        ...
+    @typing.overload
+    def __ne__(self, other: WallTrigger) -> bool:
+        ...
+    @typing.overload
+    def __ne__(self, other: typing.Any) -> bool:
+        ...
+    def __repr__(self) -> str:
+        ...
+    def __setstate__(self, state: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def __str__(self) -> str:
+        ...
+    @property
+    def name(self) -> str:
+        ...
+    @property
+    def value(self) -> int:
+        ...
+class DashpotMass:
+    """
+    Members:
+    
+      reduced
+    
+      grain
+    """
+    __members__: typing.ClassVar[dict[str, DashpotMass]]
+    grain: typing.ClassVar[DashpotMass]
+    reduced: typing.ClassVar[DashpotMass]
+    @typing.overload
+    def __eq__(self, other: DashpotMass) -> bool:
+        ...
+    @typing.overload
+    def __eq__(self, other: typing.Any) -> bool:
+        ...
+    def __getstate__(self) -> int:
+        ...
+    def __hash__(self) -> int:
+        ...
+    def __index__(self) -> int:
+        ...
+    def __init__(self, value: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def __int__(self) -> int:
+        ...
+    @typing.overload
+    def __ne__(self, other: DashpotMass) -> bool:
+        ...
+    @typing.overload
+    def __ne__(self, other: typing.Any) -> bool:
+        ...
+    def __repr__(self) -> str:
+        ...
+    def __setstate__(self, state: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def __str__(self) -> str:
+        ...
+    @property
+    def name(self) -> str:
+        ...
+    @property
+    def value(self) -> int:
+        ...
+class DashpotVelocity:
+    """
+    Members:
+    
+      half_step
+    
+      predicted
+    """
+    __members__: typing.ClassVar[dict[str, DashpotVelocity]]
+    half_step: typing.ClassVar[DashpotVelocity]
+    predicted: typing.ClassVar[DashpotVelocity]
+    @typing.overload
+    def __eq__(self, other: DashpotVelocity) -> bool:
+        ...
+    @typing.overload
+    def __eq__(self, other: typing.Any) -> bool:
+        ...
+    def __getstate__(self) -> int:
+        ...
+    def __hash__(self) -> int:
+        ...
+    def __index__(self) -> int:
+        ...
+    def __init__(self, value: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def __int__(self) -> int:
+        ...
+    @typing.overload
+    def __ne__(self, other: DashpotVelocity) -> bool:
+        ...
+    @typing.overload
+    def __ne__(self, other: typing.Any) -> bool:
+        ...
+    def __repr__(self) -> str:
+        ...
+    def __setstate__(self, state: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def __str__(self) -> str:
+        ...
+    @property
+    def name(self) -> str:
+        ...
+    @property
+    def value(self) -> int:
+        ...
+class Precision:
+    """
+    Members:
+    
+      double
+    
+      mixed
+    """
+    __members__: typing.ClassVar[dict[str, Precision]]
+    double: typing.ClassVar[Precision]
+    mixed: typing.ClassVar[Precision]
+    @typing.overload
+    def __eq__(self, other: Precision) -> bool:
+        ...
+    @typing.overload
+    def __eq__(self, other: typing.Any) -> bool:
+        ...
+    def __getstate__(self) -> int:
+        ...
+    def __hash__(self) -> int:
+        ...
+    def __index__(self) -> int:
+        ...
+    def __init__(self, value: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def __int__(self) -> int:
+        ...
+    @typing.overload
+    def __ne__(self, other: Precision) -> bool:
+        ...
+    @typing.overload
+    def __ne__(self, other: typing.Any) -> bool:
+        ...
+    def __repr__(self) -> str:
+        ...
+    def __setstate__(self, state: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def __str__(self) -> str:
+        ...
+    @property
+    def name(self) -> str:
+        ...
+    @property
+    def value(self) -> int:
+        ...
+class ContactParams:
+    def __init__(self, *, k_n: typing.SupportsFloat | typing.SupportsIndex, gamma_n: typing.SupportsFloat | typing.SupportsIndex, gamma_s: typing.SupportsFloat | typing.SupportsIndex, mu: typing.SupportsFloat | typing.SupportsIndex, dashpot_mass: DashpotMass) -> None:
+        ...
+    @property
+    def dashpot_mass(self) -> DashpotMass:
+        ...
+    @property
+    def gamma_n(self) -> float:
+        ...
+    @property
+    def gamma_s(self) -> float:
+        ...
+    @property
+    def k_n(self) -> float:
+        ...
+    @property
+    def mu(self) -> float:
+        ...
+class WallParams:
+    def __init__(self, *, model: WallModel, e_w: typing.SupportsFloat | typing.SupportsIndex, frame: WallFrame, trigger: WallTrigger, k_n: typing.SupportsFloat | typing.SupportsIndex, gamma_s: typing.SupportsFloat | typing.SupportsIndex, mu: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def e_w(self) -> float:
+        ...
+    @property
+    def frame(self) -> WallFrame:
+        ...
+    @property
+    def gamma_s(self) -> float:
+        ...
+    @property
+    def k_n(self) -> float:
+        ...
+    @property
+    def model(self) -> WallModel:
+        ...
+    @property
+    def mu(self) -> float:
+        ...
+    @property
+    def trigger(self) -> WallTrigger:
+        ...
+class Drive:
+    def __init__(self, *, g: typing.SupportsFloat | typing.SupportsIndex, amplitude: typing.SupportsFloat | typing.SupportsIndex, omega: typing.SupportsFloat | typing.SupportsIndex, enabled: bool) -> None:
+        ...
+    def g_eff(self, t: typing.SupportsFloat | typing.SupportsIndex) -> float:
+        ...
+    def tube_velocity(self, t: typing.SupportsFloat | typing.SupportsIndex) -> float:
+        ...
+    @property
+    def amplitude(self) -> float:
+        ...
+    @property
+    def enabled(self) -> bool:
+        ...
+    @property
+    def g(self) -> float:
+        ...
+    @property
+    def omega(self) -> float:
+        ...
+class Arms:
+    @staticmethod
+    def none() -> Arms:
+        """
+        no arms (a box)
+        """
+    def __init__(self, *, left_x0: typing.SupportsFloat | typing.SupportsIndex, left_x1: typing.SupportsFloat | typing.SupportsIndex, right_x0: typing.SupportsFloat | typing.SupportsIndex, right_x1: typing.SupportsFloat | typing.SupportsIndex, y0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def defined(self) -> bool:
+        ...
+    @property
+    def left_x0(self) -> float:
+        ...
+    @property
+    def left_x1(self) -> float:
+        ...
+    @property
+    def right_x0(self) -> float:
+        ...
+    @property
+    def right_x1(self) -> float:
+        ...
+    @property
+    def y0(self) -> float:
+        ...
+class Config:
+    def __init__(self, *, contact: ContactParams, walls: WallParams, drive: Drive, arms: Arms, dt: typing.SupportsFloat | typing.SupportsIndex, skin: typing.SupportsFloat | typing.SupportsIndex, max_overlap: typing.SupportsFloat | typing.SupportsIndex, dashpot: DashpotVelocity, precision: Precision, specialise: bool, seed: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def arms(self) -> Arms:
+        ...
+    @property
+    def contact(self) -> ContactParams:
+        ...
+    @property
+    def dashpot(self) -> DashpotVelocity:
+        ...
+    @property
+    def drive(self) -> Drive:
+        ...
+    @property
+    def dt(self) -> float:
+        ...
+    @property
+    def max_overlap(self) -> float:
+        ...
+    @property
+    def precision(self) -> Precision:
+        ...
+    @property
+    def seed(self) -> int:
+        ...
+    @property
+    def skin(self) -> float:
+        ...
+    @property
+    def specialise(self) -> bool:
+        ...
+    @property
+    def walls(self) -> WallParams:
+        ...
+class Engine:
+    drive_enabled: bool
+    def __init__(self, container: Container, config: Config, positions: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], velocities: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], radius: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], mass: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], threads: typing.SupportsInt | typing.SupportsIndex = 1) -> None:
+        ...
+    def contact_energy(self) -> float:
+        ...
+    def contacts(self) -> numpy.typing.NDArray[numpy.uint32]:
+        ...
+    def height_difference(self) -> tuple[float, int, int]:
+        ...
+    def kinetic_energy(self) -> float:
+        ...
+    def max_overlap(self) -> float:
+        ...
+    def max_wall_overlap(self) -> float:
+        ...
+    def memory_bytes(self) -> int:
+        """
+        bytes held by the engine: state, neighbour list, buffers
+        """
+    def peak_overlap(self) -> float:
+        ...
+    def potential_energy(self) -> float:
+        ...
+    def prepare(self) -> None:
+        """
+        forces and neighbour list of the current state, if it is new or was written to through the views (what the next step would do first)
+        """
+    def reset_peak_overlap(self) -> None:
+        ...
+    def restore(self, arg0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], arg1: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], arg2: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], arg3: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], arg4: typing.SupportsInt | typing.SupportsIndex, arg5: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def set_time_origin_here(self) -> None:
+        ...
+    def step(self, n: typing.SupportsInt | typing.SupportsIndex = 1) -> None:
+        ...
+    def wall_candidates(self) -> numpy.typing.NDArray[numpy.uint32]:
+        ...
+    @property
+    def config(self) -> Config:
+        """
+        the configuration the engine runs with (a copy)
+        """
+    @property
+    def forces(self) -> numpy.ndarray:
+        ...
+    @property
+    def friction(self) -> bool:
+        ...
+    @property
+    def mass(self) -> numpy.ndarray:
+        ...
+    @property
+    def monodisperse(self) -> bool:
+        ...
+    @property
+    def n(self) -> int:
+        ...
+    @property
+    def neighbour_builds(self) -> int:
+        ...
+    @property
+    def neighbour_pairs(self) -> int:
+        ...
+    @property
+    def neighbour_slots(self) -> int:
+        ...
+    @property
+    def positions(self) -> numpy.ndarray:
+        ...
+    @property
+    def radius(self) -> numpy.ndarray:
+        ...
+    @property
+    def reference_positions(self) -> numpy.typing.NDArray[numpy.float64]:
+        ...
+    @property
+    def soft_walls(self) -> bool:
+        ...
+    @property
+    def step_count(self) -> int:
+        ...
+    @property
+    def step_origin(self) -> int:
+        ...
+    @property
+    def t(self) -> float:
+        ...
+    @property
+    def threads(self) -> int:
+        """
+        OpenMP threads of step(); any number gives the same bits
+        """
+    @threads.setter
+    def threads(self, arg1: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def velocities(self) -> numpy.ndarray:
+        ...
+    @property
+    def wall_collisions(self) -> int:
+        ...
+    @property
+    def wall_put_backs(self) -> int:
+        ...
+def cos_sin_pi(u: typing.SupportsFloat | typing.SupportsIndex) -> tuple[float, float]:
+    """
+    (cos(pi u), sin(pi u)) as the rough walls compute it (for tests).
+    """
+def philox_uniform(seed: typing.SupportsInt | typing.SupportsIndex, step: typing.SupportsInt | typing.SupportsIndex, grain: typing.SupportsInt | typing.SupportsIndex, wall: typing.SupportsInt | typing.SupportsIndex) -> float:
+    """
+    The wall-collision random stream (exposed for tests).
+    """
+def rough_directions(seed: typing.SupportsInt | typing.SupportsIndex, step: typing.SupportsInt | typing.SupportsIndex, grain: collections.abc.Sequence[typing.SupportsInt | typing.SupportsIndex], wall: collections.abc.Sequence[typing.SupportsInt | typing.SupportsIndex]) -> tuple[numpy.ndarray, numpy.ndarray]:
+    """
+    The rough walls' (cos theta, sin theta) as the engine draws them, W at a time (for tests).
+    """
+__version__: str = '0.2.0'
+avx512: bool = True
+openmp: bool = True
