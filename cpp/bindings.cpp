@@ -157,15 +157,21 @@ PYBIND11_MODULE(_core, m) {
       .def_readonly("k_n", &WallParams::k_n)
       .def_readonly("gamma_s", &WallParams::gamma_s)
       .def_readonly("mu", &WallParams::mu);
+  py::enum_<Waveform>(m, "Waveform")
+      .value("sine", Waveform::Sine)
+      .value("triangular", Waveform::Triangle);
   py::class_<Drive>(m, "Drive")
-      .def(py::init([](double g, double amplitude, double omega, bool enabled) {
-             return Drive{g, amplitude, omega, enabled};
+      .def(py::init([](double g, double amplitude, double omega, bool enabled, Waveform waveform) {
+             return Drive{g, amplitude, omega, enabled, waveform};
            }),
-           py::kw_only(), py::arg("g"), py::arg("amplitude"), py::arg("omega"), py::arg("enabled"))
+           py::kw_only(), py::arg("g"), py::arg("amplitude"), py::arg("omega"), py::arg("enabled"),
+           py::arg("waveform"))
       .def_readonly("g", &Drive::g)
       .def_readonly("amplitude", &Drive::amplitude)
       .def_readonly("omega", &Drive::omega)
       .def_readonly("enabled", &Drive::enabled)
+      .def_readonly("waveform", &Drive::waveform)
+      .def("peak_acceleration", &Drive::peak_acceleration)
       .def("g_eff", &Drive::g_eff, py::arg("t"))
       .def("tube_velocity", &Drive::tube_velocity, py::arg("t"));
   py::class_<Arms>(m, "Arms")

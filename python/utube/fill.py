@@ -111,11 +111,22 @@ def make_fill(scene: Scene, rng: np.random.Generator) -> Fill:
     # Jitter inside the gap breaks the lattice's symmetry without creating overlaps.
     jitter = 0.25 * g.gap * g.diameter
     pos = chosen + rng.uniform(-jitter, jitter, size=chosen.shape)
-    if g.polydispersity > 0:
-        diam = g.diameter * (1.0 + g.polydispersity * rng.uniform(-1.0, 1.0, size=n))
-    else:
-        diam = np.full(n, g.diameter)
+    diam = diameters(g, n, rng)
     return Fill(positions=np.ascontiguousarray(pos), diameters=diam)
+
+
+def diameters(g, n: int, rng: np.random.Generator) -> np.ndarray:
+    """n diameters drawn as ``grains.size_distribution`` says (scene.Grains); every one
+    within diameter (1 +- polydispersity), so the lattice of the largest fits them all."""
+    if g.polydispersity == 0:
+        return np.full(n, g.diameter)
+    if g.size_distribution == "uniform":
+        return g.diameter * (1.0 + g.polydispersity * rng.uniform(-1.0, 1.0, size=n))
+    from scipy.stats import truncnorm
+
+    bound = g.polydispersity / g.size_sigma
+    z = truncnorm.rvs(-bound, bound, size=n, random_state=rng)
+    return g.diameter * (1.0 + g.size_sigma * z)
 
 
 def _unbalanced(scene: Scene, sites: np.ndarray, n: int) -> np.ndarray:

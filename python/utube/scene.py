@@ -173,10 +173,16 @@ class Container(_Section):
 @dataclass(frozen=True)
 class Grains(_Section):
     """Discs: ``n`` grains (None: as many as fill the container to ``fill_height``),
-    diameters ``diameter * (1 + polydispersity * U(-1, 1))``, areal density ``density``
-    (m = rho pi d^2 / 4), filled to ``fill_height`` (top of the grains; None: L_y/2),
-    with an initial height difference ``height_difference`` (Delta y_0, U-tube only)
-    between the arms. ``gap`` is the relative spacing of the fill lattice."""
+    areal density ``density`` (m0/d^2; each grain's mass m_i = rho pi d_i^2 / 4),
+    filled to ``fill_height`` (d, top of the grains; None: L_y/2), with an initial
+    height difference ``height_difference`` (Delta y_0 in d, U-tube only) between the
+    arms. ``gap`` is the relative spacing of the fill lattice.
+
+    Sizes: ``size_distribution = "uniform"`` (default) draws
+    d_i = diameter (1 + polydispersity U(-1, 1)); ``"gaussian"`` draws d_i from a normal
+    distribution of mean ``diameter`` and standard deviation ``size_sigma * diameter``,
+    truncated to diameter (1 +- polydispersity) (the bounds). ``polydispersity = 0``
+    (default) is one size."""
 
     n: int | None = None
     fill_height: float | None = None
@@ -185,6 +191,8 @@ class Grains(_Section):
     polydispersity: float = 0.0
     density: float = 1.27
     gap: float = 1e-3
+    size_distribution: str = "uniform"
+    size_sigma: float | None = None
     _name = "grains"
 
     def __post_init__(self):
@@ -196,6 +204,22 @@ class Grains(_Section):
         _number(s, self, "polydispersity", lo=0, hi=0.5)
         _number(s, self, "density", lo=0, lo_open=True)
         _number(s, self, "gap", lo=0, hi=0.5)
+        _choice(s, self, "size_distribution", ("uniform", "gaussian"))
+        if self.size_distribution == "gaussian":
+            _number(s, self, "size_sigma", lo=0, lo_open=True, hi=0.5)
+            if self.polydispersity == 0:
+                _fail(
+                    f"{s}.polydispersity",
+                    self.polydispersity,
+                    "must be > 0 with size_distribution = 'gaussian': it bounds the sizes "
+                    "to diameter (1 +- polydispersity)",
+                )
+        elif self.size_sigma is not None:
+            _fail(
+                f"{s}.size_sigma",
+                self.size_sigma,
+                "only used with size_distribution = 'gaussian': leave it out",
+            )
 
     @property
     def mass(self) -> float:
@@ -294,8 +318,13 @@ class Walls(_Section):
 
 @dataclass(frozen=True)
 class Drive(_Section):
-    """Vertical shaking of the tube: acceleration A w^2 sin(w t) (A = amplitude in d,
-    w = omega in 1/t0), or ``waveform = "none"``."""
+    """Vertical shaking of the tube, displacement amplitude ``amplitude`` (A, in d) at
+    angular frequency ``omega`` (w, in 1/t0). ``waveform``: ``"sine"`` (the paper: the
+    tube's acceleration is A w^2 sin(w t)), ``"triangular"`` (a triangle wave of
+    acceleration of the same phase, peak 12 A w^2 / pi^2; docs/model.md) or ``"none"``.
+    In TOML and ``Scene.replace`` the drive may be set by ``Gamma`` (the peak
+    acceleration in units of g) instead of ``amplitude``: A = Gamma / w^2 (sine) or
+    Gamma pi^2 / (12 w^2) (triangular)."""
 
     waveform: str = "sine"
     amplitude: float = 6.83
@@ -303,7 +332,7 @@ class Drive(_Section):
     _name = "drive"
 
     def __post_init__(self):
-        _choice(self._name, self, "waveform", ("sine", "none"))
+        _choice(self._name, self, "waveform", ("sine", "triangular", "none"))
         _number(self._name, self, "amplitude", lo=0)
         _number(self._name, self, "omega", lo=0)
         if self.waveform != "none":
@@ -316,14 +345,49 @@ class Drive(_Section):
                         "switch the drive off unseen; for no drive set drive.waveform = 'none')",
                     )
 
+    @staticmethod
+    def amplitude_for(Gamma, omega: float, waveform: str) -> float:
+        """The displacement amplitude A (d) whose peak acceleration is ``Gamma`` g."""
+        if isinstance(Gamma, bool) or not isinstance(Gamma, (int, float)) or not Gamma > 0:
+            _fail("drive.Gamma", Gamma, "must be a number > 0 (the peak acceleration in g)")
+        if waveform == "none":
+            _fail("drive.Gamma", Gamma, "needs drive.waveform = 'sine' or 'triangular'")
+        if not (isinstance(omega, (int, float)) and omega > 0):
+            _fail("drive.omega", omega, "must be > 0 to set the drive by Gamma")
+        f = math.pi**2 / 12.0 if waveform == "triangular" else 1.0
+        return float(Gamma) * f / float(omega) ** 2
+
     @property
     def enabled(self) -> bool:
         return self.waveform != "none" and self.amplitude > 0 and self.omega > 0
 
     @property
     def Gamma(self) -> float:
-        """Dimensionless peak acceleration A w^2 / g (with g = 1)."""
-        return self.amplitude * self.omega**2 if self.enabled else 0.0
+        """Dimensionless peak acceleration of the tube (in g = 1): A w^2 for the sine,
+        12 A w^2 / pi^2 for the triangular wave; 0 without drive."""
+        if not self.enabled:
+            return 0.0
+        f = 12.0 / math.pi**2 if self.waveform == "triangular" else 1.0
+        return f * self.amplitude * self.omega**2
+
+
+def _drive_from_gamma(section: str, fields_: dict, base: dict | None = None) -> dict:
+    """A drive table given by Gamma: its amplitude follows from Gamma, omega and the
+    waveform (Drive.amplitude_for). Giving both Gamma and amplitude is an error."""
+    if section != "drive" or "Gamma" not in fields_:
+        return fields_
+    fields_ = dict(fields_)
+    gamma = fields_.pop("Gamma")
+    if "amplitude" in fields_:
+        raise SceneError(
+            f"drive.Gamma = {gamma!r} and drive.amplitude = {fields_['amplitude']!r}: "
+            "give one of the two, not both"
+        )
+    merged = {**(base or {}), **fields_}
+    fields_["amplitude"] = Drive.amplitude_for(
+        gamma, merged.get("omega", Drive.omega), merged.get("waveform", Drive.waveform)
+    )
+    return fields_
 
 
 @dataclass(frozen=True)
@@ -445,6 +509,7 @@ def _section_from_mapping(name: str, data: Any):
         raise SceneError(f"[{name}] must be a table of keys, got {type(data).__name__}")
     known = _field_names(cls)
     kwargs = {}
+    data = _drive_from_gamma(name, dict(data))
     for key, value in data.items():
         key = _ALIASES.get((name, key), key)
         if key not in known:
@@ -663,6 +728,7 @@ class Scene:
             per_section.setdefault(owners[0], {})[_ALIASES.get((owners[0], key), key)] = value
         for name, upd in per_section.items():
             base = sections[name].to_dict()
+            upd = _drive_from_gamma(name, upd, base)
             for key in upd:
                 key = _ALIASES.get((name, key), key)
                 if key not in base:

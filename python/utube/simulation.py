@@ -103,6 +103,9 @@ def engine_config(scene: Scene, seed: int, specialise: bool = True) -> _core.Con
             amplitude=scene.drive.amplitude,
             omega=scene.drive.omega,
             enabled=scene.drive.enabled,
+            waveform=_core.Waveform.__members__[
+                "triangular" if scene.drive.waveform == "triangular" else "sine"
+            ],
         ),
         arms=_core.Arms.none()
         if arms is None
