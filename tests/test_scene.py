@@ -31,7 +31,7 @@ from utube import Scene, SceneError
         ({"walls": {"e_w": -0.1}}, "walls.e_w", ">= 0 and <= 1"),
         ({"walls": {"model": "sticky"}}, "walls.model", "'rough', 'specular'"),
         ({"drive": {"amplitude": -1.0}}, "drive.amplitude", ">= 0"),
-        ({"drive": {"waveform": "square"}}, "drive.waveform", "'sine', 'none'"),
+        ({"drive": {"waveform": "square"}}, "drive.waveform", "'sine', 'triangular', 'none'"),
         ({"gravity": {"g": -1.0}}, "gravity.g", ">= 0"),
         ({"integrator": {"dt": 0.0}}, "integrator.dt", "> 0"),
         ({"integrator": {"dt": 0.05}}, "integrator.dt", "stability limit"),
