@@ -6,7 +6,7 @@ import collections.abc
 import numpy
 import numpy.typing
 import typing
-__all__: list[str] = ['Arms', 'Config', 'ContactParams', 'Container', 'DashpotMass', 'DashpotVelocity', 'Drive', 'Engine', 'Precision', 'SimulationError', 'WallFrame', 'WallModel', 'WallParams', 'WallTrigger', 'avx512', 'cos_sin_pi', 'openmp', 'philox_uniform', 'rough_directions']
+__all__: list[str] = ['Arms', 'Config', 'ContactParams', 'Container', 'DashpotMass', 'DashpotVelocity', 'Drive', 'Engine', 'Precision', 'SimulationError', 'WallFrame', 'WallModel', 'WallParams', 'WallTrigger', 'Waveform', 'avx512', 'cos_sin_pi', 'openmp', 'philox_uniform', 'rough_directions']
 class SimulationError(RuntimeError):
     pass
 class Container:
@@ -353,10 +353,57 @@ class WallParams:
     @property
     def trigger(self) -> WallTrigger:
         ...
+class Waveform:
+    """
+    Members:
+    
+      sine
+    
+      triangular
+    """
+    __members__: typing.ClassVar[dict[str, Waveform]]
+    sine: typing.ClassVar[Waveform]
+    triangular: typing.ClassVar[Waveform]
+    @typing.overload
+    def __eq__(self, other: Waveform) -> bool:
+        ...
+    @typing.overload
+    def __eq__(self, other: typing.Any) -> bool:
+        ...
+    def __getstate__(self) -> int:
+        ...
+    def __hash__(self) -> int:
+        ...
+    def __index__(self) -> int:
+        ...
+    def __init__(self, value: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def __int__(self) -> int:
+        ...
+    @typing.overload
+    def __ne__(self, other: Waveform) -> bool:
+        ...
+    @typing.overload
+    def __ne__(self, other: typing.Any) -> bool:
+        ...
+    def __repr__(self) -> str:
+        ...
+    def __setstate__(self, state: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def __str__(self) -> str:
+        ...
+    @property
+    def name(self) -> str:
+        ...
+    @property
+    def value(self) -> int:
+        ...
 class Drive:
-    def __init__(self, *, g: typing.SupportsFloat | typing.SupportsIndex, amplitude: typing.SupportsFloat | typing.SupportsIndex, omega: typing.SupportsFloat | typing.SupportsIndex, enabled: bool) -> None:
+    def __init__(self, *, g: typing.SupportsFloat | typing.SupportsIndex, amplitude: typing.SupportsFloat | typing.SupportsIndex, omega: typing.SupportsFloat | typing.SupportsIndex, enabled: bool, waveform: Waveform) -> None:
         ...
     def g_eff(self, t: typing.SupportsFloat | typing.SupportsIndex) -> float:
+        ...
+    def peak_acceleration(self) -> float:
         ...
     def tube_velocity(self, t: typing.SupportsFloat | typing.SupportsIndex) -> float:
         ...
@@ -371,6 +418,9 @@ class Drive:
         ...
     @property
     def omega(self) -> float:
+        ...
+    @property
+    def waveform(self) -> Waveform:
         ...
 class Arms:
     @staticmethod
