@@ -86,6 +86,10 @@ PYBIND11_MODULE(_core, m) {
       .def_static("box", &Container::box, py::arg("L_x"), py::arg("L_y"))
       .def_static("utube", &Container::utube, py::arg("L_x"), py::arg("L_y"), py::arg("d_t"),
                   py::arg("h_b"), py::arg("lid"))
+      .def_static("partitioned", &Container::partitioned, py::arg("L_x"), py::arg("L_y"),
+                  py::arg("d_left"), py::arg("d_right"), py::arg("h_b"), py::arg("lid"),
+                  "two chambers under one lid joined below a partition: a U-tube with "
+                  "unequal arms or a partitioned box")
       .def_static("utube_round", &Container::utube_round, py::arg("L_x"), py::arg("L_y"),
                   py::arg("d_t"), py::arg("lid"), py::arg("sagitta"),
                   "U-tube with a round bend: polyline half circles within `sagitta` of the circle")

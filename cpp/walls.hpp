@@ -123,8 +123,22 @@ struct Container {
   // U-tube (docs/model.md): arms [0, d_t] and [L_x - d_t, L_x], bottom channel y in [0, h_b],
   // partition block [d_t, L_x - d_t] x [h_b, L_y]; lid at L_y over both arms if `lid`.
   static Container utube(double L_x, double L_y, double d_t, double h_b, bool lid) {
-    std::vector<Vec2> o = {{0, 0},           {L_x, 0},   {L_x, L_y}, {L_x - d_t, L_y},
-                           {L_x - d_t, h_b}, {d_t, h_b}, {d_t, L_y}, {0, L_y}};
+    return partitioned(L_x, L_y, d_t, d_t, h_b, lid);
+  }
+
+  // Two chambers of widths d_left and d_right joined below a partition that ends h_b
+  // above the floor: a U-tube with unequal arms, or a partitioned box (a thin
+  // partition, L_x - d_left - d_right thick, with a gap h_b under it). The lid closes
+  // both chambers at L_y if `lid`.
+  static Container partitioned(double L_x, double L_y, double d_left, double d_right, double h_b,
+                               bool lid) {
+    if (!(d_left > 0 && d_right > 0 && d_left + d_right < L_x && h_b > 0 && h_b < L_y))
+      throw std::invalid_argument(
+          "partitioned container needs 0 < d_left, d_right, "
+          "d_left + d_right < L_x and 0 < h_b < L_y");
+    std::vector<Vec2> o = {
+        {0, 0},        {L_x, 0},      {L_x, L_y}, {L_x - d_right, L_y}, {L_x - d_right, h_b},
+        {d_left, h_b}, {d_left, L_y}, {0, L_y}};
     return from_outline(o, {true, true, lid, true, true, true, lid, true});
   }
 

@@ -9,7 +9,7 @@ import sys
 
 from .scene import SceneError
 
-_SUBCOMMANDS = ("demo", "run", "figure", "sweep")
+_SUBCOMMANDS = ("demo", "run", "figure", "sweep", "scenes")
 
 
 class CLIError(Exception):

@@ -37,17 +37,19 @@ def make_container(scene: Scene):
     c = scene.container
     if c.kind == "utube" and c.bottom == "round":
         return _core.Container.utube_round(c.L_x, c.L_y, c.d_t, c.lid, c.bend_sagitta)
-    if c.kind == "utube":
-        return _core.Container.utube(c.L_x, c.L_y, c.d_t, c.bottom_height, c.lid)
+    if c.kind in ("utube", "partitioned_box"):
+        left, right = c.arm_widths
+        return _core.Container.partitioned(c.L_x, c.L_y, left, right, c.bottom_height, c.lid)
     return _core.Container.box(c.L_x, c.L_y)
 
 
 def arm_ranges(scene: Scene):
     """(left_x0, left_x1, right_x0, right_x1, y0) of the arms, or None for a box."""
     c = scene.container
-    if c.kind != "utube":
+    if c.kind == "box":
         return None
-    return (0.0, c.d_t, c.L_x - c.d_t, c.L_x, c.bottom_height)
+    left, right = c.arm_widths
+    return (0.0, left, c.L_x - right, c.L_x, c.bottom_height)
 
 
 def lattice_sites(scene: Scene) -> np.ndarray:
@@ -103,7 +105,7 @@ def make_fill(scene: Scene, rng: np.random.Generator) -> Fill:
                 f"{g.max_diameter:g} that fit the container"
             )
 
-    if c.kind == "utube" and g.height_difference != 0.0:
+    if c.kind != "box" and g.height_difference != 0.0:
         chosen = _unbalanced(scene, sites, n)
     else:
         chosen = sites[:n]

@@ -43,11 +43,14 @@ def _scene_and_container(sim_or_scene):
 def arm_of(scene, positions) -> np.ndarray:
     """0 for grains in the left arm, 1 in the right arm, 0.5 in the bottom channel
     (and for every grain of a box)."""
+    from .fill import arm_ranges
+
     pos = np.asarray(positions)
-    c = scene.container
-    if c.kind != "utube":
+    arms = arm_ranges(scene)
+    if arms is None:
         return np.full(len(pos), 0.5)
-    return np.where(pos[:, 1] < c.bottom_height, 0.5, np.where(pos[:, 0] < c.L_x / 2, 0.0, 1.0))
+    middle = 0.5 * (arms[1] + arms[2])  # the partition's middle
+    return np.where(pos[:, 1] < arms[4], 0.5, np.where(pos[:, 0] < middle, 0.0, 1.0))
 
 
 def _grain_collection(ax, scene, positions, diameters, color_by, velocities, vmax=None):

@@ -113,15 +113,21 @@ class _Section:
 
 @dataclass(frozen=True)
 class Container(_Section):
-    """The container, in units of d. ``kind = "utube"``: docs/model.md geometry (L_x outer
-    width, L_y height, d_t arm width, h_b bottom-channel height, default d_t, lid
-    closing both arms at L_y). ``kind = "box"``: the closed rectangle [0,L_x]x[0,L_y].
+    """The container, in units of d (docs/model.md).
 
-    ``bottom`` (U-tube): ``"flat"``, the rectangular channel of height h_b (docs/model.md), or
-    ``"round"``, a bend of constant width: the outer wall a half circle of radius
-    L_x/2 and the partition's bottom one of radius L_x/2 - d_t about (L_x/2, L_x/2),
-    both polylines whose chords stay within ``bend_sagitta`` (d) of the circle; the
-    arms begin at y = L_x/2 (docs/model.md)."""
+    ``kind = "utube"``: outer width L_x, height L_y, arms of width d_t (or ``d_left``
+    and ``d_right`` for unequal arms; d_t is the symmetric shorthand), a bottom channel
+    of height h_b (default d_t) and a lid closing both arms at L_y (``lid``).
+    ``kind = "partitioned_box"``: a closed rectangle [0, L_x] x [0, L_y] split by a
+    central wall ``partition_thickness`` thick (default 1 d) that stops ``h_b`` above
+    the floor (the gap grains pass through, default 5 d); the chambers' widths
+    ``d_left`` and ``d_right`` default to half of what the partition leaves.
+    ``kind = "box"``: the closed rectangle.
+
+    ``bottom`` (U-tube): ``"flat"``, the rectangular channel, or ``"round"``, a bend of
+    constant width: the outer wall a half circle of radius L_x/2 and the partition's
+    bottom one of radius L_x/2 - d_t about (L_x/2, L_x/2), both polylines whose chords
+    stay within ``bend_sagitta`` (d) of the circle; the arms begin at y = L_x/2."""
 
     kind: str = "utube"
     L_x: float = 35.7
@@ -131,17 +137,37 @@ class Container(_Section):
     lid: bool = True
     bottom: str = "flat"
     bend_sagitta: float = 1e-3
+    d_left: float | None = None
+    d_right: float | None = None
+    partition_thickness: float | None = None
     _name = "container"
 
     def __post_init__(self):
         s = self._name
-        _choice(s, self, "kind", ("utube", "box"))
+        _choice(s, self, "kind", ("utube", "box", "partitioned_box"))
         _number(s, self, "L_x", lo=0, lo_open=True)
         _number(s, self, "L_y", lo=0, lo_open=True)
         _flag(s, self, "lid")
         _choice(s, self, "bottom", ("flat", "round"))
         _number(s, self, "bend_sagitta", lo=0, hi=0.1, lo_open=True)
+        for name in ("d_left", "d_right", "partition_thickness"):
+            _number(s, self, name, lo=0, lo_open=True, optional=True)
+        if self.kind == "box":
+            for name in ("d_left", "d_right", "partition_thickness"):
+                if getattr(self, name) is not None:
+                    _fail(
+                        f"{s}.{name}",
+                        getattr(self, name),
+                        "only used with container.kind = 'utube' or 'partitioned_box'",
+                    )
         if self.kind == "utube":
+            if self.partition_thickness is not None:
+                _fail(
+                    f"{s}.partition_thickness",
+                    self.partition_thickness,
+                    "only used with container.kind = 'partitioned_box' (a U-tube's partition "
+                    "is what the arms leave of L_x)",
+                )
             _number(s, self, "d_t", lo=0, hi=self.L_x / 2, lo_open=True, hi_open=True)
             _number(s, self, "h_b", lo=0, hi=self.L_y, lo_open=True, hi_open=True, optional=True)
             if self.bottom == "round":
@@ -150,6 +176,13 @@ class Container(_Section):
                         f"{s}.h_b",
                         self.h_b,
                         "must not be set with container.bottom = 'round' (the bend's width is d_t)",
+                    )
+                if self.d_left is not None or self.d_right is not None:
+                    _fail(
+                        f"{s}.d_left" if self.d_left is not None else f"{s}.d_right",
+                        self.d_left if self.d_left is not None else self.d_right,
+                        "must not be set with container.bottom = 'round' (a round bend has "
+                        "arms of one width, d_t)",
                     )
                 if not self.L_y > self.L_x / 2:
                     _fail(
@@ -160,14 +193,58 @@ class Container(_Section):
                     )
         elif self.bottom != "flat":
             _fail(f"{s}.bottom", self.bottom, "must be 'flat' unless container.kind = 'utube'")
+        if self.kind == "partitioned_box":
+            _number(s, self, "h_b", lo=0, hi=self.L_y, lo_open=True, hi_open=True, optional=True)
+            given = [x for x in (self.d_left, self.d_right) if x is not None]
+            if (
+                len(given) == 2
+                and self.partition_thickness is not None
+                and not math.isclose(
+                    self.d_left + self.d_right + self.partition_thickness, self.L_x
+                )
+            ):
+                _fail(
+                    f"{s}.partition_thickness",
+                    self.partition_thickness,
+                    f"must be L_x - d_left - d_right = "
+                    f"{self.L_x - self.d_left - self.d_right:g} (or left out)",
+                )
+        if self.kind != "box":
+            left, right = self.arm_widths
+            if not (left > 0 and right > 0 and left + right < self.L_x):
+                _fail(
+                    f"{s}.d_left",
+                    left,
+                    f"and d_right = {right!r}: each must be > 0 and "
+                    f"d_left + d_right < L_x = {self.L_x:g} (the partition needs a width)",
+                )
+
+    @property
+    def arm_widths(self) -> tuple[float, float]:
+        """(left, right) widths of the arms or chambers (d)."""
+        if self.kind == "partitioned_box":
+            th = self.partition_thickness
+            if self.d_left is not None and self.d_right is not None:
+                return self.d_left, self.d_right
+            th = 1.0 if th is None else th
+            if self.d_left is not None:
+                return self.d_left, self.L_x - th - self.d_left
+            if self.d_right is not None:
+                return self.L_x - th - self.d_right, self.d_right
+            return (self.L_x - th) / 2, (self.L_x - th) / 2
+        left = self.d_t if self.d_left is None else self.d_left
+        right = self.d_t if self.d_right is None else self.d_right
+        return left, right
 
     @property
     def bottom_height(self) -> float:
-        """Where the arms begin: h_b (default d_t, docs/model.md) for a flat bottom, the bend's
-        top L_x/2 for a round one."""
+        """Where the arms begin: h_b (a U-tube's default d_t, a partitioned box's 5 d) for
+        a flat bottom, the bend's top L_x/2 for a round one."""
         if self.bottom == "round":
             return self.L_x / 2
-        return self.d_t if self.h_b is None else self.h_b
+        if self.h_b is not None:
+            return self.h_b
+        return 5.0 if self.kind == "partitioned_box" else self.d_t
 
 
 @dataclass(frozen=True)
@@ -552,9 +629,15 @@ class Scene:
     def _check_fit(self) -> None:
         c, g = self.container, self.grains
         d_max = g.max_diameter
-        if c.kind == "utube":
-            if c.d_t <= d_max:
-                _fail("container.d_t", c.d_t, f"must be > the largest grain diameter {d_max:g}")
+        if c.kind in ("utube", "partitioned_box"):
+            for name, width in zip(("d_left", "d_right"), c.arm_widths):
+                if width <= d_max:
+                    field_ = (
+                        "container.d_t"
+                        if c.kind == "utube" and getattr(c, name) is None
+                        else f"container.{name}"
+                    )
+                    _fail(field_, width, f"must be > the largest grain diameter {d_max:g}")
             if c.bottom_height <= d_max:
                 _fail(
                     "container.h_b",
@@ -571,17 +654,17 @@ class Scene:
         fill = self.fill_height
         if g.fill_height is not None and not (d_max <= fill <= c.L_y):
             _fail("grains.fill_height", fill, f"must be in [{d_max:g}, L_y = {c.L_y:g}]")
-        if c.kind == "utube" and g.n is None and fill <= c.bottom_height:
+        if c.kind in ("utube", "partitioned_box") and g.n is None and fill <= c.bottom_height:
             _fail(
                 "grains.fill_height",
                 fill,
                 f"must be > h_b = {c.bottom_height:g} so that the arms hold grains",
             )
-        if c.kind != "utube" and g.height_difference != 0.0:
+        if c.kind == "box" and g.height_difference != 0.0:
             _fail(
                 "grains.height_difference",
                 g.height_difference,
-                "must be 0 unless container.kind = 'utube'",
+                "must be 0 in a box (it needs two arms or chambers)",
             )
         if g.n is not None:
             # Densest packing of discs is pi/(2 sqrt 3) = 0.9069 of the area.
@@ -627,9 +710,9 @@ class Scene:
         if c.kind == "utube" and c.bottom == "round":
             r1, r2 = c.L_x / 2, c.L_x / 2 - c.d_t
             return 0.5 * math.pi * (r1**2 - r2**2) + 2 * c.d_t * (c.L_y - c.L_x / 2)
-        if c.kind == "utube":
+        if c.kind in ("utube", "partitioned_box"):
             h_b = c.bottom_height
-            return c.L_x * h_b + 2 * c.d_t * (c.L_y - h_b)
+            return c.L_x * h_b + sum(c.arm_widths) * (c.L_y - h_b)
         return c.L_x * c.L_y
 
     @property

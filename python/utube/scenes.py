@@ -6,6 +6,11 @@ A = 6.83, w = 0.49, dt = 1e-4, leveled start. ``"fig2b"``: the same with
 Delta y_0 = 20.86. ``"fig3"``, ``"fig4"``, ``"fig5"``: the base scene of each sweep
 (d_t, density and e_w at their fig-2 values); ``sweep_values(name)`` gives the values
 swept and ``paper_point(name, value)`` the scene of one point.
+
+The catalogue: ``names()`` lists every preset (the paper's figures, the demo, and the
+neighbours the paper compares with, ``akiyama2001`` and ``ohtsuki1998``), ``get(name)``
+returns one, ``describe(name)`` says in a line what it is. Each has a TOML copy in the
+repository's ``scenes/`` folder (``write_catalogue``; ``utube scenes`` prints the list).
 """
 
 from __future__ import annotations
@@ -14,7 +19,19 @@ import numpy as np
 
 from .scene import Contact, Container, Drive, Grains, Integrator, Output, Scene, Walls
 
-__all__ = ["paper", "demo", "sweep_values", "paper_point", "PRESETS"]
+__all__ = [
+    "paper",
+    "demo",
+    "sweep_values",
+    "paper_point",
+    "PRESETS",
+    "names",
+    "get",
+    "describe",
+    "akiyama2001",
+    "ohtsuki1998",
+    "write_catalogue",
+]
 
 PRESETS = ("fig2a", "fig2b", "fig3", "fig4", "fig5")
 
@@ -94,3 +111,124 @@ def demo() -> Scene:
         integrator={"dt": 3.125e-4, "dashpot_velocity": "predicted"},
         output={"duration": 300.0, "sample_interval": 1.0},
     )
+
+
+def akiyama2001() -> Scene:
+    """Akiyama et al. (2001)'s partitioned box, in the paper's units: a closed box of two
+    20 d chambers split by a 1 d wall that ends 5 d above the floor, filled to 40 d,
+    with the paper's grains, contact law, rough walls and drive. (Their 2D soft-sphere
+    snapshot gives no parameters: the sizes are our choice, docs/model.md.)"""
+    return _base().replace(
+        container=Container(
+            kind="partitioned_box", L_x=41.0, L_y=100.0, h_b=5.0, partition_thickness=1.0
+        ),
+        grains={"fill_height": 40.0},
+        output={"duration": 5000.0, "sample_interval": 10.0},
+    )
+
+
+def ohtsuki1998() -> Scene:
+    """Ohtsuki et al. (1998)'s unequal partitioned container: chambers of 10 d and 20 d
+    split by a 1 d wall ending 5 d above the floor, filled to 30 d with polydisperse
+    discs (uniform, +-10 %), smooth (specular) walls, shaken by a triangular wave with
+    the paper's frequency and peak acceleration Gamma = 1.64. (Their hard-disc model
+    becomes our soft discs; the sizes are our choice, docs/model.md.)"""
+    return _base().replace(
+        container=Container(
+            kind="partitioned_box", L_x=31.0, L_y=80.0, h_b=5.0, d_left=10.0, d_right=20.0
+        ),
+        grains={"fill_height": 30.0, "polydispersity": 0.1},
+        walls={"model": "specular"},
+        drive={"waveform": "triangular", "Gamma": 1.64},
+        output={"duration": 5000.0, "sample_interval": 10.0},
+    )
+
+
+_CATALOGUE = {
+    "fig2a": (
+        lambda: paper("fig2a"),
+        "the paper's fig. 2a: the 11 d U-tube filled to L_y/2, leveled",
+    ),
+    "fig2b": (
+        lambda: paper("fig2b"),
+        "the paper's fig. 2b: the same, started with Delta y_0 = 20.86 d",
+    ),
+    "fig3": (
+        lambda: paper("fig3"),
+        "the paper's fig. 3 base scene (the sweep changes d_t and L_x)",
+    ),
+    "fig4": (
+        lambda: paper("fig4"),
+        "the paper's fig. 4 base scene (the sweep changes the density)",
+    ),
+    "fig5": (lambda: paper("fig5"), "the paper's fig. 5 base scene (the sweep changes e_w)"),
+    "demo": (demo, "a small U-tube (arms 8 d, 500 grains) started 6 d unbalanced: utube demo"),
+    "akiyama2001": (
+        akiyama2001,
+        "Akiyama et al. 2001: a box split by a central wall with a 5 d "
+        "gap below, two 20 d chambers",
+    ),
+    "ohtsuki1998": (
+        ohtsuki1998,
+        "Ohtsuki et al. 1998: unequal chambers (10 d, 20 d), smooth "
+        "walls, polydisperse discs, triangular drive",
+    ),
+}
+
+
+def names() -> tuple[str, ...]:
+    """Every preset of the catalogue."""
+    return tuple(_CATALOGUE)
+
+
+def get(name: str) -> Scene:
+    """The preset ``name`` (``names()`` lists them)."""
+    if name not in _CATALOGUE:
+        raise ValueError(f"unknown preset {name!r}; the presets are " + ", ".join(_CATALOGUE))
+    return _CATALOGUE[name][0]()
+
+
+def describe(name: str) -> str:
+    """One line on what the preset ``name`` is."""
+    get(name)
+    return _CATALOGUE[name][1]
+
+
+def write_catalogue(directory, pictures: str | None = None) -> list[str]:
+    """Write every preset as ``<directory>/<name>.toml`` (and, with ``pictures``, a
+    picture of its initial fill as ``<pictures>/<name>.png``). Returns the paths."""
+    import os
+
+    os.makedirs(directory, exist_ok=True)
+    out = []
+    for name in names():
+        scene = get(name)
+        path = os.path.join(directory, f"{name}.toml")
+        text = f"# {name}: {describe(name)}\n# utube.scenes.get({name!r}); regenerate with `utube scenes --write scenes`\n"
+        with open(path, "w", encoding="utf-8") as fh:
+            fh.write(text + scene.to_toml())
+        out.append(path)
+        if pictures is not None:
+            out.append(_picture(scene, name, pictures))
+    return out
+
+
+def _picture(scene: Scene, name: str, directory: str) -> str:
+    import os
+
+    from .plotting import _pyplot, arm_legend, draw_tube
+    from .simulation import Simulation
+
+    os.makedirs(directory, exist_ok=True)
+    plt = _pyplot()
+    sim = Simulation(scene, seed=0)
+    c = scene.container
+    fig, ax = plt.subplots(figsize=(max(3.0, 4.5 * c.L_x / c.L_y + 1.5), 5.0))
+    draw_tube(sim, ax=ax, color_by="arm", title=f"{name}: N = {sim.n_grains}")
+    if c.kind != "box":
+        arm_legend(ax)
+    fig.tight_layout()
+    path = os.path.join(directory, f"{name}.png")
+    fig.savefig(path, dpi=80)
+    plt.close(fig)
+    return path

@@ -631,20 +631,22 @@ class Simulation:
         return self._engine.contacts()
 
     def fill_heights(self) -> tuple[float, float]:
-        """Surface height of the grains in each arm (U-tube): the mean over unit-wide
-        bins across the arm of the highest disc top in the bin."""
-        c = self.scene.container
-        if c.kind != "utube":
-            raise ValueError("fill_heights() needs a U-tube")
+        """Surface height of the grains in each arm (U-tube or partitioned box): the mean
+        over unit-wide bins across the arm of the highest disc top in the bin (all grains,
+        including any in flight; ``surface_heights`` keeps the bed's only)."""
+        arms = arm_ranges(self.scene)
+        if arms is None:
+            raise ValueError("fill_heights() needs a U-tube or a partitioned box")
         pos, rad = self.positions, 0.5 * self.diameters
         out = []
-        for x0 in (0.0, c.L_x - c.d_t):
-            sel = (pos[:, 0] >= x0) & (pos[:, 0] <= x0 + c.d_t) & (pos[:, 1] >= c.bottom_height)
+        for x0, x1 in ((arms[0], arms[1]), (arms[2], arms[3])):
+            width = x1 - x0
+            sel = (pos[:, 0] >= x0) & (pos[:, 0] <= x1) & (pos[:, 1] >= arms[4])
             if not np.any(sel):
                 out.append(float("nan"))
                 continue
-            nbins = max(1, int(c.d_t))
-            b = np.clip(((pos[sel, 0] - x0) / c.d_t * nbins).astype(int), 0, nbins - 1)
+            nbins = max(1, int(width))
+            b = np.clip(((pos[sel, 0] - x0) / width * nbins).astype(int), 0, nbins - 1)
             top = pos[sel, 1] + rad[sel]
             tops = np.full(nbins, -np.inf)
             np.maximum.at(tops, b, top)

@@ -924,11 +924,11 @@ def load_spec(path: str | os.PathLike) -> SweepSpec:
             "base",
             base_name,
             "must be a preset name ("
-            + ", ".join(scenes.PRESETS)
+            + ", ".join(scenes.names())
             + ") or the path of a scene TOML file",
         )
-    if base_name in scenes.PRESETS:
-        base = scenes.paper(base_name)
+    if base_name in scenes.names():
+        base = scenes.get(base_name)
     else:
         scene_path = os.path.join(here, base_name)
         if not os.path.exists(scene_path):
@@ -936,7 +936,7 @@ def load_spec(path: str | os.PathLike) -> SweepSpec:
                 "base",
                 base_name,
                 "must be a preset name ("
-                + ", ".join(scenes.PRESETS)
+                + ", ".join(scenes.names())
                 + ") or the path of an existing scene TOML file",
             )
         base = Scene.from_toml(scene_path)
