@@ -9,7 +9,7 @@ import sys
 
 from .scene import SceneError
 
-_SUBCOMMANDS = ("demo", "run", "figure", "sweep", "scenes")
+_SUBCOMMANDS = ("demo", "run", "figure", "sweep", "scenes", "export")
 
 
 class CLIError(Exception):

@@ -30,6 +30,14 @@ from .readers import read_error, read_scene, read_series, read_snapshots, read_s
 from .runfile import CHECKPOINT_WALL, FLUSH_INTERVAL, RunFile
 from .runs import new_run, plan, resume, run_to_file, scene_difference, whole_steps
 
+
+def to_gsd(run_path, out_path, overwrite: bool = False) -> str:
+    """The snapshots of a run file as a GSD trajectory (``utube.io.gsd``; needs gsd)."""
+    from .gsd import to_gsd as _to_gsd
+
+    return _to_gsd(run_path, out_path, overwrite)
+
+
 __all__ = [
     "RUN_FORMAT",
     "CHECKPOINT_FORMAT",
@@ -57,6 +65,7 @@ __all__ = [
     "scene_difference",
     "FLUSH_INTERVAL",
     "CHECKPOINT_WALL",
+    "to_gsd",
 ]
 
 
