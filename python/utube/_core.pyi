@@ -14,6 +14,11 @@ class Container:
     def box(L_x: typing.SupportsFloat | typing.SupportsIndex, L_y: typing.SupportsFloat | typing.SupportsIndex) -> Container:
         ...
     @staticmethod
+    def partitioned(L_x: typing.SupportsFloat | typing.SupportsIndex, L_y: typing.SupportsFloat | typing.SupportsIndex, d_left: typing.SupportsFloat | typing.SupportsIndex, d_right: typing.SupportsFloat | typing.SupportsIndex, h_b: typing.SupportsFloat | typing.SupportsIndex, lid: bool) -> Container:
+        """
+        two chambers under one lid joined below a partition: a U-tube with unequal arms or a partitioned box
+        """
+    @staticmethod
     def utube(L_x: typing.SupportsFloat | typing.SupportsIndex, L_y: typing.SupportsFloat | typing.SupportsIndex, d_t: typing.SupportsFloat | typing.SupportsIndex, h_b: typing.SupportsFloat | typing.SupportsIndex, lid: bool) -> Container:
         ...
     @staticmethod
