@@ -33,8 +33,11 @@ def main() -> None:
     ax1.axhline(0, color="0.5", lw=0.5)
     ax1.axhline(-1, color="0.7", lw=0.5, ls=":")
     ax1.set_ylabel(r"$g_{eff}$ / $g$ (tube frame)")
-    ax1.set_title(r"The drive at $\omega$ = 0.49 / $t_0$, peak acceleration 1.64 g: grains fly "
-                  r"where $g_{eff} > 0$", fontsize=9)
+    ax1.set_title(
+        r"The drive at $\omega$ = 0.49 / $t_0$, peak acceleration 1.64 g: grains fly "
+        r"where $g_{eff} > 0$",
+        fontsize=9,
+    )
     ax1.legend(fontsize=8)
     ax2.axhline(0, color="0.5", lw=0.5)
     ax2.set_ylabel(r"tube velocity / $\sqrt{g d}$ (lab)")

@@ -194,13 +194,13 @@ PYBIND11_MODULE(_core, m) {
   py::class_<Config>(m, "Config")
       .def(py::init([](ContactParams contact, WallParams walls, Drive drive, Arms arms, double dt,
                        double skin, double max_overlap, DashpotVelocity dashpot,
-                       Precision precision, bool specialise, std::uint64_t seed) {
-             return Config{contact,     walls,   drive,     arms,       dt,  skin,
-                           max_overlap, dashpot, precision, specialise, seed};
+                       Precision precision, bool specialise, std::uint64_t seed, bool rotation) {
+             return Config{contact,     walls,   drive,     arms,       dt,   skin,
+                           max_overlap, dashpot, precision, specialise, seed, rotation};
            }),
            py::kw_only(), py::arg("contact"), py::arg("walls"), py::arg("drive"), py::arg("arms"),
            py::arg("dt"), py::arg("skin"), py::arg("max_overlap"), py::arg("dashpot"),
-           py::arg("precision"), py::arg("specialise"), py::arg("seed"))
+           py::arg("precision"), py::arg("specialise"), py::arg("seed"), py::arg("rotation"))
       .def_readonly("contact", &Config::contact)
       .def_readonly("walls", &Config::walls)
       .def_readonly("drive", &Config::drive)
@@ -211,7 +211,8 @@ PYBIND11_MODULE(_core, m) {
       .def_readonly("dashpot", &Config::dashpot)
       .def_readonly("precision", &Config::precision)
       .def_readonly("specialise", &Config::specialise)
-      .def_readonly("seed", &Config::seed);
+      .def_readonly("seed", &Config::seed)
+      .def_readonly("rotation", &Config::rotation);
 
   py::class_<Simulation>(m, "Engine")
       .def(py::init([](const Container& c, const Config& cfg,
@@ -262,6 +263,25 @@ PYBIND11_MODULE(_core, m) {
                                auto& s = self.cast<Simulation&>();
                                return xy_view(s.force(), s.n(), self, false);
                              })
+      .def_property_readonly("rotation", &Simulation::rotation)
+      .def_property_readonly(
+          "angular_velocities",
+          [](py::object self) -> py::object {
+            auto& s = self.cast<Simulation&>();
+            if (!s.rotation()) return py::none();
+            py::array a(py::dtype::of<double>(), {py::ssize_t(s.n())},
+                        {py::ssize_t(sizeof(double))}, s.omega(), self);
+            return std::move(a);
+          },
+          "(N,) spins (1/t0, counter-clockwise positive), writable; None without rotation")
+      .def_property_readonly(
+          "torques",
+          [](py::object self) -> py::object {
+            auto& s = self.cast<Simulation&>();
+            if (!s.rotation()) return py::none();
+            return vec_view(s.torque(), s.n(), self);
+          },
+          "(N,) contact torques of the last step (m0 g d); None without rotation")
       .def_property_readonly("radius",
                              [](py::object self) {
                                auto& s = self.cast<Simulation&>();
@@ -286,17 +306,26 @@ PYBIND11_MODULE(_core, m) {
                                }
                                return out;
                              })
-      .def("restore",
-           [](Simulation& s, py::array_t<double, py::array::forcecast> pos,
-              py::array_t<double, py::array::forcecast> vel,
-              py::array_t<double, py::array::forcecast> force,
-              py::array_t<double, py::array::forcecast> ref, std::uint64_t step,
-              std::uint64_t step0) {
-             const std::size_t n = s.n();
-             s.restore(flatten_xy(pos, n, "positions"), flatten_xy(vel, n, "velocities"),
-                       flatten_xy(force, n, "forces"), flatten_xy(ref, n, "reference_positions"),
-                       step, step0);
-           })
+      .def(
+          "restore",
+          [](Simulation& s, py::array_t<double, py::array::forcecast> pos,
+             py::array_t<double, py::array::forcecast> vel,
+             py::array_t<double, py::array::forcecast> force,
+             py::array_t<double, py::array::forcecast> ref, std::uint64_t step, std::uint64_t step0,
+             py::object omega, py::object torque) {
+            const std::size_t n = s.n();
+            std::vector<double> w, t;
+            if (!omega.is_none())
+              w = to_vector(omega.cast<py::array_t<double, py::array::forcecast>>());
+            if (!torque.is_none())
+              t = to_vector(torque.cast<py::array_t<double, py::array::forcecast>>());
+            s.restore(flatten_xy(pos, n, "positions"), flatten_xy(vel, n, "velocities"),
+                      flatten_xy(force, n, "forces"), flatten_xy(ref, n, "reference_positions"),
+                      step, step0, w, t);
+          },
+          py::arg("positions"), py::arg("velocities"), py::arg("forces"),
+          py::arg("reference_positions"), py::arg("step"), py::arg("step_origin"),
+          py::arg("omega") = py::none(), py::arg("torque") = py::none())
       .def("kinetic_energy", &Simulation::kinetic_energy)
       .def("potential_energy", &Simulation::potential_energy)
       .def("contact_energy", &Simulation::contact_energy)

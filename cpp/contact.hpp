@@ -50,9 +50,12 @@ struct ContactParams {
 // are gamma_n and gamma_s times the mass the dashpots multiply. Written once over R (a
 // pack or one double) for grain pairs and for soft walls (walls.hpp, the wall as an
 // infinitely heavy partner). Returns the force on the grain in (gx, gy).
-template <class R, bool Friction>
+// With Spin (grains.rotation), ``spin`` is the contact point's own tangential speed
+// from the rotations (subtracted from v_t), and f_t returns the tangential force's size:
+// the force on the grain is -f_t t, its torque l f_t for a lever arm l.
+template <class R, bool Friction, bool Spin = false>
 inline void eq1_force(R k_n, R mu, R nx, R ny, R overlap, R dvx, R dvy, R gn_m, R gs_m, R& gx,
-                      R& gy) {
+                      R& gy, R spin = R{}, R* f_t_out = nullptr) {
   using simd::fmadd;
   using simd::fnmadd;
   const R v_n = fmadd(dvx, nx, dvy * ny);
@@ -60,11 +63,13 @@ inline void eq1_force(R k_n, R mu, R nx, R ny, R overlap, R dvx, R dvy, R gn_m, 
   gx = f_n * nx;
   gy = f_n * ny;
   if constexpr (Friction) {
-    const R v_t = fnmadd(dvx, ny, dvy * nx);  // v_ij . t
+    R v_t = fnmadd(dvx, ny, dvy * nx);  // v_ij . t
+    if constexpr (Spin) v_t = v_t - spin;
     const R cap = mu * simd::abs(f_n);
     const R f_t = simd::max(simd::min(gs_m * v_t, cap), simd::Real<R>::splat(0.0) - cap);
     gx = fmadd(f_t, ny, gx);  // - f_t t
     gy = fnmadd(f_t, nx, gy);
+    if constexpr (Spin) *f_t_out = f_t;
   }
 }
 
@@ -86,6 +91,37 @@ inline void contact_force(R k_n, R mu, R dx, R dy, R dvx, R dvy, R d_ij, R gap2,
   eq1_force<R, Friction>(k_n, mu, nx, ny, overlap, dvx, dvy, gn_mr, gs_mr, gx, gy);
   fx = simd::select(touch, gx, zero);
   fy = simd::select(touch, gy, zero);
+}
+
+// Eq. 1 for rotating grains (grains.rotation = true; double precision, friction on):
+// the tangential relative velocity at the contact point is
+//   v_t = (v_i - v_j) . t - (l_i w_i + l_j w_j),  t = (-n_y, n_x),
+// with lever arms l_i = r_ij r_i / d_ij and l_j = r_ij r_j / d_ij (the contact point
+// splits the centres' distance in the ratio of the radii, so l_i + l_j = r_ij and the
+// pair's torques conserve angular momentum exactly). The torques on i and j are l_i f_t
+// and l_j f_t (both with the same sign: a force -f_t t at i's contact point, +f_t t at
+// j's). Lanes outside `touch` give exactly zero.
+inline void contact_force_spin(simd::VD k_n, simd::VD mu, simd::VD dx, simd::VD dy, simd::VD dvx,
+                               simd::VD dvy, simd::VD d_ij, simd::VD gn_mr, simd::VD gs_mr,
+                               simd::VD r_i, simd::VD r_j, simd::VD w_i, simd::VD w_j,
+                               simd::Mask touch, simd::VD& fx, simd::VD& fy, simd::VD& t_i,
+                               simd::VD& t_j) {
+  using simd::fmadd;
+  using VD = simd::VD;
+  const VD zero = simd::broadcast(0.0);
+  const VD r2 = fmadd(dx, dx, dy * dy);
+  const VD inv_r = simd::inv_sqrt(r2);
+  const VD r = r2 * inv_r;
+  const VD nx = dx * inv_r, ny = dy * inv_r;
+  const VD scale = r / d_ij;
+  const VD l_i = r_i * scale, l_j = r_j * scale;
+  const VD spin = fmadd(l_i, w_i, l_j * w_j);
+  VD gx, gy, f_t = zero;
+  eq1_force<VD, true, true>(k_n, mu, nx, ny, d_ij - r, dvx, dvy, gn_mr, gs_mr, gx, gy, spin, &f_t);
+  fx = simd::select(touch, gx, zero);
+  fy = simd::select(touch, gy, zero);
+  t_i = simd::select(touch, l_i * f_t, zero);
+  t_j = simd::select(touch, l_j * f_t, zero);
 }
 
 }  // namespace utube

@@ -25,12 +25,14 @@
 namespace utube {
 
 // What a scene switches off is compiled out rather than tested per pair.
-template <bool Friction_, bool Predicted_, bool Mono_, bool Mixed_>
+template <bool Friction_, bool Predicted_, bool Mono_, bool Mixed_, bool Rotation_ = false>
 struct Kernel {
   static constexpr bool Friction = Friction_;    // mu > 0 and gamma_s > 0
   static constexpr bool Predicted = Predicted_;  // dashpot velocity: predicted, else half step
   static constexpr bool Mono = Mono_;            // one diameter and mass: d_ij, m_r constant
   static constexpr bool Mixed = Mixed_;          // pair arithmetic in float
+  // grains.rotation: spins, torques (always with Friction, never Mixed)
+  static constexpr bool Rotation = Rotation_;
 };
 
 // Raw views of the engine's arrays ([x..., y...] layout, see simulation.hpp).
@@ -41,6 +43,11 @@ struct Arrays {
   const double *radius, *mass, *inv_mass;
   const double *ref_x, *ref_y;
   double *pfx, *pfy;  // force on i of each out entry (i, j)
+  // Rotation: angular velocities (1/t0), torques (m0 g d), the spin the dashpot sees
+  // when Predicted, 1/I, and the torque on j of each out entry (i, j).
+  double *w, *tq, *pw;
+  const double* inv_inertia;
+  double* ptq;
 };
 
 struct PairCoeffs {
@@ -64,11 +71,13 @@ enum class Phase {
 // pack is a block): the force on each lane's grain from its out partners (returned
 // in ax, ay, summed in row order) and each pair's force stored in the pair buffer
 // for the partner's side. min_ratio: smallest r_ij^2 / d_ij^2 over contacts, for
-// the peak overlap. vx, vy: the velocities the dashpot sees.
+// the peak overlap. vx, vy (and ws, the spins, with Rotation): the velocities the
+// dashpot sees. at: with Rotation, the torque on each lane's grain from its out pairs.
 template <class K>
 inline void pair_pack(const Arrays& a, const NeighbourList& nl, const PairCoeffs& c,
-                      const double* vx, const double* vy, std::size_t b, std::size_t sub,
-                      simd::VD& ax, simd::VD& ay, simd::VD& min_ratio) {
+                      const double* vx, const double* vy, const double* ws, std::size_t b,
+                      std::size_t sub, simd::VD& ax, simd::VD& ay, simd::VD& at,
+                      simd::VD& min_ratio) {
   using namespace simd;
   using R = std::conditional_t<K::Mixed, VF, VD>;
   const std::size_t i0 = b * W + sub;
@@ -82,7 +91,13 @@ inline void pair_pack(const Arrays& a, const NeighbourList& nl, const PairCoeffs
     mi_ = select(mi, load(a.mass + i0, mi), one);
   }
   const R k_n = Real<R>::splat(c.k_n), mu = Real<R>::splat(c.mu);
-  VD sx = zero, sy = zero, mr = min_ratio;
+  VD sx = zero, sy = zero, st = zero, mr = min_ratio;
+  // Rotation: this lane's radius and the spin the dashpot sees (ws, as vx and vy).
+  VD rad_i = zero, w_i = zero;
+  if constexpr (K::Rotation) {
+    rad_i = K::Mono ? broadcast(0.5 * c.d) : ri;
+    w_i = load(ws + i0, mi);
+  }
   for (std::uint32_t row = nl.out_start[b], end = nl.out_start[b + 1]; row < end; ++row) {
     const std::size_t e = std::size_t(row) * W + sub;
     const VI j = load(nl.out_j.data() + e);
@@ -101,6 +116,7 @@ inline void pair_pack(const Arrays& a, const NeighbourList& nl, const PairCoeffs
     if (!any(touch)) {
       store(a.pfx + e, zero);
       store(a.pfy + e, zero);
+      if constexpr (K::Rotation) store(a.ptq + e, zero);
       continue;
     }
     const VD dvx = vxi - gather(vx, j, touch, zero), dvy = vyi - gather(vy, j, touch, zero);
@@ -117,9 +133,19 @@ inline void pair_pack(const Arrays& a, const NeighbourList& nl, const PairCoeffs
       ratio = r2 / d2;
     }
     R fx, fy;
-    contact_force<R, K::Friction>(k_n, mu, Real<R>::from(dx), Real<R>::from(dy), Real<R>::from(dvx),
-                                  Real<R>::from(dvy), Real<R>::from(d_ij), Real<R>::from(d2 - r2),
-                                  Real<R>::from(gn_mr), Real<R>::from(gs_mr), touch, fx, fy);
+    if constexpr (K::Rotation) {
+      const VD rad_j = K::Mono ? rad_i : gather(a.radius, j, touch, zero);
+      VD t_i, t_j;
+      contact_force_spin(k_n, mu, dx, dy, dvx, dvy, d_ij, gn_mr, gs_mr, rad_i, rad_j, w_i,
+                         gather(ws, j, touch, zero), touch, fx, fy, t_i, t_j);
+      st = st + t_i;
+      store(a.ptq + e, t_j);
+    } else {
+      contact_force<R, K::Friction>(k_n, mu, Real<R>::from(dx), Real<R>::from(dy),
+                                    Real<R>::from(dvx), Real<R>::from(dvy), Real<R>::from(d_ij),
+                                    Real<R>::from(d2 - r2), Real<R>::from(gn_mr),
+                                    Real<R>::from(gs_mr), touch, fx, fy);
+    }
     const VD gx = Real<R>::to_double(fx), gy = Real<R>::to_double(fy);
     sx = sx + gx;
     sy = sy + gy;
@@ -129,6 +155,7 @@ inline void pair_pack(const Arrays& a, const NeighbourList& nl, const PairCoeffs
   }
   ax = sx;
   ay = sy;
+  at = st;
   min_ratio = mr;
 }
 
@@ -137,7 +164,8 @@ inline void pair_pack(const Arrays& a, const NeighbourList& nl, const PairCoeffs
 // that moved more than skin/2 from the reference positions (or turned non-finite).
 template <class K, Phase Ph>
 inline void finish_pack(const Arrays& a, const NeighbourList& nl, const StepCoeffs& s,
-                        std::size_t b, std::size_t sub, simd::VD ax, simd::VD ay, simd::Mask& bad) {
+                        std::size_t b, std::size_t sub, simd::VD ax, simd::VD ay, simd::VD at,
+                        simd::Mask& bad) {
   using namespace simd;
   const std::size_t i0 = b * W + sub;
   const Mask mi = lanes_below(a.n - i0);
@@ -145,12 +173,14 @@ inline void finish_pack(const Arrays& a, const NeighbourList& nl, const StepCoef
   if constexpr (Ph == Phase::Entry) {
     ax = load(a.fx + i0, mi);
     ay = load(a.fy + i0, mi);
+    if constexpr (K::Rotation) at = load(a.tq + i0, mi);
   } else {
     for (std::uint32_t row = nl.in_start[b], end = nl.in_start[b + 1]; row < end; ++row) {
       const VI e = load(nl.in_entry.data() + std::size_t(row) * W + sub);
       const Mask m = non_negative(e);
       ax = ax - gather(a.pfx, e, m, zero);
       ay = ay - gather(a.pfy, e, m, zero);
+      if constexpr (K::Rotation) at = at + gather(a.ptq, e, m, zero);  // torques add
     }
     // Mid-run the total force is used here and now; it is stored where someone reads
     // it: at the end of a call (the next call's first kick, Python, checkpoints), and
@@ -159,9 +189,18 @@ inline void finish_pack(const Arrays& a, const NeighbourList& nl, const StepCoef
       store(a.fx + i0, ax, mi);
       store(a.fy + i0, ay, mi);
     }
+    if constexpr (K::Rotation && (Ph != Phase::Drift || K::Predicted)) store(a.tq + i0, at, mi);
   }
   if constexpr (Ph == Phase::ForcesOnly) return;
   const VD h = broadcast(s.h);
+  if constexpr (K::Rotation) {  // spins: the same kick-kick as the velocities
+    const VD alpha = at * load(a.inv_inertia + i0, mi);
+    VD w = load(a.w + i0, mi);
+    if constexpr (Ph == Phase::Drift || Ph == Phase::Final) w = w + h * alpha;
+    if constexpr (Ph != Phase::Final) w = w + h * alpha;
+    store(a.w + i0, w, mi);
+    if constexpr (K::Predicted && Ph != Phase::Final) store(a.pw + i0, w + h * alpha, mi);
+  }
   const VD im = K::Mono ? broadcast(s.inv_m) : load(a.inv_mass + i0, mi);
   const VD cx = ax * im, cy = ay * im;  // contact accelerations
   const VD acc_y = cy + broadcast(s.g);

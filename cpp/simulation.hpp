@@ -73,6 +73,8 @@ struct Config {
   // to test that the compiled-out paths give the same physics.
   bool specialise;
   std::uint64_t seed;
+  // grains.rotation: spins and torques, moment of inertia m d^2/8 (a uniform disc).
+  bool rotation;
 };
 
 struct WallPart {  // one thread's share of the wall pass
@@ -112,6 +114,15 @@ class Simulation {
     for (std::size_t i = 0; i < n_; ++i) inv_mass_[i] = 1.0 / mass_[i];
     force_.assign(2 * n_, 0.0);
     pred_.assign(2 * n_, 0.0);
+    rotation_ = cfg_.rotation;
+    if (rotation_) {
+      omega_.assign(n_, 0.0);
+      torque_.assign(n_, 0.0);
+      pred_w_.assign(n_, 0.0);
+      inv_inertia_.resize(n_);
+      for (std::size_t i = 0; i < n_; ++i)
+        inv_inertia_[i] = 2.0 / (mass_[i] * radius_[i] * radius_[i]);  // I = m r^2 / 2
+    }
     friction_ = !cfg_.specialise || (cfg_.contact.mu > 0.0 && cfg_.contact.gamma_s > 0.0);
     mono_ = cfg_.specialise && n_ > 0;
     for (std::size_t i = 0; i < n_; ++i)
@@ -144,6 +155,9 @@ class Simulation {
   const WallCandidates& wall_candidates() const { return wall_cand_; }
   const WallStats& wall_stats() const { return wall_stats_; }
   bool monodisperse() const { return mono_; }
+  bool rotation() const { return rotation_; }
+  double* omega() { return omega_.data(); }
+  double* torque() { return torque_.data(); }
   bool friction() const { return friction_; }
   bool soft_walls() const { return soft_; }
 
@@ -164,15 +178,26 @@ class Simulation {
 
   // Restore a saved state exactly (checkpoints): forces and the neighbour list's
   // reference positions are part of it, so stepping on is bit-identical.
+  // With rotation, `omega` and `torque` (N each) are part of it; without, empty.
   void restore(const std::vector<double>& pos, const std::vector<double>& vel,
                const std::vector<double>& force, const std::vector<double>& ref, std::uint64_t step,
-               std::uint64_t step0) {
+               std::uint64_t step0, const std::vector<double>& omega = {},
+               const std::vector<double>& torque = {}) {
     if (pos.size() != 2 * n_ || vel.size() != 2 * n_ || force.size() != 2 * n_ ||
         ref.size() != 2 * n_)
       throw std::invalid_argument("checkpoint arrays do not match the number of grains");
+    if (rotation_ ? (omega.size() != n_ || torque.size() != n_)
+                  : !(omega.empty() && torque.empty()))
+      throw std::invalid_argument(rotation_ ? "a rotating state needs N spins and N torques"
+                                            : "spins and torques given for grains that do not "
+                                              "rotate");
     pos_ = pos;
     vel_ = vel;
     force_ = force;
+    if (rotation_) {
+      omega_ = omega;
+      torque_ = torque;
+    }
     step_ = step;
     step0_ = step0;
     rebuild_from(ref.data(), ref.data() + n_);
@@ -201,10 +226,12 @@ class Simulation {
   }
 
   // ---- observables -----------------------------------------------------------------
-  double kinetic_energy() const {
+  double kinetic_energy() const {  // translation, and rotation (I w^2) with grains.rotation
     double e = 0.0;
     for (std::size_t i = 0; i < n_; ++i)
       e += mass_[i] * (vel_[i] * vel_[i] + vel_[n_ + i] * vel_[n_ + i]);
+    if (rotation_)
+      for (std::size_t i = 0; i < n_; ++i) e += omega_[i] * omega_[i] / inv_inertia_[i];
     return 0.5 * e;
   }
   double potential_energy() const {  // plain gravity, tube frame, zero at y = 0
@@ -330,8 +357,17 @@ class Simulation {
   }
   template <class F>
   void with_kernel(F&& f) const {
-    pick(f, friction_, cfg_.dashpot == DashpotVelocity::Predicted, mono_,
-         cfg_.precision == Precision::Mixed);
+    const bool predicted = cfg_.dashpot == DashpotVelocity::Predicted;
+    if (rotation_) {  // rotation: friction on (nothing turns without), double precision
+      if (predicted)
+        mono_ ? f(Kernel<true, true, true, false, true>{})
+              : f(Kernel<true, true, false, false, true>{});
+      else
+        mono_ ? f(Kernel<true, false, true, false, true>{})
+              : f(Kernel<true, false, false, false, true>{});
+      return;
+    }
+    pick(f, friction_, predicted, mono_, cfg_.precision == Precision::Mixed);
   }
 
   Arrays arrays() {
@@ -350,7 +386,12 @@ class Simulation {
             nl_.ref.data(),
             nl_.ref.data() + n_,
             pair_fx_.data(),
-            pair_fy_.data()};
+            pair_fy_.data(),
+            omega_.data(),
+            torque_.data(),
+            pred_w_.data(),
+            inv_inertia_.data(),
+            pair_tq_.data()};
   }
 
   PairCoeffs pair_coeffs() const {
@@ -381,28 +422,38 @@ class Simulation {
     const std::vector<double>& v = K::Predicted ? pred_ : vel_;
     return v.data() + axis * n_;
   }
+  template <class K>
+  const double* dashpot_w() const {  // the spins the dashpot sees (rotation)
+    return K::Predicted ? pred_w_.data() : omega_.data();
+  }
 
   // The contact force on a pack's grains from their out pairs (pair_pack) and, with
   // soft walls, from the walls; the in pairs follow in finish_pack.
   template <class K, bool Soft>
   void pack_forces(const Arrays& a, const PairCoeffs& pc, const double* dvx, const double* dvy,
-                   std::size_t b, std::size_t sub, simd::VD& ax, simd::VD& ay, simd::VD& mr) const {
-    pair_pack<K>(a, nl_, pc, dvx, dvy, b, sub, ax, ay, mr);
-    if constexpr (Soft) soft_wall_pack(a, dvx, dvy, b, sub, ax, ay, mr);
+                   const double* dw, std::size_t b, std::size_t sub, simd::VD& ax, simd::VD& ay,
+                   simd::VD& at, simd::VD& mr) const {
+    pair_pack<K>(a, nl_, pc, dvx, dvy, dw, b, sub, ax, ay, at, mr);
+    if constexpr (Soft) soft_wall_pack<K>(a, dvx, dvy, dw, b, sub, ax, ay, at, mr);
   }
 
   // Soft walls' forces on the pack's grains (eq. 1, the wall an infinitely heavy
   // partner at rest in the tube's frame), added in candidate order; mr takes
   // (distance / radius)^2 of each contact, as pairs give r_ij^2 / d_ij^2.
-  void soft_wall_pack(const Arrays& a, const double* dvx, const double* dvy, std::size_t b,
-                      std::size_t sub, simd::VD& ax, simd::VD& ay, simd::VD& mr) const {
+  // With rotation the wall's lever arm is the distance to it, r - overlap, and the
+  // contact point's spin speed enters the sliding as for a grain pair.
+  template <class K>
+  void soft_wall_pack(const Arrays& a, const double* dvx, const double* dvy, const double* dw,
+                      std::size_t b, std::size_t sub, simd::VD& ax, simd::VD& ay, simd::VD& at,
+                      simd::VD& mr) const {
     std::size_t e = wall_block_start_[b];
     const std::size_t e1 = wall_block_start_[b + 1];
     if (e == e1) return;
     const std::size_t i0 = b * simd::W + sub;
-    double fx[simd::P], fy[simd::P], ratio[simd::P];
+    double fx[simd::P], fy[simd::P], tq[simd::P], ratio[simd::P];
     simd::store(fx, ax);
     simd::store(fy, ay);
+    simd::store(tq, at);
     for (int k = 0; k < simd::P; ++k) ratio[k] = 1.0;
     const WallParams& w = cfg_.walls;
     bool touched = false;
@@ -412,13 +463,20 @@ class Simulation {
       const double r = radius_[i];
       double nx, ny, overlap, gx, gy;
       if (!soft_wall_contact(c_, wall_cand_.wall[e], a.x[i], a.y[i], r, nx, ny, overlap)) continue;
-      if (soft_friction_)
+      const std::size_t k = i - i0;
+      if constexpr (K::Rotation) {
+        const double lever = r - overlap;
+        double f_t = 0.0;
+        eq1_force<double, true, true>(w.k_n, w.mu, nx, ny, overlap, dvx[i], dvy[i], wall_gn_m_[i],
+                                      wall_gs_m_[i], gx, gy, lever * dw[i], &f_t);
+        tq[k] += lever * f_t;
+      } else if (soft_friction_) {
         eq1_force<double, true>(w.k_n, w.mu, nx, ny, overlap, dvx[i], dvy[i], wall_gn_m_[i],
                                 wall_gs_m_[i], gx, gy);
-      else
+      } else {
         eq1_force<double, false>(w.k_n, w.mu, nx, ny, overlap, dvx[i], dvy[i], wall_gn_m_[i],
                                  wall_gs_m_[i], gx, gy);
-      const std::size_t k = i - i0;
+      }
       fx[k] += gx;
       fy[k] += gy;
       const double q = (r - overlap) / r;
@@ -428,6 +486,7 @@ class Simulation {
     if (!touched) return;
     ax = simd::load(fx);
     ay = simd::load(fy);
+    if constexpr (K::Rotation) at = simd::load(tq);
     mr = simd::min(mr, simd::load(ratio));
   }
 
@@ -440,9 +499,10 @@ class Simulation {
     simd::Mask bad = 0;
     for (std::size_t b = 0; b < nl_.n_blocks; ++b)
       for_packs(b, [&](std::size_t sub) {
-        simd::VD ax, ay;
-        pack_forces<K, Soft>(a, pc, vel_.data(), vel_.data() + n_, b, sub, ax, ay, mr);
-        finish_pack<K, Phase::ForcesOnly>(a, nl_, sc, b, sub, ax, ay, bad);
+        simd::VD ax, ay, at = simd::broadcast(0.0);
+        pack_forces<K, Soft>(a, pc, vel_.data(), vel_.data() + n_, omega_.data(), b, sub, ax, ay,
+                             at, mr);
+        finish_pack<K, Phase::ForcesOnly>(a, nl_, sc, b, sub, ax, ay, at, bad);
       });
     after_forces(simd::reduce_min(mr));
   }
@@ -470,6 +530,7 @@ class Simulation {
     const PairCoeffs pc = pair_coeffs();
     const double* dvx = dashpot_v<K>(0);
     const double* dvy = dashpot_v<K>(1);
+    const double* dw = dashpot_w<K>();
     int bad = 0;  // moved past half the skin (or non-finite): rebuild
     bool need_rebuild = false;
     double min_ratio = 1.0;  // smallest r_ij^2 / d_ij^2 of the force passes so far
@@ -502,7 +563,7 @@ class Simulation {
       const simd::VD zero = simd::broadcast(0.0);
       for (std::size_t b = b0; b < b1; ++b)
         for_packs(b, [&](std::size_t sub) {
-          finish_pack<K, Phase::Entry>(a, nl_, sc, b, sub, zero, zero, my_bad);
+          finish_pack<K, Phase::Entry>(a, nl_, sc, b, sub, zero, zero, zero, my_bad);
         });
       // The walls act after each drift on this range's grains (the candidates are in
       // grain order), with the random stream of the step about to begin.
@@ -539,31 +600,33 @@ class Simulation {
           for (std::size_t b = b0; b < b1; ++b)
             if (nl_.reach[b] >= b1)
               for_packs(b, [&](std::size_t sub) {
-                simd::VD ax, ay;
-                pack_forces<K, Soft>(a, pc, dvx, dvy, b, sub, ax, ay, mr);
+                simd::VD ax, ay, at = zero;
+                pack_forces<K, Soft>(a, pc, dvx, dvy, dw, b, sub, ax, ay, at, mr);
                 const std::size_t i0 = b * simd::W + sub;
                 const simd::Mask mi = simd::lanes_below(n_ - i0);
                 simd::store(a.fx + i0, ax, mi);
                 simd::store(a.fy + i0, ay, mi);
+                if constexpr (K::Rotation) simd::store(a.tq + i0, at, mi);
               });
           sync.wait();
         }
         for (std::size_t b = b0; b < b1; ++b) {
           const bool tail = n_threads > 1 && nl_.reach[b] >= b1;
           for_packs(b, [&](std::size_t sub) {
-            simd::VD ax, ay;
+            simd::VD ax, ay, at = zero;
             if (tail) {
               const std::size_t i0 = b * simd::W + sub;
               const simd::Mask mi = simd::lanes_below(n_ - i0);
               ax = simd::load(a.fx + i0, mi);
               ay = simd::load(a.fy + i0, mi);
+              if constexpr (K::Rotation) at = simd::load(a.tq + i0, mi);
             } else {
-              pack_forces<K, Soft>(a, pc, dvx, dvy, b, sub, ax, ay, mr);
+              pack_forces<K, Soft>(a, pc, dvx, dvy, dw, b, sub, ax, ay, at, mr);
             }
             if (last)
-              finish_pack<K, Phase::Final>(a, nl_, sc, b, sub, ax, ay, my_bad);
+              finish_pack<K, Phase::Final>(a, nl_, sc, b, sub, ax, ay, at, my_bad);
             else
-              finish_pack<K, Phase::Drift>(a, nl_, sc, b, sub, ax, ay, my_bad);
+              finish_pack<K, Phase::Drift>(a, nl_, sc, b, sub, ax, ay, at, my_bad);
           });
         }
         if (!last && walls<K, Soft>(g0, g1, step_ + 1, part)) my_bad = 1;
@@ -706,6 +769,7 @@ class Simulation {
       build_wall_candidates(c_, x, y, radius_.data(), n_, cfg_.skin, wall_cand_);
       pair_fx_.resize(nl_.out_j.size());
       pair_fy_.resize(nl_.out_j.size());
+      if (rotation_) pair_tq_.resize(nl_.out_j.size());
       if (soft_) {  // each block's first candidate (candidates are in grain order)
         wall_block_start_.resize(nl_.n_blocks + 1);
         const auto& g = wall_cand_.grain;
@@ -720,11 +784,14 @@ class Simulation {
   void remember_state() {
     last_pos_ = pos_;
     last_vel_ = vel_;
+    last_w_ = omega_;
   }
   bool user_changed_state() const {
     return last_pos_.size() != pos_.size() ||
            std::memcmp(last_pos_.data(), pos_.data(), pos_.size() * sizeof(double)) != 0 ||
-           std::memcmp(last_vel_.data(), vel_.data(), vel_.size() * sizeof(double)) != 0;
+           std::memcmp(last_vel_.data(), vel_.data(), vel_.size() * sizeof(double)) != 0 ||
+           (rotation_ &&
+            std::memcmp(last_w_.data(), omega_.data(), omega_.size() * sizeof(double)) != 0);
   }
 
   Container c_;
@@ -735,7 +802,9 @@ class Simulation {
   std::vector<double> wall_gn_m_, wall_gs_m_;  // soft walls: dashpot coefficients per grain
   std::vector<std::size_t> wall_block_start_;  // soft walls: first candidate of each block
   std::vector<double> pair_fx_, pair_fy_;      // force of each neighbour-list entry
-  std::vector<double> last_pos_, last_vel_;    // to notice writes through the NumPy views
+  // rotation: spins (1/t0), torques, predicted spins, 1/I, torque on j of each entry
+  std::vector<double> omega_, torque_, pred_w_, inv_inertia_, pair_tq_, last_w_;
+  std::vector<double> last_pos_, last_vel_;  // to notice writes through the NumPy views
   NeighbourList nl_;
   WallCandidates wall_cand_;
   std::vector<WallPart> wall_parts_;  // one per thread
@@ -744,6 +813,7 @@ class Simulation {
   double peak_ratio2_ = 1.0;
   bool friction_ = true;
   bool mono_ = true;
+  bool rotation_ = false;
   bool soft_ = false;           // walls.model = "soft"
   bool soft_friction_ = false;  // soft walls with walls.mu > 0 and walls.gamma_s > 0
   bool dirty_ = true;

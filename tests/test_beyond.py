@@ -252,3 +252,100 @@ def test_gsd_export_round_trip(tmp_path, capsys):
 def test_engine_waveform_enum_reaches_the_engine():
     scene = scenes.get("ohtsuki1998")
     assert utube.Simulation(scene, seed=0).engine_config.drive.waveform == _core.Waveform.triangular
+
+
+# ---- rotating grains ----------------------------------------------------------------------
+def _rotating_pair(dashpot="half_step"):
+    scene = utube.Scene(
+        container={"kind": "box", "L_x": 10.0, "L_y": 10.0},
+        gravity={"g": 0.0},
+        drive={"waveform": "none"},
+        grains={"n": 2, "rotation": True},
+        integrator={"dt": 1e-5, "dashpot_velocity": dashpot},
+    )
+    sim = utube.Simulation(
+        scene, positions=[[4.0, 5.0], [5.1, 5.3]], velocities=[[1.0, 0.2], [-1.0, -0.3]]
+    )
+    sim.angular_velocities[:] = [3.0, -1.0]
+    return sim
+
+
+@pytest.mark.parametrize("dashpot", ["half_step", "predicted"])
+def test_oblique_collision_of_rotating_discs_conserves_angular_momentum(dashpot):
+    """Two spinning discs in an oblique frictional collision: the spins change (the
+    torques act), energy is lost, and the total angular momentum about a fixed point,
+    sum of m r x v + I w, is conserved to round-off (the lever arms split the centres'
+    distance, so the pair's torques cancel the moment of its forces exactly)."""
+    sim = _rotating_pair(dashpot)
+    m = sim.masses
+    inertia = m * sim.diameters**2 / 8
+
+    def angular_momentum():
+        p, v, w = sim.positions, sim.velocities, sim.angular_velocities
+        return float(np.sum(m * (p[:, 0] * v[:, 1] - p[:, 1] * v[:, 0]) + inertia * w))
+
+    L0, E0 = angular_momentum(), sim.kinetic_energy()
+    drift = 0.0
+    for _ in range(300):
+        sim.step(100)
+        drift = max(drift, abs(angular_momentum() - L0))
+    assert not np.allclose(sim.angular_velocities, [3.0, -1.0], atol=0.1)  # they touched
+    assert sim.kinetic_energy() < 0.9 * E0
+    scale = float(np.sum(m * np.abs(sim.positions * sim.velocities[:, ::-1]).sum(1)))
+    assert drift < 30000 * 4 * np.finfo(float).eps * scale  # round-off of 30000 steps
+
+
+def test_a_disc_rolling_on_a_soft_frictional_floor_keeps_rolling():
+    """Rolling without slipping (v = w times the lever arm r - delta, delta the floor's
+    overlap under the weight): no sliding, so no tangential force: v and w stay, and
+    v = w d/2 to the overlap's 1e-4."""
+    scene = utube.Scene(
+        container={"kind": "box", "L_x": 100.0, "L_y": 10.0},
+        drive={"waveform": "none"},
+        grains={"n": 1, "rotation": True},
+        walls={"model": "soft", "e_w": 0.5},
+        integrator={"dt": 1e-4},
+    )
+    m = utube.physics.grain_mass(1.27)
+    lever = 0.5 - m / 20000.0
+    sim = utube.Simulation(scene, positions=[[5.0, lever]], velocities=[[1.0, 0.0]])
+    sim.angular_velocities[:] = [-1.0 / lever]
+    sim.step(50000)  # 5 t0, 5 d of rolling
+    v, w = sim.velocities[0, 0], sim.angular_velocities[0]
+    assert v == pytest.approx(1.0, rel=1e-6) and -w * lever == pytest.approx(v, rel=1e-6)
+    assert -w * 0.5 == pytest.approx(v, rel=2e-4)
+    # the same disc started sliding without spin is spun up by friction until it rolls
+    slide = utube.Simulation(scene, positions=[[5.0, lever]], velocities=[[1.0, 0.0]])
+    slide.step(50000)
+    vs, ws = slide.velocities[0, 0], slide.angular_velocities[0]
+    assert ws < 0 and -ws * lever == pytest.approx(vs, rel=1e-3)
+    assert vs == pytest.approx(1.0 / (1 + 0.5), rel=1e-2)  # I = m r^2 / 2: v_final = v0 / (1 + 1/2)
+
+
+def test_rotation_runs_resume_bit_identically(tmp_path):
+    scene = utube.scenes.demo().replace(grains={"rotation": True})
+    a = utube.Simulation(scene, seed=2)
+    a.settle()
+    a.run(1.0, progress=False)
+    a.save_checkpoint(tmp_path / "r.ckpt")
+    b = utube.Simulation.load_checkpoint(tmp_path / "r.ckpt")
+    for sim in (a, b):
+        sim.run(1.0, progress=False)
+    np.testing.assert_array_equal(a.positions, b.positions)
+    np.testing.assert_array_equal(a.angular_velocities, b.angular_velocities)
+    assert np.abs(a.angular_velocities).max() > 0
+    assert a.get_state().torques is not None
+
+
+def test_rotation_off_is_the_engine_as_before():
+    """Without rotation nothing of it runs (no spins, the same compiled paths); a
+    rotating scene whose grains never get a torque (no friction) moves as the
+    non-rotating one."""
+    base = utube.scenes.demo().replace(contact={"mu": 0.0}, walls={"model": "specular"})
+    a = utube.Simulation(base, seed=1)
+    b = utube.Simulation(base.replace(grains={"rotation": True}), seed=1)
+    assert a.angular_velocities is None and a.get_state().torques is None
+    for sim in (a, b):
+        sim.step(3000)
+    np.testing.assert_array_equal(a.positions, b.positions)
+    assert np.all(b.angular_velocities == 0)

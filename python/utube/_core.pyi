@@ -454,7 +454,7 @@ class Arms:
     def y0(self) -> float:
         ...
 class Config:
-    def __init__(self, *, contact: ContactParams, walls: WallParams, drive: Drive, arms: Arms, dt: typing.SupportsFloat | typing.SupportsIndex, skin: typing.SupportsFloat | typing.SupportsIndex, max_overlap: typing.SupportsFloat | typing.SupportsIndex, dashpot: DashpotVelocity, precision: Precision, specialise: bool, seed: typing.SupportsInt | typing.SupportsIndex) -> None:
+    def __init__(self, *, contact: ContactParams, walls: WallParams, drive: Drive, arms: Arms, dt: typing.SupportsFloat | typing.SupportsIndex, skin: typing.SupportsFloat | typing.SupportsIndex, max_overlap: typing.SupportsFloat | typing.SupportsIndex, dashpot: DashpotVelocity, precision: Precision, specialise: bool, seed: typing.SupportsInt | typing.SupportsIndex, rotation: bool) -> None:
         ...
     @property
     def arms(self) -> Arms:
@@ -476,6 +476,9 @@ class Config:
         ...
     @property
     def precision(self) -> Precision:
+        ...
+    @property
+    def rotation(self) -> bool:
         ...
     @property
     def seed(self) -> int:
@@ -519,7 +522,7 @@ class Engine:
         """
     def reset_peak_overlap(self) -> None:
         ...
-    def restore(self, arg0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], arg1: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], arg2: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], arg3: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], arg4: typing.SupportsInt | typing.SupportsIndex, arg5: typing.SupportsInt | typing.SupportsIndex) -> None:
+    def restore(self, positions: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], velocities: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], forces: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], reference_positions: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], step: typing.SupportsInt | typing.SupportsIndex, step_origin: typing.SupportsInt | typing.SupportsIndex, omega: typing.Any = None, torque: typing.Any = None) -> None:
         ...
     def set_time_origin_here(self) -> None:
         ...
@@ -527,6 +530,11 @@ class Engine:
         ...
     def wall_candidates(self) -> numpy.typing.NDArray[numpy.uint32]:
         ...
+    @property
+    def angular_velocities(self) -> typing.Any:
+        """
+        (N,) spins (1/t0, counter-clockwise positive), writable; None without rotation
+        """
     @property
     def config(self) -> Config:
         """
@@ -566,6 +574,9 @@ class Engine:
     def reference_positions(self) -> numpy.typing.NDArray[numpy.float64]:
         ...
     @property
+    def rotation(self) -> bool:
+        ...
+    @property
     def soft_walls(self) -> bool:
         ...
     @property
@@ -585,6 +596,11 @@ class Engine:
     @threads.setter
     def threads(self, arg1: typing.SupportsInt | typing.SupportsIndex) -> None:
         ...
+    @property
+    def torques(self) -> typing.Any:
+        """
+        (N,) contact torques of the last step (m0 g d); None without rotation
+        """
     @property
     def velocities(self) -> numpy.ndarray:
         ...

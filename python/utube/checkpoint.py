@@ -43,6 +43,9 @@ def write_checkpoint(
         "diameter": np.asarray(diameters, dtype=np.float64),
         "mass": np.asarray(masses, dtype=np.float64),
     }
+    if state.angular_velocities is not None:
+        arrays["angular_velocity"] = state.angular_velocities
+        arrays["torque"] = state.torques
 
     def write(f):
         f.attrs["utube_format"] = CHECKPOINT_FORMAT
@@ -83,6 +86,8 @@ def read_checkpoint(path) -> tuple[Scene, int, SimState, np.ndarray, np.ndarray,
             step=int(st.attrs["step"]),
             step_origin=int(st.attrs["step_origin"]),
             drive_enabled=bool(st.attrs["drive_enabled"]),
+            angular_velocities=a.get("angular_velocity"),
+            torques=a.get("torque"),
         )
         attrs = {k: (v.item() if hasattr(v, "item") else v) for k, v in f.attrs.items()}
     return scene, seed, state, a["diameter"], a["mass"], attrs, path

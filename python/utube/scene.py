@@ -259,7 +259,12 @@ class Grains(_Section):
     d_i = diameter (1 + polydispersity U(-1, 1)); ``"gaussian"`` draws d_i from a normal
     distribution of mean ``diameter`` and standard deviation ``size_sigma * diameter``,
     truncated to diameter (1 +- polydispersity) (the bounds). ``polydispersity = 0``
-    (default) is one size."""
+    (default) is one size.
+
+    ``rotation``: the grains turn (default false, as in the paper, which leaves rotation
+    out citing Thompson and Grest): each has a spin and the moment of inertia of a
+    uniform disc, m d^2/8; tangential forces act at the contact point with the sliding
+    velocity there, spins included, and give torques (docs/model.md)."""
 
     n: int | None = None
     fill_height: float | None = None
@@ -270,6 +275,7 @@ class Grains(_Section):
     gap: float = 1e-3
     size_distribution: str = "uniform"
     size_sigma: float | None = None
+    rotation: bool = False
     _name = "grains"
 
     def __post_init__(self):
@@ -282,6 +288,7 @@ class Grains(_Section):
         _number(s, self, "density", lo=0, lo_open=True)
         _number(s, self, "gap", lo=0, hi=0.5)
         _choice(s, self, "size_distribution", ("uniform", "gaussian"))
+        _flag(s, self, "rotation")
         if self.size_distribution == "gaussian":
             _number(s, self, "size_sigma", lo=0, lo_open=True, hi=0.5)
             if self.polydispersity == 0:

@@ -119,6 +119,7 @@ def engine_config(scene: Scene, seed: int, specialise: bool = True) -> _core.Con
         precision=_core.Precision.__members__[scene.integrator.precision],
         specialise=bool(specialise),
         seed=int(seed),
+        rotation=bool(scene.grains.rotation),
     )
 
 
@@ -204,6 +205,17 @@ class Simulation:
     @property
     def velocities(self) -> np.ndarray:
         return self._engine.velocities
+
+    @property
+    def angular_velocities(self) -> np.ndarray | None:
+        """(N,) float64 view of the spins (1/t0, counter-clockwise positive) with
+        ``grains.rotation``; writable like the velocities. None without rotation."""
+        return self._engine.angular_velocities
+
+    @property
+    def torques(self) -> np.ndarray | None:
+        """(N,) contact torques of the last step (m0 g d; read-only), or None."""
+        return self._engine.torques
 
     @property
     def forces(self) -> np.ndarray:
@@ -294,6 +306,7 @@ class Simulation:
         them as the next step would), so ``set_state`` continues bit-identically."""
         e = self._engine
         e.prepare()
+        rot = e.rotation
         return SimState(
             positions=np.array(e.positions),
             velocities=np.array(e.velocities),
@@ -302,6 +315,8 @@ class Simulation:
             step=e.step_count,
             step_origin=e.step_origin,
             drive_enabled=e.drive_enabled,
+            angular_velocities=np.array(e.angular_velocities) if rot else None,
+            torques=np.array(e.torques) if rot else None,
         )
 
     def set_state(self, state: SimState) -> None:
@@ -312,6 +327,8 @@ class Simulation:
             raise ValueError(
                 f"the state holds {state.n_grains} grains, this simulation {self.n_grains}"
             )
+        if (state.angular_velocities is not None) != bool(self._engine.rotation):
+            raise ValueError("the state's spins do not match grains.rotation of this scene")
         e = self._engine
         e.restore(
             state.positions,
@@ -320,6 +337,8 @@ class Simulation:
             state.reference_positions,
             state.step,
             state.step_origin,
+            state.angular_velocities,
+            state.torques,
         )
         e.drive_enabled = state.drive_enabled
 

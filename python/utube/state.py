@@ -24,6 +24,8 @@ class SimState:
     step: int
     step_origin: int
     drive_enabled: bool
+    angular_velocities: np.ndarray | None = None  # (N,) 1/t0, with grains.rotation
+    torques: np.ndarray | None = None  # (N,) m0 g d, with grains.rotation
 
     def __post_init__(self):
         for name in ("positions", "velocities", "forces", "reference_positions"):
@@ -43,6 +45,15 @@ class SimState:
         object.__setattr__(self, "step", int(self.step))
         object.__setattr__(self, "step_origin", int(self.step_origin))
         object.__setattr__(self, "drive_enabled", bool(self.drive_enabled))
+        if (self.angular_velocities is None) != (self.torques is None):
+            raise ValueError("SimState: give both angular_velocities and torques, or neither")
+        for name in ("angular_velocities", "torques"):
+            if getattr(self, name) is not None:
+                a = np.array(getattr(self, name), dtype=np.float64)
+                if a.shape != (self.positions.shape[0],):
+                    raise ValueError(f"SimState.{name} must have shape (N,), got {a.shape}")
+                a.setflags(write=False)
+                object.__setattr__(self, name, a)
 
     @property
     def n_grains(self) -> int:
