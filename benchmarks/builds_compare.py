@@ -79,6 +79,9 @@ READINGS = {
     "rough, lab frame": {"walls": {"frame": "lab"}},
     "rough, every contact step": {"walls": {"trigger": "contact"}},
     "grain-mass dashpots": {"contact": {"dashpot_mass": "grain"}},
+    "frictionless (mu = 0)": {"contact": {"mu": 0.0}},
+    "rotating grains": {"grains": {"rotation": True}},
+    "triangular drive (same Gamma)": {"drive": {"waveform": "triangular", "Gamma": 1.64}},
 }
 
 
