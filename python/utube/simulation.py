@@ -200,10 +200,12 @@ class Simulation:
     # ---- state ---------------------------------------------------------------------
     @property
     def positions(self) -> np.ndarray:
+        """(N, 2) float64 view of the positions (d), container coordinates; writable."""
         return self._engine.positions
 
     @property
     def velocities(self) -> np.ndarray:
+        """(N, 2) float64 view of the velocities (d/t0, in the tube's frame); writable."""
         return self._engine.velocities
 
     @property
@@ -224,14 +226,17 @@ class Simulation:
 
     @property
     def diameters(self) -> np.ndarray:
+        """(N,) grain diameters (d)."""
         return 2.0 * self._engine.radius
 
     @property
     def masses(self) -> np.ndarray:
+        """(N,) grain masses (m0): rho pi d_i^2 / 4."""
         return self._engine.mass
 
     @property
     def n_grains(self) -> int:
+        """N, the number of grains."""
         return self._engine.n
 
     @property
@@ -246,6 +251,7 @@ class Simulation:
 
     @property
     def dt(self) -> float:
+        """The time step (t0)."""
         return self.scene.dt
 
     @property
@@ -259,6 +265,7 @@ class Simulation:
 
     @property
     def container(self):
+        """The engine's container (outline, walls, corners; ``.arrays()``)."""
         return self._container
 
     @property
@@ -281,6 +288,7 @@ class Simulation:
         return self._engine.config
 
     def diagnostics(self) -> Diagnostics:
+        """The engine's counters now (a ``Diagnostics``)."""
         e = self._engine
         return Diagnostics(
             wall_collisions=e.wall_collisions,
@@ -612,16 +620,20 @@ class Simulation:
         return left - right
 
     def arm_counts(self) -> tuple[int, int]:
+        """(N_left, N_right): grains whose centres lie in each arm now."""
         _, nl, nr = self._engine.height_difference()
         return nl, nr
 
     def kinetic_energy(self) -> float:
+        """Kinetic energy (m0 g d, tube frame; rotation included with grains.rotation)."""
         return self._engine.kinetic_energy()
 
     def potential_energy(self) -> float:
+        """Gravitational energy m g y summed (m0 g d; zero at y = 0, plain gravity)."""
         return self._engine.potential_energy()
 
     def contact_energy(self) -> float:
+        """Elastic energy of the contacts, k_n/2 overlap^2 summed (m0 g d; soft walls too)."""
         return self._engine.contact_energy()
 
     def total_energy(self) -> float:
