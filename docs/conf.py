@@ -1,11 +1,8 @@
 """Sphinx configuration: the API reference (autodoc, napoleon) and the Markdown pages
 (MyST). Build: ``sphinx-build -W -b html docs docs/_build/html`` (``.ci/run`` does)."""
 
-import os
-import sys
-
-sys.path.insert(0, os.path.abspath(os.path.join(os.path.dirname(__file__), "..", "python")))
-
+# The documented package is the installed one (its compiled engine included): build the
+# docs after `pip install .` (the source tree alone has no utube._core).
 project = "utube"
 author = "the utube developers"
 copyright = "2026, the utube developers"
