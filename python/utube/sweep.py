@@ -1030,7 +1030,7 @@ def load_spec(path: str | os.PathLike) -> SweepSpec:
     output = data.get("output", f"{stem}-results")
     if not isinstance(output, str) or not output:
         fail("output", output, "must be a folder path")
-    output = os.path.join(here, output)
+    output = os.path.normpath(os.path.join(here, output))
     prefix = data.get("prefix", "")
     if not isinstance(prefix, str) or not set(prefix) <= _NAME_CHARS:
         fail("prefix", prefix, "must be a file-name prefix (letters, digits, '_', '-')")
@@ -1038,7 +1038,7 @@ def load_spec(path: str | os.PathLike) -> SweepSpec:
     if runs is not None and (not isinstance(runs, str) or not runs):
         fail("runs", runs, "must be a folder path")
     runs_explicit = runs is not None
-    runs = os.path.join(output, "runs") if runs is None else os.path.join(here, runs)
+    runs = os.path.join(output, "runs") if runs is None else os.path.normpath(os.path.join(here, runs))
     description = data.get("description", "")
     if not isinstance(description, str):
         fail("description", description, "must be a string")
