@@ -48,9 +48,12 @@ for name in ("compressed", "period"):
     a = {f: d[name + "_" + f] for f in ("pos", "vel", "force", "ref", "step", "step0")}
     sim = utube.Simulation(scene, seed=0, positions=a["pos"], velocities=a["vel"])
     if hasattr(sim, "set_state"):
+        spin = {}
+        if getattr(scene.grains, "rotation", False):  # the cached state has no spins: none
+            spin = dict(angular_velocities=np.zeros(sim.n_grains), torques=np.zeros(sim.n_grains))
         sim.set_state(utube.SimState(positions=a["pos"], velocities=a["vel"], forces=a["force"],
                                      reference_positions=a["ref"], step=int(a["step"]),
-                                     step_origin=int(a["step0"]), drive_enabled=True))
+                                     step_origin=int(a["step0"]), drive_enabled=True, **spin))
     else:  # an older build
         sim._engine.restore(a["pos"], a["vel"], a["force"], a["ref"], int(a["step"]),
                             int(a["step0"]))
