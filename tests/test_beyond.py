@@ -82,6 +82,19 @@ def test_unequal_utube_arms():
     assert (cfg.left_x1, cfg.right_x0) == (8.0, 35.7 - 14.0)
     with pytest.raises(utube.SceneError, match="container.d_left"):
         utube.scenes.paper("fig2a").replace(container={"d_left": 20.0, "d_right": 20.0})
+    # shaken, no disc escapes or ends inside a wall
+    small = utube.scenes.paper("fig2a").replace(
+        container={"L_x": 20.0, "L_y": 30.0, "d_t": 6.0, "d_left": 4.0, "d_right": 8.0, "h_b": 4.0},
+        grains={"fill_height": 14.0},
+        integrator={"dt": 3.125e-4, "dashpot_velocity": "predicted"},
+    )
+    sim = utube.Simulation(small, seed=2)
+    sim.settle()
+    for _ in range(10):
+        sim.run(1.0, progress=False)
+        pos = np.array(sim.positions)
+        assert np.all(sim.container.inside(pos))
+        assert (sim.container.clearance(pos) - 0.5 * sim.diameters).min() > -1e-9
 
 
 # ---- waveforms ------------------------------------------------------------------------

@@ -159,8 +159,14 @@ def test_trigger_approach_or_every_contact_step(trigger):
 
 
 def test_every_step_rough_trigger_holds_a_shaken_bed():
-    for walls in ({"trigger": "contact"}, {"frame": "lab"}):
-        sim = utube.Simulation(small_utube(walls=walls), seed=1)
+    """The hard-wall readings and the grain-mass dashpots in a short shaken run: no disc
+    escapes or ends inside a wall."""
+    for changes in (
+        {"walls": {"trigger": "contact"}},
+        {"walls": {"frame": "lab"}},
+        {"contact": {"dashpot_mass": "grain"}},
+    ):
+        sim = utube.Simulation(small_utube(**changes), seed=1)
         sim.settle()
         sim.run(10.0, progress=False)
         pos = np.array(sim.positions)

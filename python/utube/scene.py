@@ -168,7 +168,10 @@ class Container(_Section):
                     "only used with container.kind = 'partitioned_box' (a U-tube's partition "
                     "is what the arms leave of L_x)",
                 )
-            _number(s, self, "d_t", lo=0, hi=self.L_x / 2, lo_open=True, hi_open=True)
+            if self.d_left is not None and self.d_right is not None:
+                _number(s, self, "d_t", lo=0, lo_open=True)  # not used: the arms are given
+            else:
+                _number(s, self, "d_t", lo=0, hi=self.L_x / 2, lo_open=True, hi_open=True)
             _number(s, self, "h_b", lo=0, hi=self.L_y, lo_open=True, hi_open=True, optional=True)
             if self.bottom == "round":
                 if self.h_b is not None:

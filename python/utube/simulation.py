@@ -451,8 +451,10 @@ class Simulation:
             self.dt, self.step_count, duration, sample_interval, snapshot_interval, checkpoint_every
         )
         if out is not None:
-            if _OUTPUT_FACTORY is None:  # pragma: no cover - utube/__init__ imports utube.io
-                from . import io  # noqa: F401  (registers the run-file writer)
+            if _OUTPUT_FACTORY is None:  # utube/__init__ imports utube.io, which registers it
+                raise RuntimeError(
+                    "run(out=...) needs utube.io: import utube (not utube.simulation alone)"
+                )
             writers.append(_OUTPUT_FACTORY(out, self))
         info = RunInfo(
             grid=grid,

@@ -1038,7 +1038,9 @@ def load_spec(path: str | os.PathLike) -> SweepSpec:
     if runs is not None and (not isinstance(runs, str) or not runs):
         fail("runs", runs, "must be a folder path")
     runs_explicit = runs is not None
-    runs = os.path.join(output, "runs") if runs is None else os.path.normpath(os.path.join(here, runs))
+    runs = (
+        os.path.join(output, "runs") if runs is None else os.path.normpath(os.path.join(here, runs))
+    )
     description = data.get("description", "")
     if not isinstance(description, str):
         fail("description", description, "must be a string")

@@ -401,9 +401,19 @@ def plot_readings(
     )
     for yk, r in zip(y, rows):
         if r["runs"] == "0":  # every run failed or was invalid: say so where its point would be
-            why = "blew up" if "runaway" in r["error"] or "left the container" in r["error"] else "no run"
-            ax2.text(0.0, yk, f"  {why} ({r['failed']} of {r['failed']})", va="center",
-                     fontsize=7, color="firebrick")
+            why = (
+                "blew up"
+                if "runaway" in r["error"] or "left the container" in r["error"]
+                else "no run"
+            )
+            ax2.text(
+                0.0,
+                yk,
+                f"  {why} ({r['failed']} of {r['failed']})",
+                va="center",
+                fontsize=7,
+                color="firebrick",
+            )
     ax2.axvline(0, color="k", lw=0.5)
     ax2.axvline(11, color="0.5", lw=0.8, ls=":")
     ax2.set_yticks(y)

@@ -142,9 +142,16 @@ class Progress:
             self._last_line = time.monotonic()
             elapsed = time.monotonic() - self.start
             frac = done_steps / self.grand if self.grand else 1.0
+            rate = done_steps / elapsed if elapsed > 0 else 0.0
+            eta = (
+                f"{(self.grand - done_steps) / rate / 60:.0f} min left"
+                if rate > 0
+                else "time left unknown"
+            )
             print(
-                f"utube sweep: {100 * frac:.1f} % of {self.grand:.3g} grain-steps; runs "
-                f"{done} done, {running} running, {failed} failed; {elapsed / 60:.1f} min",
+                f"utube sweep: {100 * frac:.1f} % of {self.grand:.3g} grain-steps "
+                f"({rate:.3g}/s); runs {done} done, {running} running, {failed} failed; "
+                f"{elapsed / 60:.1f} min, {eta}",
                 file=self.stream,
                 flush=True,
             )
