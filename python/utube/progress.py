@@ -7,9 +7,6 @@ promptly, long enough that the Python round trip between chunks costs nothing.
 
 from __future__ import annotations
 
-import math
-import time
-
 # Wall time one chunk of native steps aims at (s). The native step releases the
 # GIL, so Python sees a signal only when a chunk returns: this is the latency of
 # Ctrl-C and of the progress bar.
