@@ -121,6 +121,7 @@ def write_parameters(f: h5py.Group, scene: Scene, seed: int) -> None:
 
 
 def read_parameters(f: h5py.File, path: str) -> tuple[Scene, int]:
+    """(scene, seed) stored under /parameters."""
     p = f["parameters"]
     text = p.attrs["scene_toml"]
     try:
@@ -224,6 +225,7 @@ class reading:
 
 
 def require(f: h5py.File, path: str, kind: str) -> None:
+    """Refuse a file that is not a utube file of ``kind`` or is of a newer format."""
     fmt = f.attrs.get("utube_format")
     if fmt != kind:
         what = "a utube run file" if kind == RUN_FORMAT else "a utube checkpoint"
@@ -282,6 +284,7 @@ def ensure_room(path, payload: int, whole_file: bool = False) -> None:
 
 
 def fsync(path: str) -> None:
+    """Make the file at ``path`` durable (os.fsync)."""
     fd = os.open(path, os.O_RDONLY)
     try:
         os.fsync(fd)

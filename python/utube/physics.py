@@ -40,6 +40,7 @@ def grain_mass(density: float, diameter: float = 1.0) -> float:
 
 
 def reduced_mass(m_i: float, m_j: float) -> float:
+    """m_r = m_i m_j / (m_i + m_j) (m0)."""
     return m_i * m_j / (m_i + m_j)
 
 

@@ -197,6 +197,8 @@ class Ensemble:
 
 
 def ensemble(results: Sequence[JobResult]) -> Ensemble:
+    """abs(Delta y_sat) averaged over the runs of one point (d), with the standard error
+    over the runs (one run: its own error) and the signed per-run values."""
     if not results:
         raise ValueError("ensemble of no runs")
     signed = np.array([r.saturation.value for r in results])
