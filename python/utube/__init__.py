@@ -18,6 +18,7 @@ import os as _os
 _os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 from . import io, physics, scenes, writers
+from .buildinfo import build_info
 from ._core import __version__  # noqa: E402
 from .fits import FitError, FitResult, fit_decay, fit_growth, fit_relaxation
 from .physics import (
@@ -72,6 +73,7 @@ __all__ = [
     "stability_limit",
     "OverdampedError",
     "io",
+    "build_info",
     "physics",
     "scenes",
     "fit_growth",
