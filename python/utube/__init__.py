@@ -18,8 +18,8 @@ import os as _os
 _os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 from . import io, physics, scenes, writers
-from .buildinfo import build_info
 from ._core import __version__  # noqa: E402
+from .buildinfo import build_info
 from .fits import FitError, FitResult, fit_decay, fit_growth, fit_relaxation
 from .physics import (
     OverdampedError,
