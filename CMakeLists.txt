@@ -27,14 +27,41 @@ endforeach()
 find_package(Eigen3 3.3 CONFIG REQUIRED NO_MODULE HINTS ${UTUBE_EIGEN_HINTS})
 message(STATUS "Eigen3 from ${Eigen3_DIR}")
 
-option(UTUBE_NATIVE "Compile for the build machine's CPU (-march=native)" ON)
+# Vector paths (cpp/arch.hpp): by default the extension carries the portable engine
+# (bindings.cpp, baseline flags) and, on x86-64, AVX2 and AVX-512 copies in their own
+# translation units, and picks one at run time by what the CPU has (UTUBE_SIMD forces
+# one). UTUBE_NATIVE instead compiles one engine for the build machine (-march=native):
+# a build that runs only there, and no faster than the dispatched one (BENCHMARKS.md).
+option(UTUBE_NATIVE "One engine compiled for the build machine's CPU (-march=native), no dispatch" OFF)
 # AddressSanitizer + UndefinedBehaviorSanitizer build of the engine, for the
 # engine-facing tests (README, "Checking the engine with sanitizers").
 option(UTUBE_SANITIZE "Build with ASan and UBSan (-O1 -g)" OFF)
 option(UTUBE_OPENMP "Threads in the time loop (Simulation(..., threads=))" ON)
 
-pybind11_add_module(_core cpp/bindings.cpp)
+# No link-time optimisation: the per-path translation units must stay apart (an inline
+# function compiled with AVX-512 must never be picked for the portable code). For the
+# same reason bindings.cpp, with the baseline flags, comes first on the link line: of
+# the copies of a shared inline function (std::vector's, Eigen's) the linker keeps the
+# first, the portable one.
+set(CMAKE_INTERPROCEDURAL_OPTIMIZATION OFF)
+set(UTUBE_DISPATCH OFF)
+if(NOT UTUBE_NATIVE AND CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$")
+  set(UTUBE_DISPATCH ON)
+endif()
+if(UTUBE_DISPATCH)
+  pybind11_add_module(_core cpp/bindings.cpp cpp/engine_avx2.cpp cpp/engine_avx512.cpp)
+  set_source_files_properties(cpp/engine_avx2.cpp PROPERTIES COMPILE_OPTIONS "-mavx2;-mfma")
+  set_source_files_properties(cpp/engine_avx512.cpp PROPERTIES COMPILE_OPTIONS
+                              "-mavx2;-mfma;-mavx512f;-mavx512vl;-mavx512dq")
+  target_compile_definitions(_core PRIVATE UTUBE_HAVE_AVX2=1 UTUBE_HAVE_AVX512=1)
+else()
+  pybind11_add_module(_core cpp/bindings.cpp)
+endif()
+message(STATUS "utube vector paths: dispatch ${UTUBE_DISPATCH}, native ${UTUBE_NATIVE}")
 target_include_directories(_core PRIVATE cpp)
+# Eigen's fixed-size types keep one layout in every translation unit, whatever the
+# vector flags (Container is shared between them).
+target_compile_definitions(_core PRIVATE EIGEN_MAX_STATIC_ALIGN_BYTES=16)
 target_link_libraries(_core PRIVATE Eigen3::Eigen)
 # -ffp-contract=off: no implicit fused multiply-adds, so an expression rounds the same
 # in the vector kernels and in plain C++ (see cpp/simd.hpp).

@@ -2,6 +2,9 @@
 
     python benchmarks/builds_compare.py --python OLD_VENV/bin/python --python NEW_VENV/bin/python
     python benchmarks/builds_compare.py ... --readings     # also the new build's readings
+    python benchmarks/builds_compare.py --python PY@avx2 --python PY@scalar  # vector paths
+
+``PY@PATH`` runs that build with UTUBE_SIMD=PATH (one of its vector paths).
 
 Each build runs in its own process (its own installed utube) from the same cached
 states (benchmarks/.cache, made by throughput.py's paper_snapshots), restored exactly:
@@ -91,6 +94,10 @@ READINGS = {
 def _run(python: str, snaps: str, changes: dict) -> dict:
     env = dict(os.environ)
     env.pop("PYTHONPATH", None)  # each build's own installed utube
+    env.pop("UTUBE_SIMD", None)
+    python, _, simd = python.partition("@")
+    if simd:
+        env["UTUBE_SIMD"] = simd
     out = subprocess.run(
         [python, "-c", WORKER, snaps, json.dumps(changes)],
         capture_output=True,
@@ -114,7 +121,8 @@ def main() -> None:
         "--python",
         action="append",
         required=True,
-        help="a Python executable with a utube build installed (give two or more)",
+        help="a Python executable with a utube build installed (give two or more); "
+        "PY@PATH forces the vector path PATH (UTUBE_SIMD)",
     )
     p.add_argument("--label", action="append", default=None, help="a name per --python")
     p.add_argument("--rounds", type=int, default=5)
@@ -135,6 +143,7 @@ def main() -> None:
                 rates[label][w].append(res[w])
         print(f"round {r + 1}/{args.rounds} done", flush=True)
     result = {"machine": common.machine(), "rounds": args.rounds, "cases": {}}
+    ghz = result["machine"]["clock_ghz"]
     base = cases[0][0]
     for label, _, changes in cases:
         row = {"changes": changes}
@@ -145,6 +154,7 @@ def main() -> None:
                 "min": float(a.min()),
                 "max": float(a.max()),
                 "ns_per_particle_step": float(1e9 / np.median(a)),
+                "cycles_per_particle_step": float(1e9 / np.median(a) * ghz),
                 "vs_first": float(np.median(a) / np.median(rates[base][w])),
             }
         result["cases"][label] = row
@@ -154,12 +164,31 @@ def main() -> None:
             f"({row['compressed']['vs_first']:.3f}x)   period {row['period']['median']:.3g} "
             f"[{row['period']['min']:.3g}-{row['period']['max']:.3g}] "
             f"({row['period']['vs_first']:.3f}x)   run() {row['run']['median']:.3g} "
-            f"({row['run']['vs_first']:.3f}x)"
+            f"({row['run']['vs_first']:.3f}x)   ns (cycles) per p-step: "
+            f"{row['compressed']['ns_per_particle_step']:.2f} "
+            f"({row['compressed']['cycles_per_particle_step']:.1f}), "
+            f"{row['period']['ns_per_particle_step']:.2f} "
+            f"({row['period']['cycles_per_particle_step']:.1f})"
         )
     os.makedirs(os.path.join(HERE, "results"), exist_ok=True)
     with open(os.path.join(HERE, "results", "builds_compare.json"), "w") as fh:
         json.dump(result, fh, indent=1)
-    print("date", time.strftime("%Y-%m-%d %H:%M"), "cpu", result["machine"]["cpu"])
+    m = result["machine"]
+    print(
+        "date",
+        time.strftime("%Y-%m-%d %H:%M"),
+        "cpu",
+        m["cpu"],
+        "vendor",
+        m["cpu_vendor"],
+        "family",
+        m["cpu_family"],
+        "model",
+        m["cpu_model"],
+        "stepping",
+        m["cpu_stepping"],
+        f"clock {ghz:.2f} GHz",
+    )
 
 
 if __name__ == "__main__":

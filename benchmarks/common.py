@@ -215,7 +215,15 @@ def time_window(
 
 
 # ---- machine ------------------------------------------------------------------------------
+def clock_ghz() -> float:
+    """The core's clock now (GHz), from a chain of dependent integer adds (one a cycle on
+    every x86 and Arm core), best of five: machines of one kind differ by 3x in it, and
+    a figure in cycles per particle-step compares them."""
+    return float(utube._core.clock_ghz())
+
+
 def machine() -> dict:
+    info = utube.build_info()
     cpu = "unknown"
     ids = {}
     try:
@@ -253,7 +261,9 @@ def machine() -> dict:
         "cores": os.cpu_count(),
         "python": platform.python_version(),
         "utube": utube.__version__,
-        "engine_avx512": bool(utube._core.avx512),
+        "simd": info["simd"],  # the engine's vector path in this process
+        "simd_available": info["simd_available"],
+        "clock_ghz": clock_ghz(),
         "openmp": bool(utube._core.openmp),
         "commit": commit,
         "load_average": os.getloadavg(),

@@ -4,7 +4,31 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
-#include "simulation.hpp"
+#include <chrono>
+#include <cstdlib>
+
+#include "engine.hpp"
+
+// This file is compiled with the baseline flags: its engine is the scalar path (or,
+// with UTUBE_NATIVE, the one path the build machine's flags give), and the others
+// come from engine_avx2.cpp and engine_avx512.cpp when CMake builds them.
+UTUBE_DEFINE_ENGINE_FACTORY
+
+namespace utube {
+#if UTUBE_HAVE_AVX2
+std::unique_ptr<EngineApi> make_engine_avx2(const Container&, const Config&,
+                                            const std::vector<double>&, const std::vector<double>&,
+                                            const std::vector<double>&, const std::vector<double>&,
+                                            int);
+#endif
+#if UTUBE_HAVE_AVX512
+std::unique_ptr<EngineApi> make_engine_avx512(const Container&, const Config&,
+                                              const std::vector<double>&,
+                                              const std::vector<double>&,
+                                              const std::vector<double>&,
+                                              const std::vector<double>&, int);
+#endif
+}  // namespace utube
 
 namespace py = pybind11;
 using namespace utube;
@@ -45,6 +69,126 @@ py::array vec_view(const double* data, std::size_t n, py::handle owner) {
               owner);
   py::detail::array_proxy(a.ptr())->flags &= ~py::detail::npy_api::NPY_ARRAY_WRITEABLE_;
   return a;
+}
+
+// ---- the vector paths: compiled into this extension, and run by this CPU ------------
+struct SimdPath {
+  const char* name;
+  EngineFactory make;
+  bool (*cpu_has)();
+};
+
+bool cpu_has_avx2() {
+#if defined(__x86_64__) || defined(__i386__)
+  __builtin_cpu_init();
+  return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+#else
+  return false;
+#endif
+}
+bool cpu_has_avx512() {
+#if defined(__x86_64__) || defined(__i386__)
+  __builtin_cpu_init();
+  return cpu_has_avx2() && __builtin_cpu_supports("avx512f") &&
+         __builtin_cpu_supports("avx512vl") && __builtin_cpu_supports("avx512dq");
+#else
+  return false;
+#endif
+}
+bool cpu_has_this_build() { return true; }  // bindings.cpp's own path runs here, or nothing would
+
+// Best first. bindings.cpp's own path is always there.
+const std::vector<SimdPath>& compiled_paths() {
+  static const std::vector<SimdPath> paths = [] {
+    std::vector<SimdPath> p;
+#if UTUBE_HAVE_AVX512
+    p.push_back({"avx512", &make_engine_avx512, &cpu_has_avx512});
+#endif
+#if UTUBE_HAVE_AVX2
+    p.push_back({"avx2", &make_engine_avx2, &cpu_has_avx2});
+#endif
+    p.push_back({UTUBE_ARCH_NAME, &UTUBE_CAT(make_engine_, UTUBE_ARCH), &cpu_has_this_build});
+    return p;
+  }();
+  return paths;
+}
+
+std::vector<std::string> simd_compiled() {
+  std::vector<std::string> out;
+  for (const SimdPath& p : compiled_paths()) out.push_back(p.name);
+  return out;
+}
+
+std::vector<std::string> simd_available() {
+  std::vector<std::string> out;
+  for (const SimdPath& p : compiled_paths())
+    if (p.cpu_has()) out.push_back(p.name);
+  return out;
+}
+
+std::string join(const std::vector<std::string>& v) {
+  std::string s;
+  for (const std::string& x : v) s += (s.empty() ? "" : ", ") + x;
+  return s;
+}
+
+// The path an engine runs when none is asked for: $UTUBE_SIMD if set, else the best
+// this CPU runs. An unknown or unavailable path is an error naming the choices.
+const SimdPath& find_path(std::string name, const char* source) {
+  if (name.empty()) {
+    const char* env = std::getenv("UTUBE_SIMD");
+    if (env && *env) {
+      name = env;
+      source = "UTUBE_SIMD";
+    }
+  }
+  for (const SimdPath& p : compiled_paths()) {
+    if (!name.empty() && name != p.name) continue;
+    if (p.cpu_has()) return p;
+    throw std::invalid_argument(std::string(source) + "='" + name + "': this CPU lacks " + name +
+                                " (it runs: " + join(simd_available()) + ")");
+  }
+  throw std::invalid_argument(std::string(source) + "='" + name +
+                              "' is not a vector path of this "
+                              "build of utube (it has: " +
+                              join(simd_compiled()) + "; this CPU runs: " + join(simd_available()) +
+                              ")");
+}
+
+// The core's clock (GHz): a chain of dependent register-register adds, one cycle each
+// on any x86 or Arm core, 8 per loop trip so that the loop's own instructions hide
+// beside them; the best of five 0.02-0.05 s runs. (Adds of an immediate will not do:
+// recent Intel cores fold chains of them at rename, several a cycle.) NaN where there
+// is no such loop.
+double clock_ghz() {
+#if defined(__x86_64__) || defined(__aarch64__)
+  double best = 0.0;
+  for (int rep = 0; rep < 5; ++rep) {
+    std::uint64_t x = 0, one = 1;
+    const std::uint64_t trips = 10'000'000;
+    const auto t0 = std::chrono::steady_clock::now();
+    for (std::uint64_t k = 0; k < trips; ++k) {
+#if defined(__x86_64__)
+      asm volatile(
+          "add %1, %0\n\tadd %1, %0\n\tadd %1, %0\n\tadd %1, %0\n\t"
+          "add %1, %0\n\tadd %1, %0\n\tadd %1, %0\n\tadd %1, %0"
+          : "+r"(x)
+          : "r"(one));
+#else
+      asm volatile(
+          "add %0, %0, %1\n\tadd %0, %0, %1\n\tadd %0, %0, %1\n\tadd %0, %0, %1\n\t"
+          "add %0, %0, %1\n\tadd %0, %0, %1\n\tadd %0, %0, %1\n\tadd %0, %0, %1"
+          : "+r"(x)
+          : "r"(one));
+#endif
+    }
+    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    best = std::max(best, 8.0 * double(trips) / s * 1e-9);
+  }
+  return best;
+#else
+  return NAN;
+#endif
 }
 
 py::tuple container_arrays(const Container& c) {
@@ -214,60 +358,63 @@ PYBIND11_MODULE(_core, m) {
       .def_readonly("seed", &Config::seed)
       .def_readonly("rotation", &Config::rotation);
 
-  py::class_<Simulation>(m, "Engine")
+  py::class_<EngineApi>(m, "Engine")
       .def(py::init([](const Container& c, const Config& cfg,
                        py::array_t<double, py::array::forcecast> pos,
                        py::array_t<double, py::array::forcecast> vel,
                        py::array_t<double, py::array::forcecast> radius,
-                       py::array_t<double, py::array::forcecast> mass, int threads) {
+                       py::array_t<double, py::array::forcecast> mass, int threads,
+                       const std::string& simd) {
+             const SimdPath& path = find_path(simd, "simd");
              const std::vector<double> r = to_vector(radius);
-             return new Simulation(c, cfg, flatten_xy(pos, r.size(), "positions"),
-                                   flatten_xy(vel, r.size(), "velocities"), r, to_vector(mass),
-                                   threads);
+             return path.make(c, cfg, flatten_xy(pos, r.size(), "positions"),
+                              flatten_xy(vel, r.size(), "velocities"), r, to_vector(mass), threads);
            }),
            py::arg("container"), py::arg("config"), py::arg("positions"), py::arg("velocities"),
-           py::arg("radius"), py::arg("mass"), py::arg("threads") = 1)
+           py::arg("radius"), py::arg("mass"), py::arg("threads") = 1, py::arg("simd") = "",
+           "simd: the vector path (simd_available()); empty: $UTUBE_SIMD, else the best")
+      .def_property_readonly("simd", &EngineApi::simd, "the vector path this engine runs")
       .def_property_readonly(
-          "config", [](const Simulation& s) { return s.config(); },
+          "config", [](const EngineApi& s) { return s.config(); },
           "the configuration the engine runs with (a copy)")
-      .def_property("threads", &Simulation::threads, &Simulation::set_threads,
+      .def_property("threads", &EngineApi::threads, &EngineApi::set_threads,
                     "OpenMP threads of step(); any number gives the same bits")
-      .def_property_readonly("monodisperse", &Simulation::monodisperse)
-      .def_property_readonly("friction", &Simulation::friction)
-      .def_property_readonly("soft_walls", &Simulation::soft_walls)
-      .def("memory_bytes", &Simulation::memory_bytes,
+      .def_property_readonly("monodisperse", &EngineApi::monodisperse)
+      .def_property_readonly("friction", &EngineApi::friction)
+      .def_property_readonly("soft_walls", &EngineApi::soft_walls)
+      .def("memory_bytes", &EngineApi::memory_bytes,
            "bytes held by the engine: state, neighbour list, buffers")
-      .def("step", &Simulation::step, py::arg("n") = 1, py::call_guard<py::gil_scoped_release>())
+      .def("step", &EngineApi::step, py::arg("n") = 1, py::call_guard<py::gil_scoped_release>())
       .def(
-          "prepare", [](Simulation& s) { s.step(0); },
+          "prepare", [](EngineApi& s) { s.step(0); },
           "forces and neighbour list of the current state, if it is new or was written to "
           "through the views (what the next step would do first)")
-      .def_property_readonly("n", &Simulation::n)
-      .def_property_readonly("t", &Simulation::time)
-      .def_property_readonly("step_count", &Simulation::step_count)
-      .def_property_readonly("step_origin", &Simulation::step_origin)
-      .def("set_time_origin_here", &Simulation::set_time_origin_here)
-      .def_property("drive_enabled", &Simulation::drive_enabled, &Simulation::set_drive_enabled)
+      .def_property_readonly("n", &EngineApi::n)
+      .def_property_readonly("t", &EngineApi::time)
+      .def_property_readonly("step_count", &EngineApi::step_count)
+      .def_property_readonly("step_origin", &EngineApi::step_origin)
+      .def("set_time_origin_here", &EngineApi::set_time_origin_here)
+      .def_property("drive_enabled", &EngineApi::drive_enabled, &EngineApi::set_drive_enabled)
       .def_property_readonly("positions",
                              [](py::object self) {
-                               auto& s = self.cast<Simulation&>();
+                               auto& s = self.cast<EngineApi&>();
                                return xy_view(s.pos(), s.n(), self, true);
                              })
       .def_property_readonly("velocities",
                              [](py::object self) {
-                               auto& s = self.cast<Simulation&>();
+                               auto& s = self.cast<EngineApi&>();
                                return xy_view(s.vel(), s.n(), self, true);
                              })
       .def_property_readonly("forces",
                              [](py::object self) {
-                               auto& s = self.cast<Simulation&>();
+                               auto& s = self.cast<EngineApi&>();
                                return xy_view(s.force(), s.n(), self, false);
                              })
-      .def_property_readonly("rotation", &Simulation::rotation)
+      .def_property_readonly("rotation", &EngineApi::rotation)
       .def_property_readonly(
           "angular_velocities",
           [](py::object self) -> py::object {
-            auto& s = self.cast<Simulation&>();
+            auto& s = self.cast<EngineApi&>();
             if (!s.rotation()) return py::none();
             py::array a(py::dtype::of<double>(), {py::ssize_t(s.n())},
                         {py::ssize_t(sizeof(double))}, s.omega(), self);
@@ -277,27 +424,27 @@ PYBIND11_MODULE(_core, m) {
       .def_property_readonly(
           "torques",
           [](py::object self) -> py::object {
-            auto& s = self.cast<Simulation&>();
+            auto& s = self.cast<EngineApi&>();
             if (!s.rotation()) return py::none();
             return vec_view(s.torque(), s.n(), self);
           },
           "(N,) contact torques of the last step (m0 g d); None without rotation")
       .def_property_readonly("radius",
                              [](py::object self) {
-                               auto& s = self.cast<Simulation&>();
+                               auto& s = self.cast<EngineApi&>();
                                return vec_view(s.radius(), s.n(), self);
                              })
       .def_property_readonly("mass",
                              [](py::object self) {
-                               auto& s = self.cast<Simulation&>();
+                               auto& s = self.cast<EngineApi&>();
                                return vec_view(s.mass(), s.n(), self);
                              })
       .def_property_readonly("reference_positions",
-                             [](Simulation& s) {
+                             [](EngineApi& s) {
                                // Before the first step there is no list yet: the first step builds
                                // it from the current positions, so those are its reference.
-                               const auto& ref = s.neighbours().ref;
-                               const double* r = ref.size() == 2 * s.n() ? ref.data() : s.pos();
+                               const double* r = s.reference_positions();
+                               if (!r) r = s.pos();
                                py::array_t<double> out({py::ssize_t(s.n()), py::ssize_t(2)});
                                auto o = out.mutable_unchecked<2>();
                                for (std::size_t i = 0; i < s.n(); ++i) {
@@ -308,7 +455,7 @@ PYBIND11_MODULE(_core, m) {
                              })
       .def(
           "restore",
-          [](Simulation& s, py::array_t<double, py::array::forcecast> pos,
+          [](EngineApi& s, py::array_t<double, py::array::forcecast> pos,
              py::array_t<double, py::array::forcecast> vel,
              py::array_t<double, py::array::forcecast> force,
              py::array_t<double, py::array::forcecast> ref, std::uint64_t step, std::uint64_t step0,
@@ -326,49 +473,53 @@ PYBIND11_MODULE(_core, m) {
           py::arg("positions"), py::arg("velocities"), py::arg("forces"),
           py::arg("reference_positions"), py::arg("step"), py::arg("step_origin"),
           py::arg("omega") = py::none(), py::arg("torque") = py::none())
-      .def("kinetic_energy", &Simulation::kinetic_energy)
-      .def("potential_energy", &Simulation::potential_energy)
-      .def("contact_energy", &Simulation::contact_energy)
-      .def("max_overlap", &Simulation::max_overlap)
-      .def("max_wall_overlap", &Simulation::max_wall_overlap)
-      .def("peak_overlap", &Simulation::peak_overlap)
-      .def("reset_peak_overlap", &Simulation::reset_peak_overlap)
+      .def("kinetic_energy", &EngineApi::kinetic_energy)
+      .def("potential_energy", &EngineApi::potential_energy)
+      .def("contact_energy", &EngineApi::contact_energy)
+      .def("max_overlap", &EngineApi::max_overlap)
+      .def("max_wall_overlap", &EngineApi::max_wall_overlap)
+      .def("peak_overlap", &EngineApi::peak_overlap)
+      .def("reset_peak_overlap", &EngineApi::reset_peak_overlap)
       .def("height_difference",
-           [](const Simulation& s) {
+           [](const EngineApi& s) {
              const HeightDifference h = s.height_difference();
              return py::make_tuple(h.dy, h.n_left, h.n_right);
            })
       .def("contacts",
-           [](const Simulation& s) {
+           [](const EngineApi& s) {
              const auto c = s.contacts();
              py::array_t<std::uint32_t> out({py::ssize_t(c.size() / 2), py::ssize_t(2)});
              std::copy(c.begin(), c.end(), out.mutable_data());
              return out;
            })
       .def("wall_candidates",
-           [](const Simulation& s) {
-             const auto& c = s.wall_candidates();
-             py::array_t<std::uint32_t> out({py::ssize_t(c.size()), py::ssize_t(2)});
+           [](const EngineApi& s) {
+             std::vector<std::uint32_t> grain, wall;
+             s.wall_candidates(grain, wall);
+             py::array_t<std::uint32_t> out({py::ssize_t(grain.size()), py::ssize_t(2)});
              auto o = out.mutable_unchecked<2>();
-             for (std::size_t k = 0; k < c.size(); ++k) {
-               o(k, 0) = c.grain[k];
-               o(k, 1) = c.wall[k];
+             for (std::size_t k = 0; k < grain.size(); ++k) {
+               o(k, 0) = grain[k];
+               o(k, 1) = wall[k];
              }
              return out;
            })
-      .def_property_readonly("neighbour_builds",
-                             [](const Simulation& s) { return s.neighbours().builds; })
-      .def_property_readonly("neighbour_pairs",
-                             [](const Simulation& s) { return s.neighbours().pairs; })
-      .def_property_readonly("neighbour_slots",
-                             [](const Simulation& s) { return s.neighbours().out_j.size(); })
-      .def_property_readonly("wall_collisions",
-                             [](const Simulation& s) { return s.wall_stats().collisions; })
-      .def_property_readonly("wall_put_backs",
-                             [](const Simulation& s) { return s.wall_stats().put_backs; });
+      .def_property_readonly("neighbour_builds", &EngineApi::neighbour_builds)
+      .def_property_readonly("neighbour_pairs", &EngineApi::neighbour_pairs)
+      .def_property_readonly("neighbour_slots", &EngineApi::neighbour_slots)
+      .def_property_readonly("wall_collisions", &EngineApi::wall_collisions)
+      .def_property_readonly("wall_put_backs", &EngineApi::wall_put_backs);
 
   m.attr("openmp") = openmp_available();
-  m.attr("avx512") = bool(UTUBE_AVX512);
+  m.def("clock_ghz", &clock_ghz,
+        "the core's clock now (GHz), from a chain of dependent adds (for benchmarks)");
+  m.def("simd_compiled", &simd_compiled,
+        "the vector paths compiled into this extension, best first");
+  m.def("simd_available", &simd_available, "the compiled vector paths this CPU runs, best first");
+  m.def(
+      "simd_default", [] { return std::string(find_path("", "simd").name); },
+      "the path an engine runs when none is asked for: $UTUBE_SIMD if set (an error if "
+      "unknown or not run by this CPU), else the best available");
   m.def(
       "rough_directions",
       [](std::uint64_t seed, std::uint64_t step, std::vector<std::uint32_t> grain,

@@ -28,6 +28,8 @@ struct ContactParams {
   double dashpot_factor() const { return dashpot_mass == DashpotMass::Grain ? 2.0 : 1.0; }
 };
 
+UTUBE_ARCH_BEGIN
+
 // Force on i from j for W pairs at once, in the precision of the pack R (simd::VD
 // or simd::VF). dx, dy = r_i - r_j; dvx, dvy = v_i - v_j; gn_mr = gamma_n m_r and
 // gs_mr = gamma_s m_r of each pair. Lanes outside `touch` (pairs not in contact)
@@ -124,4 +126,5 @@ inline void contact_force_spin(simd::VD k_n, simd::VD mu, simd::VD dx, simd::VD 
   t_j = simd::select(touch, l_j * f_t, zero);
 }
 
+UTUBE_ARCH_END
 }  // namespace utube

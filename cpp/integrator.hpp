@@ -23,6 +23,7 @@
 #include "simd.hpp"
 
 namespace utube {
+UTUBE_ARCH_BEGIN
 
 // What a scene switches off is compiled out rather than tested per pair.
 template <bool Friction_, bool Predicted_, bool Mono_, bool Mixed_, bool Rotation_ = false>
@@ -231,4 +232,5 @@ inline void finish_pack(const Arrays& a, const NeighbourList& nl, const StepCoef
   bad = Mask(bad | (mi & Mask(~(d2 <= broadcast(s.lim2)))));
 }
 
+UTUBE_ARCH_END
 }  // namespace utube

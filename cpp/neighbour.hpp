@@ -33,6 +33,7 @@
 #include "simd.hpp"
 
 namespace utube {
+UTUBE_ARCH_BEGIN
 
 class NeighbourList {
  public:
@@ -202,4 +203,5 @@ class NeighbourList {
   std::vector<std::uint32_t> cell_of_, cell_start_, sorted_, fill_, count_, in_count_;
 };
 
+UTUBE_ARCH_END
 }  // namespace utube

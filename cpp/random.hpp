@@ -9,6 +9,7 @@
 #include "simd.hpp"
 
 namespace utube {
+UTUBE_ARCH_BEGIN
 
 // Written once over the word type U: std::uint64_t for one stream, simd::VU for W
 // streams at once (each 64-bit lane holds a 32-bit word); both give the same bits.
@@ -47,4 +48,5 @@ struct Philox4x32 {
   }
 };
 
+UTUBE_ARCH_END
 }  // namespace utube

@@ -2,12 +2,17 @@
 // words (VU) and lane masks (Mask, bit k = lane k). The neighbour list groups grains
 // in blocks of W = 8; a pack holds P of them.
 //
-// With AVX-512 (F, VL, DQ: any x86 CPU since Skylake-SP, built with -march=native)
-// P = 8: a pack is one register, every operation one or two instructions, and the
-// pair loop runs branch-free over a block's rows. Elsewhere P = 1: the same code runs
-// one grain at a time in plain C++ and skips pairs not in contact by a branch, so the
-// engine builds and gives the same physics on any machine (its last bits differ, as
-// any build's may).
+// Three paths (arch.hpp says which one a translation unit compiles):
+// - avx512 (F, VL, DQ: x86 CPUs since Skylake-SP): P = 8, a pack is one register and
+//   masks are the mask registers;
+// - avx2 (AVX2 + FMA: x86 CPUs since Haswell / Zen): P = 4, a block of W = 8 is two
+//   packs, masks are vector compares turned into bits;
+// - scalar (anything else, and the reference): P = 1, plain C++ one grain at a time,
+//   so the engine builds and gives the same physics on any machine.
+// In the vector paths the pair loop runs branch-free over a block's rows. The paths
+// round 1/sqrt differently (avx512: the 14-bit estimate and two Newton steps, avx2: a
+// float estimate and three, scalar: a division and a square root), so their last bits
+// differ; each path gives the same bits on every run and any number of threads.
 //
 // The engine builds with -ffp-contract=off: an expression rounds the same way in the
 // pack code and in plain C++, so a step split across two step() calls gives the same
@@ -16,17 +21,17 @@
 #include <cmath>
 #include <cstdint>
 
-#if defined(__AVX512F__) && defined(__AVX512VL__) && defined(__AVX512DQ__)
-#define UTUBE_AVX512 1
+#include "arch.hpp"
+#if UTUBE_SIMD_AVX512 || UTUBE_SIMD_AVX2
 #include <immintrin.h>
-#else
-#define UTUBE_AVX512 0
 #endif
 
-namespace utube::simd {
+namespace utube {
+UTUBE_ARCH_BEGIN
+namespace simd {
 
-constexpr int W = 8;                     // grains per block of the neighbour list
-constexpr int P = UTUBE_AVX512 ? 8 : 1;  // grains per pack
+constexpr int W = 8;  // grains per block of the list
+constexpr int P = UTUBE_SIMD_AVX512 ? 8 : (UTUBE_SIMD_AVX2 ? 4 : 1);  // grains per pack
 using Mask = std::uint8_t;
 
 inline constexpr Mask lanes_below(std::size_t k) {  // lanes 0..k-1 of a pack (k >= P: all)
@@ -34,7 +39,7 @@ inline constexpr Mask lanes_below(std::size_t k) {  // lanes 0..k-1 of a pack (k
 }
 inline bool any(Mask m) { return m != 0; }
 
-#if UTUBE_AVX512
+#if UTUBE_SIMD_AVX512
 
 struct VD {
   __m512d v;
@@ -137,6 +142,147 @@ inline VD lookup8(const double* table, VD k) {
   return {_mm512_permutexvar_pd(_mm512_cvttpd_epi64(k.v), _mm512_loadu_pd(table))};
 }
 inline VD neg(VD a) { return {_mm512_xor_pd(a.v, _mm512_set1_pd(-0.0))}; }
+
+#elif UTUBE_SIMD_AVX2  // ---- AVX2 + FMA: 4 doubles a register --------------------------
+
+struct VD {
+  __m256d v;
+};
+struct VF {
+  __m128 v;
+};
+struct VI {
+  __m128i v;
+};
+
+namespace detail {
+// Lane masks as vectors (all ones in the lanes whose bit is set), for blends, masked
+// loads and stores and gathers, which AVX2 takes as vectors.
+inline __m256i mask64(Mask m) {
+  const __m256i bit = _mm256_setr_epi64x(1, 2, 4, 8);
+  return _mm256_cmpeq_epi64(_mm256_and_si256(_mm256_set1_epi64x(m), bit), bit);
+}
+inline __m128i mask32(Mask m) {
+  const __m128i bit = _mm_setr_epi32(1, 2, 4, 8);
+  return _mm_cmpeq_epi32(_mm_and_si128(_mm_set1_epi32(m), bit), bit);
+}
+inline Mask bits(__m256d c) { return Mask(_mm256_movemask_pd(c)); }
+inline Mask bits(__m128 c) { return Mask(_mm_movemask_ps(c)); }
+}  // namespace detail
+
+// ---- doubles ----------------------------------------------------------------------
+inline VD broadcast(double a) { return {_mm256_set1_pd(a)}; }
+inline VD load(const double* p) { return {_mm256_loadu_pd(p)}; }
+inline VD load(const double* p, Mask m) { return {_mm256_maskload_pd(p, detail::mask64(m))}; }
+inline void store(double* p, VD a) { _mm256_storeu_pd(p, a.v); }
+inline void store(double* p, VD a, Mask m) { _mm256_maskstore_pd(p, detail::mask64(m), a.v); }
+inline VD gather(const double* base, VI idx, Mask m, VD other) {
+  return {
+      _mm256_mask_i32gather_pd(other.v, base, idx.v, _mm256_castsi256_pd(detail::mask64(m)), 8)};
+}
+inline VD operator+(VD a, VD b) { return {_mm256_add_pd(a.v, b.v)}; }
+inline VD operator-(VD a, VD b) { return {_mm256_sub_pd(a.v, b.v)}; }
+inline VD operator*(VD a, VD b) { return {_mm256_mul_pd(a.v, b.v)}; }
+inline VD operator/(VD a, VD b) { return {_mm256_div_pd(a.v, b.v)}; }
+inline VD fmadd(VD a, VD b, VD c) { return {_mm256_fmadd_pd(a.v, b.v, c.v)}; }
+inline VD fnmadd(VD a, VD b, VD c) { return {_mm256_fnmadd_pd(a.v, b.v, c.v)}; }
+inline VD min(VD a, VD b) { return {_mm256_min_pd(a.v, b.v)}; }  // b where a is NaN
+inline VD max(VD a, VD b) { return {_mm256_max_pd(a.v, b.v)}; }
+inline VD abs(VD a) { return {_mm256_andnot_pd(_mm256_set1_pd(-0.0), a.v)}; }
+inline Mask operator<(VD a, VD b) { return detail::bits(_mm256_cmp_pd(a.v, b.v, _CMP_LT_OQ)); }
+inline Mask operator>(VD a, VD b) { return detail::bits(_mm256_cmp_pd(a.v, b.v, _CMP_GT_OQ)); }
+inline Mask operator<=(VD a, VD b) { return detail::bits(_mm256_cmp_pd(a.v, b.v, _CMP_LE_OQ)); }
+inline VD select(Mask m, VD a, VD b) {
+  return {_mm256_blendv_pd(b.v, a.v, _mm256_castsi256_pd(detail::mask64(m)))};
+}
+inline double reduce_min(VD a) {
+  const __m128d h = _mm_min_pd(_mm256_castpd256_pd128(a.v), _mm256_extractf128_pd(a.v, 1));
+  return _mm_cvtsd_f64(_mm_min_sd(h, _mm_unpackhi_pd(h, h)));
+}
+// 1/sqrt(x) to double precision (a few ulp): AVX2 has no double estimate, so the
+// float one (12 bits) and three Newton steps (24, 48, full). x must lie in float's
+// normal range (1e-38 .. 1e38): r^2 of listed pairs does; the far lanes, which come
+// out NaN, are discarded by the callers' selects.
+inline VD inv_sqrt(VD x) {
+  const __m256d half_x = _mm256_mul_pd(_mm256_set1_pd(0.5), x.v);
+  const __m256d c = _mm256_set1_pd(1.5);
+  __m256d y = _mm256_cvtps_pd(_mm_rsqrt_ps(_mm256_cvtpd_ps(x.v)));
+  for (int k = 0; k < 3; ++k)
+    y = _mm256_mul_pd(y, _mm256_fnmadd_pd(_mm256_mul_pd(half_x, y), y, c));
+  return {y};
+}
+
+// ---- floats (4 lanes, the mixed-precision pair arithmetic) ---------------------------
+inline VF to_float(VD a) { return {_mm256_cvtpd_ps(a.v)}; }
+inline VD to_double(VF a) { return {_mm256_cvtps_pd(a.v)}; }
+inline VF broadcast_f(float a) { return {_mm_set1_ps(a)}; }
+inline VF operator+(VF a, VF b) { return {_mm_add_ps(a.v, b.v)}; }
+inline VF operator-(VF a, VF b) { return {_mm_sub_ps(a.v, b.v)}; }
+inline VF operator*(VF a, VF b) { return {_mm_mul_ps(a.v, b.v)}; }
+inline VF operator/(VF a, VF b) { return {_mm_div_ps(a.v, b.v)}; }
+inline VF fmadd(VF a, VF b, VF c) { return {_mm_fmadd_ps(a.v, b.v, c.v)}; }
+inline VF fnmadd(VF a, VF b, VF c) { return {_mm_fnmadd_ps(a.v, b.v, c.v)}; }
+inline VF min(VF a, VF b) { return {_mm_min_ps(a.v, b.v)}; }
+inline VF max(VF a, VF b) { return {_mm_max_ps(a.v, b.v)}; }
+inline VF abs(VF a) { return {_mm_andnot_ps(_mm_set1_ps(-0.0f), a.v)}; }
+inline Mask operator>(VF a, VF b) { return detail::bits(_mm_cmp_ps(a.v, b.v, _CMP_GT_OQ)); }
+inline VF select(Mask m, VF a, VF b) {
+  return {_mm_blendv_ps(b.v, a.v, _mm_castsi128_ps(detail::mask32(m)))};
+}
+// Two Newton steps on the 12-bit estimate: 2^-24 and below, float's precision.
+inline VF inv_sqrt(VF x) {
+  const __m128 half_x = _mm_mul_ps(_mm_set1_ps(0.5f), x.v);
+  const __m128 c = _mm_set1_ps(1.5f);
+  __m128 y = _mm_rsqrt_ps(x.v);
+  y = _mm_mul_ps(y, _mm_fnmadd_ps(_mm_mul_ps(half_x, y), y, c));
+  y = _mm_mul_ps(y, _mm_fnmadd_ps(_mm_mul_ps(half_x, y), y, c));
+  return {y};
+}
+
+// ---- int32 indices -------------------------------------------------------------------
+inline VI load(const std::int32_t* p) {
+  return {_mm_loadu_si128(reinterpret_cast<const __m128i*>(p))};
+}
+inline Mask non_negative(VI a) {
+  return detail::bits(_mm_castsi128_ps(_mm_cmpgt_epi32(a.v, _mm_set1_epi32(-1))));
+}
+
+// ---- 64-bit unsigned lanes, each holding a 32-bit word (the Philox generator) ---------
+struct VU {
+  __m256i v;
+};
+inline VU broadcast_u(std::uint64_t a) { return {_mm256_set1_epi64x(std::int64_t(a))}; }
+inline VU load_u32(const std::uint32_t* p, Mask m) {  // zero-extended; 0 outside m
+  return {_mm256_cvtepu32_epi64(
+      _mm_maskload_epi32(reinterpret_cast<const int*>(p), detail::mask32(m)))};
+}
+inline VU mul32(VU a, std::uint32_t c) {
+  return {_mm256_mul_epu32(a.v, _mm256_set1_epi64x(std::int64_t(c)))};
+}
+inline VU operator^(VU a, VU b) { return {_mm256_xor_si256(a.v, b.v)}; }
+inline VU operator&(VU a, VU b) { return {_mm256_and_si256(a.v, b.v)}; }
+inline VU shr(VU a, int k) { return {_mm256_srl_epi64(a.v, _mm_cvtsi32_si128(k))}; }
+inline VU shl(VU a, int k) { return {_mm256_sll_epi64(a.v, _mm_cvtsi32_si128(k))}; }
+// Exact below 2^53 (AVX2 has no 64-bit integer conversion): each 32-bit half placed
+// in the mantissa of 2^52 (low) and 2^84 (high), the offsets taken off, the halves
+// added, exactly, since the sum has at most 53 bits.
+inline VD to_double(VU a) {
+  const __m256i lo = _mm256_blend_epi32(a.v, _mm256_castpd_si256(_mm256_set1_pd(0x1.0p52)), 0xAA);
+  const __m256i hi =
+      _mm256_or_si256(_mm256_srli_epi64(a.v, 32), _mm256_castpd_si256(_mm256_set1_pd(0x1.0p84)));
+  const __m256d h = _mm256_sub_pd(_mm256_castsi256_pd(hi), _mm256_set1_pd(0x1.0p84 + 0x1.0p52));
+  return {_mm256_add_pd(h, _mm256_castsi256_pd(lo))};
+}
+
+// Round to nearest, ties to even (as std::nearbyint in the default mode).
+inline VD round_nearest(VD a) {
+  return {_mm256_round_pd(a.v, _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC)};
+}
+// table[k] for each lane holding a whole number k in [0, 8).
+inline VD lookup8(const double* table, VD k) {
+  return {_mm256_i32gather_pd(table, _mm256_cvttpd_epi32(k.v), 8)};
+}
+inline VD neg(VD a) { return {_mm256_xor_pd(a.v, _mm256_set1_pd(-0.0))}; }
 
 #else  // ---- portable lanes ---------------------------------------------------------
 
@@ -291,4 +437,6 @@ struct Real<VF> {
   static VD to_double(VF a) { return simd::to_double(a); }
 };
 
-}  // namespace utube::simd
+}  // namespace simd
+UTUBE_ARCH_END
+}  // namespace utube

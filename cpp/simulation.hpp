@@ -77,10 +77,14 @@ struct Config {
   bool rotation;
 };
 
+UTUBE_ARCH_BEGIN
+
 struct WallPart {  // one thread's share of the wall pass
   WallScratch scratch;
   WallStats stats;
 };
+
+UTUBE_ARCH_END
 
 struct HeightDifference {
   double dy;
@@ -94,6 +98,8 @@ inline bool openmp_available() {
   return false;
 #endif
 }
+
+UTUBE_ARCH_BEGIN
 
 class Simulation {
  public:
@@ -819,4 +825,5 @@ class Simulation {
   bool dirty_ = true;
 };
 
+UTUBE_ARCH_END
 }  // namespace utube

@@ -196,6 +196,8 @@ enum class WallFrame : int { Tube = 0, Lab = 1 };
 // contact.
 enum class WallTrigger : int { Approach = 0, Contact = 1 };
 
+UTUBE_ARCH_BEGIN
+
 // The (grain, wall) pairs that may touch before the next neighbour-list rebuild, in
 // grain order, with what the per-step test needs: the wall's origin (a segment's
 // start point, or the corner) and inward normal (zero for a corner).
@@ -300,6 +302,8 @@ inline void build_wall_candidates(const Container& c, const double* x, const dou
   }
 }
 
+UTUBE_ARCH_END
+
 struct WallParams {
   WallModel model;
   double e_w;           // restitution on the wall (rough, specular; soft: sets the dashpot)
@@ -318,6 +322,8 @@ inline double soft_wall_gamma_n(double k_n, double e_w, double m) {
   const double L = -std::log(e_w);
   return 2.0 * L * std::sqrt(k_n / m) / std::sqrt(M_PI * M_PI + L * L);
 }
+
+UTUBE_ARCH_BEGIN
 
 // The hard-wall rule as compile-time switches: one instantiation per scene's reading.
 template <WallModel Model_, bool Lab_, bool EveryStep_>
@@ -552,6 +558,8 @@ inline void wall_pass(const Container& c, const WallParams& wp, const WallCandid
       on_moved(i);
   }
 }
+
+UTUBE_ARCH_END
 
 // Point-in-outline test (for fills): even-odd rule on the outline polygon.
 inline bool inside_outline(const Container& c, double px, double py) {

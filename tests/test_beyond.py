@@ -366,6 +366,6 @@ def test_rotation_off_is_the_engine_as_before():
 
 def test_build_info_names_the_engine_and_the_cpu():
     info = utube.build_info()
-    assert info["simd"] in ("avx512", "scalar") and info["simd"] in info["simd_available"]
+    assert info["simd"] in ("avx512", "avx2", "scalar") and info["simd"] in info["simd_available"]
     assert info["openmp"] == bool(_core.openmp) and info["version"] == utube.__version__
     assert set(info["cpu"]) >= {"vendor", "family", "model", "stepping", "model_name"}

@@ -6,7 +6,7 @@ import collections.abc
 import numpy
 import numpy.typing
 import typing
-__all__: list[str] = ['Arms', 'Config', 'ContactParams', 'Container', 'DashpotMass', 'DashpotVelocity', 'Drive', 'Engine', 'Precision', 'SimulationError', 'WallFrame', 'WallModel', 'WallParams', 'WallTrigger', 'Waveform', 'avx512', 'cos_sin_pi', 'openmp', 'philox_uniform', 'rough_directions']
+__all__: list[str] = ['Arms', 'Config', 'ContactParams', 'Container', 'DashpotMass', 'DashpotVelocity', 'Drive', 'Engine', 'Precision', 'SimulationError', 'WallFrame', 'WallModel', 'WallParams', 'WallTrigger', 'Waveform', 'clock_ghz', 'cos_sin_pi', 'openmp', 'philox_uniform', 'rough_directions', 'simd_available', 'simd_compiled', 'simd_default']
 class SimulationError(RuntimeError):
     pass
 class Container:
@@ -494,8 +494,10 @@ class Config:
         ...
 class Engine:
     drive_enabled: bool
-    def __init__(self, container: Container, config: Config, positions: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], velocities: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], radius: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], mass: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], threads: typing.SupportsInt | typing.SupportsIndex = 1) -> None:
-        ...
+    def __init__(self, container: Container, config: Config, positions: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], velocities: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], radius: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], mass: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], threads: typing.SupportsInt | typing.SupportsIndex = 1, simd: str = '') -> None:
+        """
+        simd: the vector path (simd_available()); empty: $UTUBE_SIMD, else the best
+        """
     def contact_energy(self) -> float:
         ...
     def contacts(self) -> numpy.typing.NDArray[numpy.uint32]:
@@ -577,6 +579,11 @@ class Engine:
     def rotation(self) -> bool:
         ...
     @property
+    def simd(self) -> str:
+        """
+        the vector path this engine runs
+        """
+    @property
     def soft_walls(self) -> bool:
         ...
     @property
@@ -610,6 +617,10 @@ class Engine:
     @property
     def wall_put_backs(self) -> int:
         ...
+def clock_ghz() -> float:
+    """
+    the core's clock now (GHz), from a chain of dependent adds (for benchmarks)
+    """
 def cos_sin_pi(u: typing.SupportsFloat | typing.SupportsIndex) -> tuple[float, float]:
     """
     (cos(pi u), sin(pi u)) as the rough walls compute it (for tests).
@@ -622,6 +633,17 @@ def rough_directions(seed: typing.SupportsInt | typing.SupportsIndex, step: typi
     """
     The rough walls' (cos theta, sin theta) as the engine draws them, W at a time (for tests).
     """
+def simd_available() -> list[str]:
+    """
+    the compiled vector paths this CPU runs, best first
+    """
+def simd_compiled() -> list[str]:
+    """
+    the vector paths compiled into this extension, best first
+    """
+def simd_default() -> str:
+    """
+    the path an engine runs when none is asked for: $UTUBE_SIMD if set (an error if unknown or not run by this CPU), else the best available
+    """
 __version__: str = '0.2.0'
-avx512: bool = True
 openmp: bool = True

@@ -49,24 +49,23 @@ def cpu_info() -> dict:
 
 
 def build_info() -> dict:
-    """The compiled engine and the machine: ``simd``, the vector path the engine runs
-    ("avx512": 8-lane packs; "scalar": one grain at a time, the portable build),
-    ``simd_available`` (the paths this CPU could run, of those this build has),
-    ``openmp`` (threads in the time loop), ``version``, ``git_revision`` and ``cpu``
-    (``cpu_info()``). The path is chosen when the engine is compiled (``-march=native``
-    by default, docs/performance.md)."""
+    """The compiled engine and the machine: ``simd``, the vector path an engine runs by
+    default ($UTUBE_SIMD if set, else the best this CPU runs; an error naming the
+    choices if $UTUBE_SIMD names one it cannot), ``simd_available`` (the compiled paths
+    this CPU runs, best first: "avx512" 8-lane packs, "avx2" 4-lane packs, "scalar" one
+    grain at a time), ``simd_compiled`` (all paths in this build), ``openmp`` (threads
+    in the time loop), ``version``, ``git_revision`` and ``cpu`` (``cpu_info()``).
+    The paths are chosen at run time (docs/performance.md)."""
     from . import _core
     from .files import git_revision
 
-    cpu = cpu_info()
-    simd = "avx512" if _core.avx512 else "scalar"
-    available = (["avx512"] if "avx512f" in cpu["flags"] and _core.avx512 else []) + ["scalar"]
     return {
-        "simd": simd,
-        "simd_available": available,
+        "simd": _core.simd_default(),
+        "simd_available": list(_core.simd_available()),
+        "simd_compiled": list(_core.simd_compiled()),
         "openmp": bool(_core.openmp),
         "version": _core.__version__,
         "git_revision": git_revision(),
-        "cpu": cpu,
+        "cpu": cpu_info(),
         "cores": os.cpu_count(),
     }

@@ -123,6 +123,21 @@ def engine_config(scene: Scene, seed: int, specialise: bool = True) -> _core.Con
     )
 
 
+def _check_simd(simd) -> str:
+    """The vector path to run: ``simd``, else $UTUBE_SIMD, else the best; an error that
+    names the choices for one this build or CPU lacks."""
+    if simd is not None and not isinstance(simd, str):
+        raise TypeError(f"simd must be a string or None, got {simd!r}")
+    if simd is None or simd == "":
+        return _core.simd_default()
+    if simd not in _core.simd_available():
+        raise ValueError(
+            f"simd = {simd!r} is not available: this build and CPU run "
+            f"{', '.join(_core.simd_available())} (compiled: {', '.join(_core.simd_compiled())})"
+        )
+    return simd
+
+
 class Simulation:
     """One simulation of a scene.
 
@@ -137,6 +152,11 @@ class Simulation:
 
     ``threads``: OpenMP threads of the time loop (default 1). Any number gives the
     same bits; it pays for large N (docs/performance.md).
+
+    ``simd``: the engine's vector path, one of ``utube.build_info()["simd_available"]``
+    ("avx512", "avx2", "scalar"); default ``$UTUBE_SIMD`` if set, else the best this CPU
+    runs. Each path gives the same bits on every run; paths differ in the last bits
+    (docs/performance.md).
     """
 
     def __init__(
@@ -147,9 +167,11 @@ class Simulation:
         velocities=None,
         diameters=None,
         threads: int = 1,
+        simd: str | None = None,
     ):
         if not isinstance(scene, Scene):
             raise TypeError("scene must be a utube.Scene")
+        simd = _check_simd(simd)
         if not isinstance(seed, (int, np.integer)) or seed < 0 or seed >= 2**64:
             raise ValueError(f"seed = {seed!r} is invalid: must be an integer in [0, 2^64)")
         self.scene = scene
@@ -189,6 +211,7 @@ class Simulation:
             0.5 * diam,
             mass,
             threads=_check_threads(threads),
+            simd=simd,
         )
 
     def _check_placement(self, pos) -> None:
@@ -262,6 +285,11 @@ class Simulation:
     @threads.setter
     def threads(self, value: int) -> None:
         self._engine.threads = _check_threads(value)
+
+    @property
+    def simd(self) -> str:
+        """The vector path the engine runs ("avx512", "avx2" or "scalar")."""
+        return self._engine.simd
 
     @property
     def container(self):
