@@ -4,7 +4,8 @@
     python benchmarks/builds_compare.py ... --readings     # also the new build's readings
     python benchmarks/builds_compare.py --python PY@avx2 --python PY@scalar  # vector paths
 
-``PY@PATH`` runs that build with UTUBE_SIMD=PATH (one of its vector paths).
+``PY@PATH`` runs that build with UTUBE_SIMD=PATH (one of its vector paths),
+``PY@PATH:LOADS`` also with UTUBE_LOADS=LOADS ("gather" or "records").
 
 Each build runs in its own process (its own installed utube) from the same cached
 states (benchmarks/.cache, made by throughput.py's paper_snapshots), restored exactly:
@@ -95,9 +96,13 @@ def _run(python: str, snaps: str, changes: dict) -> dict:
     env = dict(os.environ)
     env.pop("PYTHONPATH", None)  # each build's own installed utube
     env.pop("UTUBE_SIMD", None)
-    python, _, simd = python.partition("@")
+    env.pop("UTUBE_LOADS", None)
+    python, _, choice = python.partition("@")
+    simd, _, loads = choice.partition(":")
     if simd:
         env["UTUBE_SIMD"] = simd
+    if loads:
+        env["UTUBE_LOADS"] = loads
     out = subprocess.run(
         [python, "-c", WORKER, snaps, json.dumps(changes)],
         capture_output=True,

@@ -5,6 +5,9 @@
 #include <pybind11/stl.h>
 
 #include <chrono>
+#if defined(__x86_64__) || defined(__i386__)
+#include <cpuid.h>
+#endif
 #include <cstdlib>
 
 #include "engine.hpp"
@@ -19,14 +22,14 @@ namespace utube {
 std::unique_ptr<EngineApi> make_engine_avx2(const Container&, const Config&,
                                             const std::vector<double>&, const std::vector<double>&,
                                             const std::vector<double>&, const std::vector<double>&,
-                                            int);
+                                            int, bool);
 #endif
 #if UTUBE_HAVE_AVX512
 std::unique_ptr<EngineApi> make_engine_avx512(const Container&, const Config&,
                                               const std::vector<double>&,
                                               const std::vector<double>&,
                                               const std::vector<double>&,
-                                              const std::vector<double>&, int);
+                                              const std::vector<double>&, int, bool);
 #endif
 }  // namespace utube
 
@@ -189,6 +192,57 @@ double clock_ghz() {
 #else
   return NAN;
 #endif
+}
+
+// ---- partner loads: gathers, or grain records -----------------------------------------
+// CPUs whose gathers are slow: Intel's Skylake-family cores (family 6, models 0x4E,
+// 0x5E, 0x55 Skylake-SP/Cascade Lake, 0x8E, 0x9E, 0xA5, 0xA6) and AMD's Zen 1-4 (families
+// 0x17, 0x19), whose gathers are microcoded. On the one machine measured (Intel family
+// 6 model 0xA7) gathers and records tie or gathers win (BENCHMARKS.md).
+bool slow_gathers() {
+#if defined(__x86_64__) || defined(__i386__)
+  unsigned a = 0, b = 0, c = 0, d = 0;
+  if (!__get_cpuid(0, &a, &b, &c, &d)) return false;
+  const bool intel = b == 0x756e6547u && d == 0x49656e69u && c == 0x6c65746eu;  // GenuineIntel
+  const bool amd = b == 0x68747541u && d == 0x69746e65u && c == 0x444d4163u;    // AuthenticAMD
+  if (!__get_cpuid(1, &a, &b, &c, &d)) return false;
+  const unsigned base_family = (a >> 8) & 0xF, base_model = (a >> 4) & 0xF;
+  const unsigned family = base_family == 0xF ? base_family + ((a >> 20) & 0xFF) : base_family;
+  const unsigned model =
+      (base_family == 6 || base_family == 0xF) ? (((a >> 16) & 0xF) << 4) | base_model : base_model;
+  if (intel && family == 6)
+    for (unsigned m : {0x4Eu, 0x5Eu, 0x55u, 0x8Eu, 0x9Eu, 0xA5u, 0xA6u})
+      if (model == m) return true;
+  return amd && (family == 0x17 || family == 0x19);
+#else
+  return false;
+#endif
+}
+
+// Whether an engine of `path` takes its partners from grain records: `name` if given,
+// else $UTUBE_LOADS, else "auto" (records on the CPUs above, on a vector path).
+bool want_records(std::string name, const SimdPath& path) {
+  std::string source = "partner_loads";
+  if (name.empty()) {
+    const char* env = std::getenv("UTUBE_LOADS");
+    if (env && *env) {
+      name = env;
+      source = "UTUBE_LOADS";
+    } else {
+      name = "auto";
+    }
+  }
+  const bool vector = std::string(path.name) != "scalar";
+  if (name == "gather") return false;
+  if (name == "auto") return vector && slow_gathers();
+  if (name == "records") {
+    if (!vector)
+      throw std::invalid_argument(source +
+                                  "='records' needs a vector path (avx2, avx512); this engine "
+                                  "runs 'scalar'");
+    return true;
+  }
+  throw std::invalid_argument(source + "='" + name + "' is not one of 'auto', 'gather', 'records'");
 }
 
 py::tuple container_arrays(const Container& c) {
@@ -364,16 +418,24 @@ PYBIND11_MODULE(_core, m) {
                        py::array_t<double, py::array::forcecast> vel,
                        py::array_t<double, py::array::forcecast> radius,
                        py::array_t<double, py::array::forcecast> mass, int threads,
-                       const std::string& simd) {
+                       const std::string& simd, const std::string& partner_loads) {
              const SimdPath& path = find_path(simd, "simd");
+             const bool records = want_records(partner_loads, path);
              const std::vector<double> r = to_vector(radius);
              return path.make(c, cfg, flatten_xy(pos, r.size(), "positions"),
-                              flatten_xy(vel, r.size(), "velocities"), r, to_vector(mass), threads);
+                              flatten_xy(vel, r.size(), "velocities"), r, to_vector(mass), threads,
+                              records);
            }),
            py::arg("container"), py::arg("config"), py::arg("positions"), py::arg("velocities"),
            py::arg("radius"), py::arg("mass"), py::arg("threads") = 1, py::arg("simd") = "",
-           "simd: the vector path (simd_available()); empty: $UTUBE_SIMD, else the best")
+           py::arg("partner_loads") = "",
+           "simd: the vector path (simd_available()); empty: $UTUBE_SIMD, else the best. "
+           "partner_loads: 'gather', 'records' or 'auto'; empty: $UTUBE_LOADS, else 'auto'")
       .def_property_readonly("simd", &EngineApi::simd, "the vector path this engine runs")
+      .def_property_readonly(
+          "partner_loads",
+          [](const EngineApi& s) { return std::string(s.records() ? "records" : "gather"); },
+          "how the pair kernel loads partners: 'gather' or 'records'")
       .def_property_readonly(
           "config", [](const EngineApi& s) { return s.config(); },
           "the configuration the engine runs with (a copy)")
@@ -511,6 +573,8 @@ PYBIND11_MODULE(_core, m) {
       .def_property_readonly("wall_put_backs", &EngineApi::wall_put_backs);
 
   m.attr("openmp") = openmp_available();
+  m.def("slow_gathers", &slow_gathers,
+        "whether this CPU is one whose gathers are slow (partner_loads='auto' picks records)");
   m.def("clock_ghz", &clock_ghz,
         "the core's clock now (GHz), from a chain of dependent adds (for benchmarks)");
   m.def("simd_compiled", &simd_compiled,

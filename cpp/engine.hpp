@@ -15,6 +15,7 @@ class EngineApi {
  public:
   virtual ~EngineApi() = default;
   virtual const char* simd() const = 0;  // the path this engine was compiled for
+  virtual bool records() const = 0;      // partners from grain records, not gathers
 
   virtual const Config& config() const = 0;
   virtual int threads() const = 0;
@@ -71,7 +72,7 @@ using EngineFactory = std::unique_ptr<EngineApi> (*)(const Container&, const Con
                                                      const std::vector<double>&,
                                                      const std::vector<double>&,
                                                      const std::vector<double>&,
-                                                     const std::vector<double>&, int);
+                                                     const std::vector<double>&, int, bool);
 
 UTUBE_ARCH_BEGIN
 
@@ -80,9 +81,10 @@ class EngineImpl final : public EngineApi {
  public:
   EngineImpl(const Container& c, const Config& cfg, const std::vector<double>& pos,
              const std::vector<double>& vel, const std::vector<double>& radius,
-             const std::vector<double>& mass, int threads)
-      : s_(c, cfg, pos, vel, radius, mass, threads) {}
+             const std::vector<double>& mass, int threads, bool records)
+      : s_(c, cfg, pos, vel, radius, mass, threads, records) {}
   const char* simd() const override { return UTUBE_ARCH_NAME; }
+  bool records() const override { return s_.records(); }
   const Config& config() const override { return s_.config(); }
   int threads() const override { return s_.threads(); }
   void set_threads(int t) override { s_.set_threads(t); }
@@ -146,14 +148,12 @@ UTUBE_ARCH_END
 
 // Defines utube::make_engine_<path>, the factory of the including translation unit's
 // path; each of bindings.cpp, engine_avx2.cpp and engine_avx512.cpp uses it once.
-#define UTUBE_DEFINE_ENGINE_FACTORY                                                                \
-  namespace utube {                                                                                \
-  std::unique_ptr<EngineApi> UTUBE_CAT(make_engine_,                                               \
-                                       UTUBE_ARCH)(const Container& c, const Config& cfg,          \
-                                                   const std::vector<double>& pos,                 \
-                                                   const std::vector<double>& vel,                 \
-                                                   const std::vector<double>& radius,              \
-                                                   const std::vector<double>& mass, int threads) { \
-    return std::make_unique<EngineImpl>(c, cfg, pos, vel, radius, mass, threads);                  \
-  }                                                                                                \
+#define UTUBE_DEFINE_ENGINE_FACTORY                                                        \
+  namespace utube {                                                                        \
+  std::unique_ptr<EngineApi> UTUBE_CAT(make_engine_, UTUBE_ARCH)(                          \
+      const Container& c, const Config& cfg, const std::vector<double>& pos,               \
+      const std::vector<double>& vel, const std::vector<double>& radius,                   \
+      const std::vector<double>& mass, int threads, bool records) {                        \
+    return std::make_unique<EngineImpl>(c, cfg, pos, vel, radius, mass, threads, records); \
+  }                                                                                        \
   }

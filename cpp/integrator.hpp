@@ -26,7 +26,8 @@ namespace utube {
 UTUBE_ARCH_BEGIN
 
 // What a scene switches off is compiled out rather than tested per pair.
-template <bool Friction_, bool Predicted_, bool Mono_, bool Mixed_, bool Rotation_ = false>
+template <bool Friction_, bool Predicted_, bool Mono_, bool Mixed_, bool Records_ = false,
+          bool Rotation_ = false>
 struct Kernel {
   static constexpr bool Friction = Friction_;    // mu > 0 and gamma_s > 0
   static constexpr bool Predicted = Predicted_;  // dashpot velocity: predicted, else half step
@@ -34,6 +35,9 @@ struct Kernel {
   static constexpr bool Mixed = Mixed_;          // pair arithmetic in float
   // grains.rotation: spins, torques (always with Friction, never Mixed)
   static constexpr bool Rotation = Rotation_;
+  // Partners' positions and velocities from the grain records, not by gathers
+  // (vector paths only; the same values, so the same bits).
+  static constexpr bool Records = Records_;
 };
 
 // Raw views of the engine's arrays ([x..., y...] layout, see simulation.hpp).
@@ -49,7 +53,17 @@ struct Arrays {
   double *w, *tq, *pw;
   const double* inv_inertia;
   double* ptq;
+  // simd::kRecords: per-grain records (x, y, and the velocity the dashpot sees), 4
+  // doubles each, n + 1 of them (the last: far away, at rest, for empty list slots).
+  double* rec;
 };
+
+// Records are used where the path has them, the engine asked for them, and the kernel
+// needs nothing else per partner from them (spins come by gathers).
+template <class K>
+constexpr bool uses_records() {
+  return simd::kRecords && K::Records && !K::Rotation;
+}
 
 struct PairCoeffs {
   double k_n, gamma_n, gamma_s, mu;
@@ -103,7 +117,14 @@ inline void pair_pack(const Arrays& a, const NeighbourList& nl, const PairCoeffs
     const std::size_t e = std::size_t(row) * W + sub;
     const VI j = load(nl.out_j.data() + e);
     const Mask listed = non_negative(j);
-    const VD dx = xi - gather(a.x, j, listed, far), dy = yi - gather(a.y, j, listed, far);
+    VD xj, yj, vxj, vyj;
+    if constexpr (uses_records<K>()) {
+      load_records(a.rec, nl.out_j.data() + e, a.n, xj, yj, vxj, vyj);
+    } else {
+      xj = gather(a.x, j, listed, far);
+      yj = gather(a.y, j, listed, far);
+    }
+    const VD dx = xi - xj, dy = yi - yj;
     const VD r2 = fmadd(dx, dx, dy * dy);
     VD d_ij, d2;
     if constexpr (K::Mono) {
@@ -120,7 +141,11 @@ inline void pair_pack(const Arrays& a, const NeighbourList& nl, const PairCoeffs
       if constexpr (K::Rotation) store(a.ptq + e, zero);
       continue;
     }
-    const VD dvx = vxi - gather(vx, j, touch, zero), dvy = vyi - gather(vy, j, touch, zero);
+    if constexpr (!uses_records<K>()) {
+      vxj = gather(vx, j, touch, zero);
+      vyj = gather(vy, j, touch, zero);
+    }
+    const VD dvx = vxi - vxj, dvy = vyi - vyj;
     VD gn_mr, gs_mr, ratio;
     if constexpr (K::Mono) {
       gn_mr = broadcast(c.gn_mr);
@@ -223,9 +248,25 @@ inline void finish_pack(const Arrays& a, const NeighbourList& nl, const StepCoef
   store(a.vy + i0, vy, mi);
   store(a.x + i0, x, mi);
   store(a.y + i0, y, mi);
+  VD pvx = vx, pvy = vy;  // the velocity the dashpot will see
   if constexpr (K::Predicted) {
-    store(a.px + i0, vx + h * cx, mi);
-    store(a.py + i0, vy + h * cy, mi);
+    pvx = vx + h * cx;
+    pvy = vy + h * cy;
+    store(a.px + i0, pvx, mi);
+    store(a.py + i0, pvy, mi);
+  }
+  if constexpr (uses_records<K>()) {
+    if (mi == lanes_below(P)) {
+      store_records(a.rec + 4 * i0, x, y, pvx, pvy);
+    } else {  // the last, partial pack: lane by lane, so the far record stays
+      double t[4][P];
+      store(t[0], x);
+      store(t[1], y);
+      store(t[2], pvx);
+      store(t[3], pvy);
+      for (std::size_t k = 0; k < a.n - i0; ++k)
+        for (int c = 0; c < 4; ++c) a.rec[4 * (i0 + k) + std::size_t(c)] = t[c][k];
+    }
   }
   const VD ddx = x - load(a.ref_x + i0, mi), ddy = y - load(a.ref_y + i0, mi);
   const VD d2 = ddx * ddx + ddy * ddy;

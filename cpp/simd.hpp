@@ -41,6 +41,10 @@ inline bool any(Mask m) { return m != 0; }
 
 #if UTUBE_SIMD_AVX512
 
+// Partners' positions and velocities by gathers, or from per-grain records (as avx2,
+// below): the engine picks one when it is made (Simulation, partner_loads).
+constexpr bool kRecords = true;
+
 struct VD {
   __m512d v;
 };
@@ -143,7 +147,55 @@ inline VD lookup8(const double* table, VD k) {
 }
 inline VD neg(VD a) { return {_mm512_xor_pd(a.v, _mm512_set1_pd(-0.0))}; }
 
+// The records of the partners j[0..7] (j < 0: the record `dummy`) as four packs: two
+// records a register, then the 4 x 4 transpose of each half and one two-source
+// permute per pack.
+inline void load_records(const double* rec, const std::int32_t* j, std::size_t dummy, VD& x, VD& y,
+                         VD& vx, VD& vy) {
+  const auto at = [&](int k) { return rec + 4 * (j[k] < 0 ? dummy : std::size_t(j[k])); };
+  const auto pair = [&](int k) {
+    return _mm512_insertf64x4(_mm512_castpd256_pd512(_mm256_loadu_pd(at(k))),
+                              _mm256_loadu_pd(at(k + 4)), 1);
+  };
+  const __m512d a0 = pair(0), a1 = pair(1), a2 = pair(2), a3 = pair(3);
+  const __m512d t0 = _mm512_unpacklo_pd(a0, a1), t1 = _mm512_unpackhi_pd(a0, a1);
+  const __m512d t2 = _mm512_unpacklo_pd(a2, a3), t3 = _mm512_unpackhi_pd(a2, a3);
+  const __m512i lo = _mm512_setr_epi64(0, 1, 8, 9, 4, 5, 12, 13);
+  const __m512i hi = _mm512_setr_epi64(2, 3, 10, 11, 6, 7, 14, 15);
+  x = {_mm512_permutex2var_pd(t0, lo, t2)};
+  vx = {_mm512_permutex2var_pd(t0, hi, t2)};
+  y = {_mm512_permutex2var_pd(t1, lo, t3)};
+  vy = {_mm512_permutex2var_pd(t1, hi, t3)};
+}
+// The records of 8 consecutive grains from their packs.
+inline void store_records(double* rec, VD x, VD y, VD vx, VD vy) {
+  // u0 = x0 y0 x2 y2 | x4 y4 x6 y6, u1 = x1 y1 x3 y3 | ..., u2, u3 the same for v.
+  const __m512d u0 = _mm512_unpacklo_pd(x.v, y.v), u1 = _mm512_unpackhi_pd(x.v, y.v);
+  const __m512d u2 = _mm512_unpacklo_pd(vx.v, vy.v), u3 = _mm512_unpackhi_pd(vx.v, vy.v);
+  // Records 0, 2 | 4, 6 from (u0, u2), records 1, 3 | 5, 7 from (u1, u3).
+  const __m512i lo = _mm512_setr_epi64(0, 1, 8, 9, 2, 3, 10, 11);
+  const __m512i hi = _mm512_setr_epi64(4, 5, 12, 13, 6, 7, 14, 15);
+  const __m512d e0 = _mm512_permutex2var_pd(u0, lo, u2);  // record 0 | record 2
+  const __m512d e1 = _mm512_permutex2var_pd(u0, hi, u2);  // record 4 | record 6
+  const __m512d o0 = _mm512_permutex2var_pd(u1, lo, u3);  // record 1 | record 3
+  const __m512d o1 = _mm512_permutex2var_pd(u1, hi, u3);  // record 5 | record 7
+  _mm256_storeu_pd(rec, _mm512_castpd512_pd256(e0));
+  _mm256_storeu_pd(rec + 4, _mm512_castpd512_pd256(o0));
+  _mm256_storeu_pd(rec + 8, _mm512_extractf64x4_pd(e0, 1));
+  _mm256_storeu_pd(rec + 12, _mm512_extractf64x4_pd(o0, 1));
+  _mm256_storeu_pd(rec + 16, _mm512_castpd512_pd256(e1));
+  _mm256_storeu_pd(rec + 20, _mm512_castpd512_pd256(o1));
+  _mm256_storeu_pd(rec + 24, _mm512_extractf64x4_pd(e1, 1));
+  _mm256_storeu_pd(rec + 28, _mm512_extractf64x4_pd(o1, 1));
+}
+
 #elif UTUBE_SIMD_AVX2  // ---- AVX2 + FMA: 4 doubles a register --------------------------
+
+// Partners' (x, y, v_x, v_y) by gathers, or from per-grain records of 4 doubles: one
+// whole-vector load per partner and a 4 x 4 transpose in registers, for CPUs whose
+// gathers are slow (the engine picks when it is made; simulation.hpp keeps the records
+// equal to the arrays the gathers would read, so both give the same bits).
+constexpr bool kRecords = true;
 
 struct VD {
   __m256d v;
@@ -284,7 +336,33 @@ inline VD lookup8(const double* table, VD k) {
 }
 inline VD neg(VD a) { return {_mm256_xor_pd(a.v, _mm256_set1_pd(-0.0))}; }
 
+// The records of the partners j[0..3] (j < 0: the record `dummy`, far away and at
+// rest) as four packs.
+inline void load_records(const double* rec, const std::int32_t* j, std::size_t dummy, VD& x, VD& y,
+                         VD& vx, VD& vy) {
+  const auto at = [&](int k) { return rec + 4 * (j[k] < 0 ? dummy : std::size_t(j[k])); };
+  const __m256d r0 = _mm256_loadu_pd(at(0)), r1 = _mm256_loadu_pd(at(1));
+  const __m256d r2 = _mm256_loadu_pd(at(2)), r3 = _mm256_loadu_pd(at(3));
+  const __m256d t0 = _mm256_unpacklo_pd(r0, r1), t1 = _mm256_unpackhi_pd(r0, r1);
+  const __m256d t2 = _mm256_unpacklo_pd(r2, r3), t3 = _mm256_unpackhi_pd(r2, r3);
+  x = {_mm256_permute2f128_pd(t0, t2, 0x20)};
+  vx = {_mm256_permute2f128_pd(t0, t2, 0x31)};
+  y = {_mm256_permute2f128_pd(t1, t3, 0x20)};
+  vy = {_mm256_permute2f128_pd(t1, t3, 0x31)};
+}
+// The records of 4 consecutive grains from their packs (the inverse transpose).
+inline void store_records(double* rec, VD x, VD y, VD vx, VD vy) {
+  const __m256d t0 = _mm256_unpacklo_pd(x.v, y.v), t1 = _mm256_unpackhi_pd(x.v, y.v);
+  const __m256d t2 = _mm256_unpacklo_pd(vx.v, vy.v), t3 = _mm256_unpackhi_pd(vx.v, vy.v);
+  _mm256_storeu_pd(rec, _mm256_permute2f128_pd(t0, t2, 0x20));
+  _mm256_storeu_pd(rec + 4, _mm256_permute2f128_pd(t1, t3, 0x20));
+  _mm256_storeu_pd(rec + 8, _mm256_permute2f128_pd(t0, t2, 0x31));
+  _mm256_storeu_pd(rec + 12, _mm256_permute2f128_pd(t1, t3, 0x31));
+}
+
 #else  // ---- portable lanes ---------------------------------------------------------
+
+constexpr bool kRecords = false;  // one grain at a time: plain loads
 
 struct VD {
   double v[P];
@@ -385,6 +463,11 @@ inline VD neg(VD a) { UTUBE_LANES(VD, -a.v[k]); }
 #undef UTUBE_CMP
 #undef UTUBE_LANES
 
+#endif
+
+#if !UTUBE_SIMD_AVX2 && !UTUBE_SIMD_AVX512
+inline void load_records(const double*, const std::int32_t*, std::size_t, VD&, VD&, VD&, VD&) {}
+inline void store_records(double*, VD, VD, VD, VD) {}
 #endif
 
 // The same operations on one double, for code written once over double and VD.

@@ -105,8 +105,11 @@ class Simulation {
  public:
   Simulation(Container container, Config cfg, const std::vector<double>& pos,
              const std::vector<double>& vel, const std::vector<double>& radius,
-             const std::vector<double>& mass, int threads = 1)
+             const std::vector<double>& mass, int threads = 1, bool records = false)
       : c_(std::move(container)), cfg_(cfg), n_(radius.size()) {
+    if (records && !simd::kRecords)
+      throw std::invalid_argument("partner_loads = 'records' needs a vector path (avx2, avx512)");
+    records_ = records;
     if (pos.size() != 2 * n_ || vel.size() != 2 * n_ || mass.size() != n_)
       throw std::invalid_argument("positions, velocities, radii and masses disagree in length");
     if (n_ >= std::size_t(1) << 31)
@@ -120,6 +123,10 @@ class Simulation {
     for (std::size_t i = 0; i < n_; ++i) inv_mass_[i] = 1.0 / mass_[i];
     force_.assign(2 * n_, 0.0);
     pred_.assign(2 * n_, 0.0);
+    if (records_) {
+      rec_.assign(4 * (n_ + 1), 0.0);
+      rec_[4 * n_] = rec_[4 * n_ + 1] = 1e100;  // the far record of empty list slots
+    }
     rotation_ = cfg_.rotation;
     if (rotation_) {
       omega_.assign(n_, 0.0);
@@ -166,6 +173,7 @@ class Simulation {
   double* torque() { return torque_.data(); }
   bool friction() const { return friction_; }
   bool soft_walls() const { return soft_; }
+  bool records() const { return records_; }
 
   int threads() const { return threads_; }
   void set_threads(int t) {
@@ -319,7 +327,7 @@ class Simulation {
                           radius_.capacity() + mass_.capacity() + inv_mass_.capacity() +
                           pair_fx_.capacity() + pair_fy_.capacity() + last_pos_.capacity() +
                           last_vel_.capacity();
-    return 8 * doubles + nl_.memory_bytes() + wall_cand_.memory_bytes();
+    return 8 * (doubles + rec_.capacity()) + nl_.memory_bytes() + wall_cand_.memory_bytes();
   }
 
  private:
@@ -366,14 +374,18 @@ class Simulation {
     const bool predicted = cfg_.dashpot == DashpotVelocity::Predicted;
     if (rotation_) {  // rotation: friction on (nothing turns without), double precision
       if (predicted)
-        mono_ ? f(Kernel<true, true, true, false, true>{})
-              : f(Kernel<true, true, false, false, true>{});
+        mono_ ? f(Kernel<true, true, true, false, false, true>{})
+              : f(Kernel<true, true, false, false, false, true>{});
       else
-        mono_ ? f(Kernel<true, false, true, false, true>{})
-              : f(Kernel<true, false, false, false, true>{});
+        mono_ ? f(Kernel<true, false, true, false, false, true>{})
+              : f(Kernel<true, false, false, false, false, true>{});
       return;
     }
-    pick(f, friction_, predicted, mono_, cfg_.precision == Precision::Mixed);
+    const bool mixed = cfg_.precision == Precision::Mixed;
+    if constexpr (simd::kRecords)
+      pick(f, friction_, predicted, mono_, mixed, records_);
+    else
+      pick(f, friction_, predicted, mono_, mixed);
   }
 
   Arrays arrays() {
@@ -397,7 +409,8 @@ class Simulation {
             torque_.data(),
             pred_w_.data(),
             inv_inertia_.data(),
-            pair_tq_.data()};
+            pair_tq_.data(),
+            rec_.data()};
   }
 
   PairCoeffs pair_coeffs() const {
@@ -496,8 +509,24 @@ class Simulation {
     mr = simd::min(mr, simd::load(ratio));
   }
 
+  // The records of grains g0 .. g1-1 from the arrays (finish_pack keeps them up to
+  // date during a run; this starts them, and the wall pass mends the grains it moves).
+  template <class K>
+  void fill_records(std::size_t g0, std::size_t g1, const double* dvx, const double* dvy) {
+    if constexpr (uses_records<K>())
+      for (std::size_t i = g0; i < g1; ++i) set_record(i, dvx[i], dvy[i]);
+  }
+  void set_record(std::size_t i, double dvx, double dvy) {
+    double* r = rec_.data() + 4 * i;
+    r[0] = pos_[i];
+    r[1] = pos_[n_ + i];
+    r[2] = dvx;
+    r[3] = dvy;
+  }
+
   template <class K, bool Soft>
   void forces_only() {
+    fill_records<K>(0, n_, vel_.data(), vel_.data() + n_);  // the dashpot sees these here
     const Arrays a = arrays();
     const PairCoeffs pc = pair_coeffs();
     const StepCoeffs sc = step_coeffs();
@@ -700,6 +729,8 @@ class Simulation {
         pred_[i] = vx[i] + h * (force_[i] * inv_mass_[i]);
         pred_[n_ + i] = vy[i] + h * (force_[n_ + i] * inv_mass_[i]);
       }
+      if constexpr (uses_records<K>())
+        set_record(i, K::Predicted ? pred_[i] : vx[i], K::Predicted ? pred_[n_ + i] : vy[i]);
     };
     // The velocities here are those of the half step before `step` (after its drift).
     const double v_tube =
@@ -811,6 +842,8 @@ class Simulation {
   // rotation: spins (1/t0), torques, predicted spins, 1/I, torque on j of each entry
   std::vector<double> omega_, torque_, pred_w_, inv_inertia_, pair_tq_, last_w_;
   std::vector<double> last_pos_, last_vel_;  // to notice writes through the NumPy views
+  std::vector<double> rec_;  // with records_: the grain records (integrator.hpp, Arrays::rec)
+  bool records_ = false;
   NeighbourList nl_;
   WallCandidates wall_cand_;
   std::vector<WallPart> wall_parts_;  // one per thread

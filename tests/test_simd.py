@@ -172,3 +172,52 @@ def test_utube_simd_forces_a_path_or_fails_clearly():
     assert out.returncode != 0
     assert "UTUBE_SIMD='sse9' is not a vector path of this build" in out.stderr
     assert "scalar" in out.stderr.splitlines()[-1]
+
+
+def test_a_run_file_records_the_path(tmp_path):
+    import h5py
+
+    sim = utube.Simulation(utube.scenes.demo(), simd=PATHS[-1])
+    sim.run(0.01, sample_interval=0.005, out=tmp_path / "run.h5", progress=False)
+    with h5py.File(tmp_path / "run.h5") as f:
+        segments = [s.decode() if isinstance(s, bytes) else s for s in f.attrs["utube_segments"]]
+    assert segments and all(f"vector path {PATHS[-1]}" in s for s in segments)
+
+
+@pytest.mark.parametrize("simd", VECTOR_PATHS)
+@pytest.mark.parametrize("case", ["paper law", "polydisperse", "soft walls", "mixed"])
+def test_records_give_the_bits_of_gathers(simd, case):
+    """Partners from grain records (the layout for CPUs with slow gathers) hold the
+    very numbers the gathers read, kept up to date through drifts and wall collisions,
+    across list rebuilds: the same bits, not just the same physics."""
+    changes = {
+        "paper law": {},
+        "polydisperse": {"grains": {"polydispersity": 0.1}},
+        "soft walls": {"walls": {"model": "soft"}},
+        "mixed": {"integrator": {"precision": "mixed"}},
+    }[case]
+    scene = small_utube(**changes)
+    sims = {}
+    for loads in ("gather", "records"):
+        sim = utube.Simulation(scene, seed=4, simd=simd, partner_loads=loads)
+        assert sim.partner_loads == loads
+        sim.step(2500)
+        sim.velocities[0] += 0.01  # a write through the view: the records follow it
+        sim.step(500)
+        sims[loads] = sim
+    a, b = sims["gather"], sims["records"]
+    assert a.diagnostics().neighbour_builds >= 2
+    np.testing.assert_array_equal(a.positions, b.positions)
+    np.testing.assert_array_equal(a.velocities, b.velocities)
+    np.testing.assert_array_equal(a.forces, b.forces)
+
+
+def test_partner_loads_are_validated():
+    with pytest.raises(ValueError, match="partner_loads = 'rows' is invalid"):
+        utube.Simulation(small_utube(), partner_loads="rows")
+    with pytest.raises(ValueError, match="needs a vector path"):
+        utube.Simulation(small_utube(), simd="scalar", partner_loads="records")
+    auto = utube.Simulation(small_utube())
+    expected = "records" if (_core.slow_gathers() and auto.simd != "scalar") else "gather"
+    if not os.environ.get("UTUBE_LOADS"):
+        assert auto.partner_loads == expected

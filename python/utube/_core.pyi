@@ -6,7 +6,7 @@ import collections.abc
 import numpy
 import numpy.typing
 import typing
-__all__: list[str] = ['Arms', 'Config', 'ContactParams', 'Container', 'DashpotMass', 'DashpotVelocity', 'Drive', 'Engine', 'Precision', 'SimulationError', 'WallFrame', 'WallModel', 'WallParams', 'WallTrigger', 'Waveform', 'clock_ghz', 'cos_sin_pi', 'openmp', 'philox_uniform', 'rough_directions', 'simd_available', 'simd_compiled', 'simd_default']
+__all__: list[str] = ['Arms', 'Config', 'ContactParams', 'Container', 'DashpotMass', 'DashpotVelocity', 'Drive', 'Engine', 'Precision', 'SimulationError', 'WallFrame', 'WallModel', 'WallParams', 'WallTrigger', 'Waveform', 'clock_ghz', 'cos_sin_pi', 'openmp', 'philox_uniform', 'rough_directions', 'simd_available', 'simd_compiled', 'simd_default', 'slow_gathers']
 class SimulationError(RuntimeError):
     pass
 class Container:
@@ -494,9 +494,9 @@ class Config:
         ...
 class Engine:
     drive_enabled: bool
-    def __init__(self, container: Container, config: Config, positions: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], velocities: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], radius: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], mass: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], threads: typing.SupportsInt | typing.SupportsIndex = 1, simd: str = '') -> None:
+    def __init__(self, container: Container, config: Config, positions: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], velocities: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], radius: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], mass: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], threads: typing.SupportsInt | typing.SupportsIndex = 1, simd: str = '', partner_loads: str = '') -> None:
         """
-        simd: the vector path (simd_available()); empty: $UTUBE_SIMD, else the best
+        simd: the vector path (simd_available()); empty: $UTUBE_SIMD, else the best. partner_loads: 'gather', 'records' or 'auto'; empty: $UTUBE_LOADS, else 'auto'
         """
     def contact_energy(self) -> float:
         ...
@@ -566,6 +566,11 @@ class Engine:
     @property
     def neighbour_slots(self) -> int:
         ...
+    @property
+    def partner_loads(self) -> str:
+        """
+        how the pair kernel loads partners: 'gather' or 'records'
+        """
     @property
     def positions(self) -> numpy.ndarray:
         ...
@@ -644,6 +649,10 @@ def simd_compiled() -> list[str]:
 def simd_default() -> str:
     """
     the path an engine runs when none is asked for: $UTUBE_SIMD if set (an error if unknown or not run by this CPU), else the best available
+    """
+def slow_gathers() -> bool:
+    """
+    whether this CPU is one whose gathers are slow (partner_loads='auto' picks records)
     """
 __version__: str = '0.2.0'
 openmp: bool = True

@@ -53,7 +53,9 @@ def build_info() -> dict:
     default ($UTUBE_SIMD if set, else the best this CPU runs; an error naming the
     choices if $UTUBE_SIMD names one it cannot), ``simd_available`` (the compiled paths
     this CPU runs, best first: "avx512" 8-lane packs, "avx2" 4-lane packs, "scalar" one
-    grain at a time), ``simd_compiled`` (all paths in this build), ``openmp`` (threads
+    grain at a time), ``simd_compiled`` (all paths in this build), ``slow_gathers``
+    (whether this CPU is one the engine loads partners from records on, by default,
+    rather than by gathers; docs/performance.md), ``openmp`` (threads
     in the time loop), ``version``, ``git_revision`` and ``cpu`` (``cpu_info()``).
     The paths are chosen at run time (docs/performance.md)."""
     from . import _core
@@ -63,6 +65,7 @@ def build_info() -> dict:
         "simd": _core.simd_default(),
         "simd_available": list(_core.simd_available()),
         "simd_compiled": list(_core.simd_compiled()),
+        "slow_gathers": bool(_core.slow_gathers()),
         "openmp": bool(_core.openmp),
         "version": _core.__version__,
         "git_revision": git_revision(),

@@ -156,7 +156,10 @@ class Simulation:
     ``simd``: the engine's vector path, one of ``utube.build_info()["simd_available"]``
     ("avx512", "avx2", "scalar"); default ``$UTUBE_SIMD`` if set, else the best this CPU
     runs. Each path gives the same bits on every run; paths differ in the last bits
-    (docs/performance.md).
+    (docs/performance.md). ``partner_loads``: how the vector paths' pair kernel loads
+    partners, "gather" or "records" (per-grain records and in-register transposes, for
+    CPUs with slow gathers); default ``$UTUBE_LOADS``, else "auto" (records on the CPUs
+    known for slow gathers). Both give the same bits.
     """
 
     def __init__(
@@ -168,10 +171,16 @@ class Simulation:
         diameters=None,
         threads: int = 1,
         simd: str | None = None,
+        partner_loads: str | None = None,
     ):
         if not isinstance(scene, Scene):
             raise TypeError("scene must be a utube.Scene")
         simd = _check_simd(simd)
+        if partner_loads not in (None, "", "auto", "gather", "records"):
+            raise ValueError(
+                f"partner_loads = {partner_loads!r} is invalid: must be 'auto', 'gather' or "
+                "'records' (or None: $UTUBE_LOADS, else 'auto')"
+            )
         if not isinstance(seed, (int, np.integer)) or seed < 0 or seed >= 2**64:
             raise ValueError(f"seed = {seed!r} is invalid: must be an integer in [0, 2^64)")
         self.scene = scene
@@ -212,6 +221,7 @@ class Simulation:
             mass,
             threads=_check_threads(threads),
             simd=simd,
+            partner_loads=partner_loads or "",
         )
 
     def _check_placement(self, pos) -> None:
@@ -290,6 +300,11 @@ class Simulation:
     def simd(self) -> str:
         """The vector path the engine runs ("avx512", "avx2" or "scalar")."""
         return self._engine.simd
+
+    @property
+    def partner_loads(self) -> str:
+        """How the pair kernel loads partners: "gather" or "records"."""
+        return self._engine.partner_loads
 
     @property
     def container(self):
