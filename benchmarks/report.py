@@ -19,8 +19,18 @@ def load(d, name):
 
 
 def machine_line(m):
+    ids = ""
+    if m.get("cpu_family"):
+        ids = (
+            f"{m.get('cpu_vendor', '')} family {m['cpu_family']} model {m.get('cpu_model', '')} "
+            f"stepping {m.get('cpu_stepping', '')}, "
+        )
+    if m.get("clock_ghz"):
+        ids += f"clock {m['clock_ghz']:.2f} GHz (dependent adds), "
+    if m.get("simd"):
+        ids += f"engine path {m['simd']}, "
     return (
-        f"{m['date']}, {m['cpu']} ({m['isa']}, {m['cores']} cores), commit {m['commit']}, "
+        f"{m['date']}, {m['cpu']} ({m['isa']}, {m['cores']} cores), {ids}commit {m['commit']}, "
         f"load average {m['load_average'][0]:.2f} at start, "
         f"{m.get('load_average_end', [float('nan')])[0]:.2f} at end"
     )
@@ -32,9 +42,11 @@ def throughput(r):
         f"Command: `{r['command']}`",
         "",
         "| window | N | steps | particle-steps/s, median [min-max] (wall) | ns/particle-step "
-        "[min-max] | contacts/grain | ns/contact | cpu p-steps/s median [min-max] |",
-        "|---|---|---|---|---|---|---|---|",
+        "[min-max] | cycles/particle-step | contacts/grain | ns/contact | cpu p-steps/s "
+        "median [min-max] |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
+    ghz = r["machine"].get("clock_ghz", float("nan"))
     for t in r["timings"]:
         w, c = t["wall"], t["cpu"]
         extra = ""
@@ -46,7 +58,8 @@ def throughput(r):
             f"| {t['name']}{extra} | {t['N']} | {t['steps']} | {w['rate_median']:.3g} "
             f"[{w['rate_min']:.3g}-{w['rate_max']:.3g}] | "
             f"{w['ns_per_particle_step']:.2f} [{w['ns_per_particle_step_min']:.2f}-"
-            f"{w['ns_per_particle_step_max']:.2f}] | {t['contacts_per_grain']:.2f} | "
+            f"{w['ns_per_particle_step_max']:.2f}] | {w['ns_per_particle_step'] * ghz:.1f} | "
+            f"{t['contacts_per_grain']:.2f} | "
             f"{w['ns_per_contact']:.2f} | {c['rate_median']:.3g} "
             f"[{c['rate_min']:.3g}-{c['rate_max']:.3g}] |"
         )

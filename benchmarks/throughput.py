@@ -234,7 +234,9 @@ def main(argv=None):
     info = machine()
     print(
         f"{info['date']}  {info['cpu']} ({info['isa']}, {info['cores']} cores), "
-        f"load {info['load_average']}, commit {info['commit']}"
+        f"{info['cpu_vendor']} family {info['cpu_family']} model {info['cpu_model']} "
+        f"stepping {info['cpu_stepping']}, clock {info['clock_ghz']:.2f} GHz, "
+        f"path {info['simd']}, load {info['load_average']}, commit {info['commit']}"
     )
     results = {"machine": info, "command": " ".join(sys.argv), "timings": []}
 

@@ -220,7 +220,7 @@ bool slow_gathers() {
 }
 
 // Whether an engine of `path` takes its partners from grain records: `name` if given,
-// else $UTUBE_LOADS, else "auto" (records on the CPUs above, on a vector path).
+// else $UTUBE_LOADS, else "auto" (records on avx2, and on avx512 for the CPUs above).
 bool want_records(std::string name, const SimdPath& path) {
   std::string source = "partner_loads";
   if (name.empty()) {
@@ -234,7 +234,9 @@ bool want_records(std::string name, const SimdPath& path) {
   }
   const bool vector = std::string(path.name) != "scalar";
   if (name == "gather") return false;
-  if (name == "auto") return vector && slow_gathers();
+  // avx2: records measured faster than its 4-lane gathers (BENCHMARKS.md); avx512:
+  // gathers and records tie where gathers are fast, so records only where they are slow.
+  if (name == "auto") return vector && (std::string(path.name) == "avx2" || slow_gathers());
   if (name == "records") {
     if (!vector)
       throw std::invalid_argument(source +
@@ -574,7 +576,8 @@ PYBIND11_MODULE(_core, m) {
 
   m.attr("openmp") = openmp_available();
   m.def("slow_gathers", &slow_gathers,
-        "whether this CPU is one whose gathers are slow (partner_loads='auto' picks records)");
+        "whether this CPU is one whose gathers are slow (partner_loads='auto' then picks "
+        "records on avx512 too)");
   m.def("clock_ghz", &clock_ghz,
         "the core's clock now (GHz), from a chain of dependent adds (for benchmarks)");
   m.def("simd_compiled", &simd_compiled,

@@ -209,14 +209,25 @@ struct VI {
 
 namespace detail {
 // Lane masks as vectors (all ones in the lanes whose bit is set), for blends, masked
-// loads and stores and gathers, which AVX2 takes as vectors.
+// loads and stores and gathers, which AVX2 takes as vectors: one load from a table of
+// the 16 masks (a broadcast, an and and a compare cost three times the issue slots).
+struct MaskTables {
+  alignas(32) std::int64_t q[16][4];
+  alignas(16) std::int32_t d[16][4];
+  constexpr MaskTables() : q{}, d{} {
+    for (int m = 0; m < 16; ++m)
+      for (int k = 0; k < 4; ++k) {
+        q[m][k] = (m >> k) & 1 ? -1 : 0;
+        d[m][k] = (m >> k) & 1 ? -1 : 0;
+      }
+  }
+};
+inline constexpr MaskTables kMasks{};
 inline __m256i mask64(Mask m) {
-  const __m256i bit = _mm256_setr_epi64x(1, 2, 4, 8);
-  return _mm256_cmpeq_epi64(_mm256_and_si256(_mm256_set1_epi64x(m), bit), bit);
+  return _mm256_load_si256(reinterpret_cast<const __m256i*>(kMasks.q[m & 15]));
 }
 inline __m128i mask32(Mask m) {
-  const __m128i bit = _mm_setr_epi32(1, 2, 4, 8);
-  return _mm_cmpeq_epi32(_mm_and_si128(_mm_set1_epi32(m), bit), bit);
+  return _mm_load_si128(reinterpret_cast<const __m128i*>(kMasks.d[m & 15]));
 }
 inline Mask bits(__m256d c) { return Mask(_mm256_movemask_pd(c)); }
 inline Mask bits(__m128 c) { return Mask(_mm_movemask_ps(c)); }

@@ -218,6 +218,11 @@ def test_partner_loads_are_validated():
     with pytest.raises(ValueError, match="needs a vector path"):
         utube.Simulation(small_utube(), simd="scalar", partner_loads="records")
     auto = utube.Simulation(small_utube())
-    expected = "records" if (_core.slow_gathers() and auto.simd != "scalar") else "gather"
+    for simd in VECTOR_PATHS:  # auto: records on avx2 (measured faster), gathers on avx512
+        sim = utube.Simulation(small_utube(), simd=simd, partner_loads="auto")
+        want = simd == "avx2" or _core.slow_gathers()
+        assert sim.partner_loads == ("records" if want else "gather")
+    fast = {"avx2": True, "avx512": _core.slow_gathers(), "scalar": False}[auto.simd]
+    expected = "records" if fast else "gather"
     if not os.environ.get("UTUBE_LOADS"):
         assert auto.partner_loads == expected

@@ -652,7 +652,7 @@ def simd_default() -> str:
     """
 def slow_gathers() -> bool:
     """
-    whether this CPU is one whose gathers are slow (partner_loads='auto' picks records)
+    whether this CPU is one whose gathers are slow (partner_loads='auto' then picks records on avx512 too)
     """
 __version__: str = '0.2.0'
 openmp: bool = True

@@ -158,8 +158,8 @@ class Simulation:
     runs. Each path gives the same bits on every run; paths differ in the last bits
     (docs/performance.md). ``partner_loads``: how the vector paths' pair kernel loads
     partners, "gather" or "records" (per-grain records and in-register transposes, for
-    CPUs with slow gathers); default ``$UTUBE_LOADS``, else "auto" (records on the CPUs
-    known for slow gathers). Both give the same bits.
+    CPUs with slow gathers); default ``$UTUBE_LOADS``, else "auto" (records on avx2, and
+    on avx512 for the CPUs known for slow gathers). Both give the same bits.
     """
 
     def __init__(
