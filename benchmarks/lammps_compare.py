@@ -1,6 +1,6 @@
 """utube against LAMMPS (pair_style gran/hooke, fix nve) on the same state.
 
-    python benchmarks/lammps_compare.py [--repeats 3] [--lmp lmp]
+    python benchmarks/lammps_compare.py [--repeats 3] [--lmp lmp] [--simd avx512,avx2,scalar]
 
 Needs a LAMMPS binary (Debian: apt-get install lammps); the deck is
 benchmarks/lammps/in.paper. Both codes start from the same grains, positions and
@@ -9,7 +9,9 @@ T = 2 pi / 0.49) and run the same windows as benchmarks/throughput.py: the
 compressed phase (1 t0 from T + 5.5, the most contacts per grain) and the full
 period [T, 2T]. LAMMPS reports its loop time (and the time of its pair section
 alone, the rate LAMMPS would reach if its walls, gravity variable and integration
-were free); utube is timed around step().
+were free); utube is timed around step(), on each vector path asked for (default: every
+path this CPU runs, each with its default partner loads). Each round runs LAMMPS once
+and then each utube path once, so the machine's noise falls on all alike.
 Results: printed, and written to benchmarks/results/lammps.json.
 """
 
@@ -103,13 +105,25 @@ def main(argv=None):
     p.add_argument("--repeats", type=int, default=3)
     p.add_argument("--lmp", default=shutil.which("lmp") or "lmp")
     p.add_argument("--out", default=os.path.join(common.HERE, "results", "lammps.json"))
+    p.add_argument(
+        "--simd", default=None, help="comma-separated utube vector paths (default: all available)"
+    )
     args = p.parse_args(argv)
+    paths = args.simd.split(",") if args.simd else utube.build_info()["simd_available"]
     info = common.machine()
-    print(f"{info['date']}  {info['cpu']}, load {info['load_average']}")
+    print(
+        f"{info['date']}  {info['cpu']} ({info['cpu_vendor']} family {info['cpu_family']} "
+        f"model {info['cpu_model']} stepping {info['cpu_stepping']}, clock "
+        f"{info['clock_ghz']:.2f} GHz), load {info['load_average']}"
+    )
     scene = common.paper_scene()
     snaps = paper_snapshots()
     start, comp = snaps["period"], snaps["compressed"]
-    sim = utube.Simulation(scene, seed=0, positions=comp.pos, velocities=comp.vel)
+    sims = {
+        p: utube.Simulation(scene, seed=0, positions=comp.pos, velocities=comp.vel, simd=p)
+        for p in paths
+    }
+    sim = sims[paths[0]]
     n_period = int(round(PERIOD / sim.dt))
     mass = float(sim.masses[0])
     results = {
@@ -124,15 +138,38 @@ def main(argv=None):
     ):
         data = os.path.join(common.CACHE, f"lammps_{'comp' if snap is comp else 'period'}.data")
         write_data(data, snap, scene)
-        both = run_lammps(args.lmp, data, t0, steps, scene, mass, args.repeats)
+        lammps, timed = [], {p: [] for p in paths}
+        contacts = float("nan")
+        for r in range(args.repeats):
+            lammps.append(run_lammps(args.lmp, data, t0, steps, scene, mass, 1)[0])
+            for p in paths:
+                tm = time_window(name, sims[p], snap, steps, 1, stats=r == 0, drive=True)
+                if r == 0 and p == paths[0]:
+                    contacts = tm.contacts_per_grain
+                timed[p].append(tm.rates("wall")[0])
+        both = np.array(lammps)
         lr, lp = both[:, 0], both[:, 1]
-        tm = time_window(name, sim, snap, steps, args.repeats, drive=True)
-        ur = tm.rates("wall")
+        ur = np.array(timed[paths[0]])
         row = {
             "window": name,
             "steps": steps,
             "N": sim.n_grains,
-            "contacts_per_grain": tm.contacts_per_grain,
+            "contacts_per_grain": contacts,
+            "utube_path": paths[0],
+            "paths": {
+                p: {
+                    "partner_loads": sims[p].partner_loads,
+                    "rate_median": float(np.median(timed[p])),
+                    "rate_min": float(np.min(timed[p])),
+                    "rate_max": float(np.max(timed[p])),
+                    "cycles_per_particle_step": float(
+                        info["clock_ghz"] * 1e9 / np.median(timed[p])
+                    ),
+                    "ratio": float(np.median(timed[p]) / np.median(lr)),
+                    "ratio_to_lammps_pair_only": float(np.median(timed[p]) / np.median(lp)),
+                }
+                for p in paths
+            },
             "lammps_rate_median": float(np.median(lr)),
             "lammps_rate_min": float(lr.min()),
             "lammps_rate_max": float(lr.max()),
@@ -150,9 +187,17 @@ def main(argv=None):
             f"  ratio {row['ratio']:.2f}; LAMMPS pair section alone "
             f"{row['lammps_pair_only_rate_median']:.3g}, ratio "
             f"{row['ratio_to_lammps_pair_only']:.2f}  (contacts/grain "
-            f"{tm.contacts_per_grain:.2f})",
+            f"{contacts:.2f})",
             flush=True,
         )
+        for p, q in row["paths"].items():
+            print(
+                f"    utube {p} ({q['partner_loads']}): {q['rate_median']:.3g} "
+                f"[{q['rate_min']:.3g}-{q['rate_max']:.3g}], "
+                f"{q['cycles_per_particle_step']:.1f} cycles/p-step, {q['ratio']:.2f}x LAMMPS, "
+                f"{q['ratio_to_lammps_pair_only']:.2f}x its pair section",
+                flush=True,
+            )
     results["machine"]["load_average_end"] = os.getloadavg()
     common.write_json(args.out, results)
     print(f"wrote {args.out}")
