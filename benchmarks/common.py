@@ -224,26 +224,12 @@ def clock_ghz() -> float:
 
 def machine() -> dict:
     info = utube.build_info()
-    cpu = "unknown"
-    ids = {}
-    try:
-        with open("/proc/cpuinfo") as fh:
-            for line in fh:
-                key, _, value = line.partition(":")
-                key = key.strip()
-                if key == "model name" and cpu == "unknown":
-                    cpu = value.strip()
-                elif key in ("vendor_id", "cpu family", "model", "stepping") and key not in ids:
-                    ids[key] = value.strip()
-                if not line.strip() and cpu != "unknown":
-                    break
-    except OSError:
-        pass
-    try:
-        flags = open("/proc/cpuinfo").read()
-        isa = "avx512" if "avx512f" in flags else ("avx2" if "avx2" in flags else "other")
-    except OSError:
+    cpu = info["cpu"]  # as /proc/cpuinfo reports it (utube.buildinfo.cpu_info)
+    flags = cpu["flags"]
+    if not (cpu["vendor"] or flags):
         isa = "unknown"
+    else:
+        isa = "avx512" if "avx512f" in flags else ("avx2" if "avx2" in flags else "other")
     try:
         commit = subprocess.run(
             ["git", "-C", HERE, "rev-parse", "--short", "HEAD"], capture_output=True, text=True
@@ -252,11 +238,11 @@ def machine() -> dict:
         commit = ""
     return {
         "date": time.strftime("%Y-%m-%d %H:%M:%S %Z"),
-        "cpu": cpu,
-        "cpu_vendor": ids.get("vendor_id", ""),
-        "cpu_family": ids.get("cpu family", ""),
-        "cpu_model": ids.get("model", ""),
-        "cpu_stepping": ids.get("stepping", ""),
+        "cpu": cpu["model_name"] or "unknown",
+        "cpu_vendor": cpu["vendor"],
+        "cpu_family": cpu["family"],
+        "cpu_model": cpu["model"],
+        "cpu_stepping": cpu["stepping"],
         "isa": isa,
         "cores": os.cpu_count(),
         "python": platform.python_version(),

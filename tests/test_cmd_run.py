@@ -39,45 +39,30 @@ def scene_file(tmp_path_factory):
 def reference(scene_file, tmp_path_factory):
     """An uninterrupted run of the scene the stopped runs are compared with."""
     out = tmp_path_factory.mktemp("ref") / "ref.h5"
-    assert (
-        main(
-            [
-                "run",
-                str(scene_file),
-                "-o",
-                str(out),
-                "--duration",
-                DURATION,
-                "--seed",
-                "7",
-                "--checkpoint-every",
-                CKPT_EVERY,
-                "--no-progress",
-            ]
-        )
-        == 0
-    )
+    assert main(_run_args(scene_file, out)) == 0
     return out
+
+
+def _run_args(scene_file, out) -> list[str]:
+    """The `utube run` arguments of the reference and of the stopped runs."""
+    return [
+        "run",
+        str(scene_file),
+        "-o",
+        str(out),
+        "--duration",
+        DURATION,
+        "--seed",
+        "7",
+        "--checkpoint-every",
+        CKPT_EVERY,
+        "--no-progress",
+    ]
 
 
 def _start(scene_file, out) -> subprocess.Popen:
     return subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "utube.cli",
-            "run",
-            str(scene_file),
-            "-o",
-            str(out),
-            "--duration",
-            DURATION,
-            "--seed",
-            "7",
-            "--checkpoint-every",
-            CKPT_EVERY,
-            "--no-progress",
-        ],
+        [sys.executable, "-m", "utube.cli", *_run_args(scene_file, out)],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
