@@ -19,17 +19,10 @@ UTUBE_DEFINE_ENGINE_FACTORY
 
 namespace utube {
 #if UTUBE_HAVE_AVX2
-std::unique_ptr<EngineApi> make_engine_avx2(const Container&, const Config&,
-                                            const std::vector<double>&, const std::vector<double>&,
-                                            const std::vector<double>&, const std::vector<double>&,
-                                            int, bool);
+EngineMaker make_engine_avx2;
 #endif
 #if UTUBE_HAVE_AVX512
-std::unique_ptr<EngineApi> make_engine_avx512(const Container&, const Config&,
-                                              const std::vector<double>&,
-                                              const std::vector<double>&,
-                                              const std::vector<double>&,
-                                              const std::vector<double>&, int, bool);
+EngineMaker make_engine_avx512;
 #endif
 }  // namespace utube
 
@@ -247,6 +240,20 @@ bool want_records(std::string name, const SimdPath& path) {
   throw std::invalid_argument(source + "='" + name + "' is not one of 'auto', 'gather', 'records'");
 }
 
+// Whether an engine keeps its grains in cell order: `name` ('cells' or 'off') if
+// given, else $UTUBE_SORT, else 'cells'.
+bool want_sort(std::string name) {
+  std::string source = "sort";
+  if (name.empty()) {
+    const char* env = std::getenv("UTUBE_SORT");
+    name = env && *env ? env : "cells";
+    if (env && *env) source = "UTUBE_SORT";
+  }
+  if (name == "cells") return true;
+  if (name == "off") return false;
+  throw std::invalid_argument(source + "='" + name + "' is not one of 'cells', 'off'");
+}
+
 py::tuple container_arrays(const Container& c) {
   py::array_t<double> outline({py::ssize_t(c.outline.size()), py::ssize_t(2)});
   auto o = outline.mutable_unchecked<2>();
@@ -420,24 +427,40 @@ PYBIND11_MODULE(_core, m) {
                        py::array_t<double, py::array::forcecast> vel,
                        py::array_t<double, py::array::forcecast> radius,
                        py::array_t<double, py::array::forcecast> mass, int threads,
-                       const std::string& simd, const std::string& partner_loads) {
+                       const std::string& simd, const std::string& partner_loads,
+                       const std::string& sort) {
              const SimdPath& path = find_path(simd, "simd");
              const bool records = want_records(partner_loads, path);
+             const bool sorted = want_sort(sort);
              const std::vector<double> r = to_vector(radius);
              return path.make(c, cfg, flatten_xy(pos, r.size(), "positions"),
                               flatten_xy(vel, r.size(), "velocities"), r, to_vector(mass), threads,
-                              records);
+                              records, sorted);
            }),
            py::arg("container"), py::arg("config"), py::arg("positions"), py::arg("velocities"),
            py::arg("radius"), py::arg("mass"), py::arg("threads") = 1, py::arg("simd") = "",
-           py::arg("partner_loads") = "",
+           py::arg("partner_loads") = "", py::arg("sort") = "",
            "simd: the vector path (simd_available()); empty: $UTUBE_SIMD, else the best. "
-           "partner_loads: 'gather', 'records' or 'auto'; empty: $UTUBE_LOADS, else 'auto'")
+           "partner_loads: 'gather', 'records' or 'auto'; empty: $UTUBE_LOADS, else 'auto'. "
+           "sort: 'cells' (grains stored in cell order, re-sorted at each neighbour-list "
+           "build) or 'off'; empty: $UTUBE_SORT, else 'cells'")
       .def_property_readonly("simd", &EngineApi::simd, "the vector path this engine runs")
       .def_property_readonly(
           "partner_loads",
           [](const EngineApi& s) { return std::string(s.records() ? "records" : "gather"); },
           "how the pair kernel loads partners: 'gather' or 'records'")
+      .def_property_readonly(
+          "sort", [](const EngineApi& s) { return std::string(s.sorted() ? "cells" : "off"); },
+          "how the engine stores its grains: 'cells' (in cell order) or 'off' (slot i = grain i)")
+      .def_property_readonly(
+          "slots",
+          [](const EngineApi& s) {
+            const auto v = s.slots();
+            py::array_t<std::uint32_t> out(py::ssize_t(v.size()));
+            std::copy(v.begin(), v.end(), out.mutable_data());
+            return out;
+          },
+          "where the engine stores each grain now (slot of grain i), for tests")
       .def_property_readonly(
           "config", [](const EngineApi& s) { return s.config(); },
           "the configuration the engine runs with (a copy)")
@@ -507,8 +530,8 @@ PYBIND11_MODULE(_core, m) {
                              [](EngineApi& s) {
                                // Before the first step there is no list yet: the first step builds
                                // it from the current positions, so those are its reference.
-                               const double* r = s.reference_positions();
-                               if (!r) r = s.pos();
+                               const std::vector<double> ref = s.reference_positions();
+                               const double* r = ref.empty() ? s.pos() : ref.data();
                                py::array_t<double> out({py::ssize_t(s.n()), py::ssize_t(2)});
                                auto o = out.mutable_unchecked<2>();
                                for (std::size_t i = 0; i < s.n(); ++i) {

@@ -16,6 +16,8 @@ class EngineApi {
   virtual ~EngineApi() = default;
   virtual const char* simd() const = 0;  // the path this engine was compiled for
   virtual bool records() const = 0;      // partners from grain records, not gathers
+  virtual bool sorted() const = 0;       // grains stored in cell order (Simulation's sort)
+  virtual std::vector<std::uint32_t> slots() const = 0;  // where each grain is stored
 
   virtual const Config& config() const = 0;
   virtual int threads() const = 0;
@@ -42,9 +44,9 @@ class EngineApi {
   virtual double* torque() = 0;
   virtual const double* radius() const = 0;
   virtual const double* mass() const = 0;
-  // The neighbour list's reference positions [x..., y...], or nullptr before the
-  // first build.
-  virtual const double* reference_positions() const = 0;
+  // The neighbour list's reference positions [x..., y...], empty before the first
+  // build.
+  virtual std::vector<double> reference_positions() const = 0;
   virtual void restore(const std::vector<double>& pos, const std::vector<double>& vel,
                        const std::vector<double>& force, const std::vector<double>& ref,
                        std::uint64_t step, std::uint64_t step0, const std::vector<double>& omega,
@@ -68,11 +70,14 @@ class EngineApi {
   virtual std::uint64_t wall_put_backs() const = 0;
 };
 
-using EngineFactory = std::unique_ptr<EngineApi> (*)(const Container&, const Config&,
-                                                     const std::vector<double>&,
-                                                     const std::vector<double>&,
-                                                     const std::vector<double>&,
-                                                     const std::vector<double>&, int, bool);
+// The factory each path's translation unit defines (UTUBE_DEFINE_ENGINE_FACTORY):
+// container, config, positions, velocities, radii, masses, threads, records, sort.
+using EngineMaker = std::unique_ptr<EngineApi>(const Container&, const Config&,
+                                               const std::vector<double>&,
+                                               const std::vector<double>&,
+                                               const std::vector<double>&,
+                                               const std::vector<double>&, int, bool, bool);
+using EngineFactory = EngineMaker*;
 
 UTUBE_ARCH_BEGIN
 
@@ -81,10 +86,12 @@ class EngineImpl final : public EngineApi {
  public:
   EngineImpl(const Container& c, const Config& cfg, const std::vector<double>& pos,
              const std::vector<double>& vel, const std::vector<double>& radius,
-             const std::vector<double>& mass, int threads, bool records)
-      : s_(c, cfg, pos, vel, radius, mass, threads, records) {}
+             const std::vector<double>& mass, int threads, bool records, bool sort)
+      : s_(c, cfg, pos, vel, radius, mass, threads, records, sort) {}
   const char* simd() const override { return UTUBE_ARCH_NAME; }
   bool records() const override { return s_.records(); }
+  bool sorted() const override { return s_.sorted(); }
+  std::vector<std::uint32_t> slots() const override { return s_.slots(); }
   const Config& config() const override { return s_.config(); }
   int threads() const override { return s_.threads(); }
   void set_threads(int t) override { s_.set_threads(t); }
@@ -108,10 +115,7 @@ class EngineImpl final : public EngineApi {
   double* torque() override { return s_.torque(); }
   const double* radius() const override { return s_.radius(); }
   const double* mass() const override { return s_.mass(); }
-  const double* reference_positions() const override {
-    const auto& ref = s_.neighbours().ref;
-    return ref.size() == 2 * s_.n() ? ref.data() : nullptr;
-  }
+  std::vector<double> reference_positions() const override { return s_.reference_positions(); }
   void restore(const std::vector<double>& pos, const std::vector<double>& vel,
                const std::vector<double>& force, const std::vector<double>& ref, std::uint64_t step,
                std::uint64_t step0, const std::vector<double>& omega,
@@ -129,8 +133,7 @@ class EngineImpl final : public EngineApi {
   std::vector<std::uint32_t> contacts() const override { return s_.contacts(); }
   void wall_candidates(std::vector<std::uint32_t>& grain,
                        std::vector<std::uint32_t>& wall) const override {
-    grain = s_.wall_candidates().grain;
-    wall = s_.wall_candidates().wall;
+    s_.wall_candidates(grain, wall);
   }
   std::uint64_t neighbour_builds() const override { return s_.neighbours().builds; }
   std::size_t neighbour_pairs() const override { return s_.neighbours().pairs; }
@@ -148,12 +151,12 @@ UTUBE_ARCH_END
 
 // Defines utube::make_engine_<path>, the factory of the including translation unit's
 // path; each of bindings.cpp, engine_avx2.cpp and engine_avx512.cpp uses it once.
-#define UTUBE_DEFINE_ENGINE_FACTORY                                                        \
-  namespace utube {                                                                        \
-  std::unique_ptr<EngineApi> UTUBE_CAT(make_engine_, UTUBE_ARCH)(                          \
-      const Container& c, const Config& cfg, const std::vector<double>& pos,               \
-      const std::vector<double>& vel, const std::vector<double>& radius,                   \
-      const std::vector<double>& mass, int threads, bool records) {                        \
-    return std::make_unique<EngineImpl>(c, cfg, pos, vel, radius, mass, threads, records); \
-  }                                                                                        \
+#define UTUBE_DEFINE_ENGINE_FACTORY                                                              \
+  namespace utube {                                                                              \
+  std::unique_ptr<EngineApi> UTUBE_CAT(make_engine_, UTUBE_ARCH)(                                \
+      const Container& c, const Config& cfg, const std::vector<double>& pos,                     \
+      const std::vector<double>& vel, const std::vector<double>& radius,                         \
+      const std::vector<double>& mass, int threads, bool records, bool sort) {                   \
+    return std::make_unique<EngineImpl>(c, cfg, pos, vel, radius, mass, threads, records, sort); \
+  }                                                                                              \
   }

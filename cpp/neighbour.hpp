@@ -35,6 +35,89 @@
 namespace utube {
 UTUBE_ARCH_BEGIN
 
+// A grid of nx x ny cells covering [lo, hi], cells no smaller than `cell`.
+struct CellGrid {
+  long nx = 1, ny = 1;
+  double lo_x = 0, lo_y = 0, inv_cx = 1, inv_cy = 1;
+  CellGrid() = default;
+  CellGrid(double x0, double y0, double x1, double y1, double cell)
+      : nx(std::max<long>(1, long((x1 - x0) / cell))),
+        ny(std::max<long>(1, long((y1 - y0) / cell))),
+        lo_x(x0),
+        lo_y(y0),
+        inv_cx(double(nx) / (x1 - x0)),
+        inv_cy(double(ny) / (y1 - y0)) {}
+  std::uint32_t index(double px, double py) const {
+    // Clamp: a grain outside the grid (only in a run that is going bad) still gets a
+    // cell, so the build never reads out of bounds; the run's checks report it.
+    const double fx = std::floor((px - lo_x) * inv_cx), fy = std::floor((py - lo_y) * inv_cy);
+    long cx = std::isfinite(fx) ? long(std::clamp(fx, -1.0, double(nx))) : 0;
+    long cy = std::isfinite(fy) ? long(std::clamp(fy, -1.0, double(ny))) : 0;
+    cx = std::clamp(cx, 0L, nx - 1);
+    cy = std::clamp(cy, 0L, ny - 1);
+    return std::uint32_t(cy * nx + cx);
+  }
+};
+
+// The order grains are stored in when sorting (Simulation's `sort`): strips kStrip
+// cells of the grid wide, strip after strip; within a strip, bands a quarter of a
+// cell high, bottom to top; within a band, by x (then id). That is close to sorting
+// by height, which suits the half list: every grain then has about half its
+// neighbours later in the order (those above it), so the W lanes of a block need
+// about as many rows each and the list is little padded, and a grain's partners lie
+// a few band-widths of a strip away, in L1. The strips keep that window small in wide
+// containers (128 cells, about 150 d: narrower strips' edges padded the list of a
+// settled wide box by 6 %). (Measured on the paper scene after 1000 t0 of shaking, whose grain ids
+// the mixing has scattered: 3.0 list slots per grain against 4.3 unsorted, and 1.28x
+// faster; ordering by whole cells instead, or along a Hilbert curve of cells, padded
+// the list to 3.9-4.6 slots and gained nothing.) The order is a function of the
+// positions and ids only, so a restored state finds it again.
+class CellOrder {
+ public:
+  static constexpr long kStrip = 128;  // cells
+  static constexpr long kBands = 4;    // per cell row
+
+  // new_id[s] = the grain (id) to store in slot s; slot_of[g] = where grain g is now,
+  // x, y indexed by slot.
+  void order(const CellGrid& grid, const double* x, const double* y,
+             const std::vector<std::uint32_t>& slot_of, std::vector<std::uint32_t>& new_id) {
+    const std::size_t n = slot_of.size();
+    const long bands = grid.ny * kBands, strips = (grid.nx + kStrip - 1) / kStrip;
+    const auto bin = [&](double v, double lo, double scale, long count) {
+      const double f = std::floor((v - lo) * scale);
+      return std::isfinite(f) ? long(std::clamp(f, 0.0, double(count - 1))) : 0L;
+    };
+    key_.resize(n);
+    start_.assign(std::size_t(strips * bands) + 1, 0);
+    for (std::size_t g = 0; g < n; ++g) {
+      const std::uint32_t s = slot_of[g];
+      const long strip = bin(x[s], grid.lo_x, grid.inv_cx, grid.nx) / kStrip;
+      key_[g] = std::uint32_t(strip * bands + bin(y[s], grid.lo_y, grid.inv_cy * kBands, bands));
+      ++start_[key_[g] + 1];
+    }
+    for (std::size_t k = 0; k + 1 < start_.size(); ++k) start_[k + 1] += start_[k];
+    new_id.resize(n);
+    fill_.assign(start_.begin(), start_.end() - 1);
+    for (std::size_t g = 0; g < n; ++g) new_id[fill_[key_[g]]++] = std::uint32_t(g);
+    const auto x_of = [&](std::uint32_t g) {
+      const double v = x[slot_of[g]];
+      return std::isfinite(v) ? v : 0.0;  // a run going bad still sorts; its checks report it
+    };
+    for (std::size_t k = 0; k + 1 < start_.size(); ++k)
+      std::sort(new_id.begin() + start_[k], new_id.begin() + start_[k + 1],
+                [&](std::uint32_t a, std::uint32_t b) {
+                  const double xa = x_of(a), xb = x_of(b);
+                  return xa < xb || (xa == xb && a < b);
+                });
+  }
+  std::size_t memory_bytes() const {
+    return 4 * (key_.capacity() + start_.capacity() + fill_.capacity());
+  }
+
+ private:
+  std::vector<std::uint32_t> key_, start_, fill_;
+};
+
 class NeighbourList {
  public:
   static constexpr int W = simd::W;
@@ -54,18 +137,14 @@ class NeighbourList {
       n_blocks = (n + W - 1) / W;
       double r_max = 0.0;
       for (std::size_t i = 0; i < n; ++i) r_max = std::max(r_max, radius[i]);
-      const double cell = 2.0 * r_max + skin;
-      nx_ = std::max<long>(1, long((hi_x - lo_x) / cell));
-      ny_ = std::max<long>(1, long((hi_y - lo_y) / cell));
-      lo_x_ = lo_x;
-      lo_y_ = lo_y;
-      inv_cx_ = double(nx_) / (hi_x - lo_x);
-      inv_cy_ = double(ny_) / (hi_y - lo_y);
+      grid_ = CellGrid(lo_x, lo_y, hi_x, hi_y, 2.0 * r_max + skin);
+      nx_ = grid_.nx;
+      ny_ = grid_.ny;
       // Counting sort of grains into cells (stable: grains of a cell in index order).
       cell_of_.resize(n);
       cell_start_.assign(std::size_t(nx_ * ny_) + 1, 0);
       for (std::size_t i = 0; i < n; ++i) {
-        cell_of_[i] = cell_index(x[i], y[i]);
+        cell_of_[i] = grid_.index(x[i], y[i]);
         ++cell_start_[cell_of_[i] + 1];
       }
       for (std::size_t c = 0; c < std::size_t(nx_ * ny_); ++c) cell_start_[c + 1] += cell_start_[c];
@@ -187,19 +266,8 @@ class NeighbourList {
     }
   }
 
-  std::uint32_t cell_index(double px, double py) const {
-    // Clamp: a grain outside the grid (only in a run that is going bad) still gets a
-    // cell, so the build never reads out of bounds; the run's checks report it.
-    const double fx = std::floor((px - lo_x_) * inv_cx_), fy = std::floor((py - lo_y_) * inv_cy_);
-    long cx = std::isfinite(fx) ? long(std::clamp(fx, -1.0, double(nx_))) : 0;
-    long cy = std::isfinite(fy) ? long(std::clamp(fy, -1.0, double(ny_))) : 0;
-    cx = std::clamp(cx, 0L, nx_ - 1);
-    cy = std::clamp(cy, 0L, ny_ - 1);
-    return std::uint32_t(cy * nx_ + cx);
-  }
-
+  CellGrid grid_;
   long nx_ = 1, ny_ = 1;
-  double lo_x_ = 0, lo_y_ = 0, inv_cx_ = 1, inv_cy_ = 1;
   std::vector<std::uint32_t> cell_of_, cell_start_, sorted_, fill_, count_, in_count_;
 };
 

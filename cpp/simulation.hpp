@@ -2,8 +2,14 @@
 //
 // State is a structure of arrays. Positions and velocities each live in one buffer
 // of 2N doubles, all x then all y, so Python sees them as (N, 2) views with strides
-// (8, 8N) and the inner loops read unit-stride x and y streams. Grain i is row i for
-// the whole run: the engine never reorders its arrays.
+// (8, 8N) and the inner loops read unit-stride x and y streams.
+//
+// Order. Without `sort`, slot i of every array is grain i for the whole run. With it,
+// each neighbour-list build first stores the grains in cell order (neighbour.hpp,
+// CellOrder), so that the time loop's partners stay close in memory however the
+// grains mix; id_[slot] is then the grain in a slot. Python never sees slots: its
+// views are id-ordered copies (pub_*) that step() reads on entry, when they were
+// written to, and writes on exit; every query and message names grains by id.
 //
 // One step (kick-drift-kick, the LAMMPS form; integrator.hpp has the kernels):
 //   v += dt/2 a(t);  r += dt v;  wall collisions;  rebuild the list if needed;
@@ -105,8 +111,9 @@ class Simulation {
  public:
   Simulation(Container container, Config cfg, const std::vector<double>& pos,
              const std::vector<double>& vel, const std::vector<double>& radius,
-             const std::vector<double>& mass, int threads = 1, bool records = false)
-      : c_(std::move(container)), cfg_(cfg), n_(radius.size()) {
+             const std::vector<double>& mass, int threads = 1, bool records = false,
+             bool sort = false)
+      : c_(std::move(container)), cfg_(cfg), n_(radius.size()), sort_(sort) {
     if (records && !simd::kRecords)
       throw std::invalid_argument("partner_loads = 'records' needs a vector path (avx2, avx512)");
     records_ = records;
@@ -133,8 +140,7 @@ class Simulation {
       torque_.assign(n_, 0.0);
       pred_w_.assign(n_, 0.0);
       inv_inertia_.resize(n_);
-      for (std::size_t i = 0; i < n_; ++i)
-        inv_inertia_[i] = 2.0 / (mass_[i] * radius_[i] * radius_[i]);  // I = m r^2 / 2
+      for (std::size_t i = 0; i < n_; ++i) inv_inertia_[i] = inv_inertia(mass_[i], radius_[i]);
     }
     friction_ = !cfg_.specialise || (cfg_.contact.mu > 0.0 && cfg_.contact.gamma_s > 0.0);
     mono_ = cfg_.specialise && n_ > 0;
@@ -153,24 +159,48 @@ class Simulation {
         wall_gs_m_[i] = w.gamma_s * mass_[i];
       }
     }
+    if (sort_) {
+      double r_max = 0.0;
+      for (const double r : radius_) r_max = std::max(r_max, r);
+      sort_grid_ = CellGrid(c_.lo.x(), c_.lo.y(), c_.hi.x(), c_.hi.y(), 2.0 * r_max + cfg_.skin);
+      id_.resize(n_);
+      for (std::size_t i = 0; i < n_; ++i) id_[i] = std::uint32_t(i);
+      slot_ = id_;
+      pub_pos_ = pos_;
+      pub_vel_ = vel_;
+      pub_force_ = force_;
+      pub_omega_ = omega_;
+      pub_torque_ = torque_;
+      radius_id_ = radius_;
+      mass_id_ = mass_;
+    }
   }
 
   // ---- state -------------------------------------------------------------------
   std::size_t n() const { return n_; }
-  double* pos() { return pos_.data(); }
-  double* vel() { return vel_.data(); }
-  double* force() { return force_.data(); }
-  const double* radius() const { return radius_.data(); }
-  const double* mass() const { return mass_.data(); }
+  // The grains in id order (what Python's views show; the engine's own arrays
+  // without `sort`).
+  double* pos() { return sort_ ? pub_pos_.data() : pos_.data(); }
+  double* vel() { return sort_ ? pub_vel_.data() : vel_.data(); }
+  double* force() { return sort_ ? pub_force_.data() : force_.data(); }
+  double* omega() { return sort_ ? pub_omega_.data() : omega_.data(); }
+  double* torque() { return sort_ ? pub_torque_.data() : torque_.data(); }
+  const double* radius() const { return sort_ ? radius_id_.data() : radius_.data(); }
+  const double* mass() const { return sort_ ? mass_id_.data() : mass_.data(); }
+  bool sorted() const { return sort_; }
+  // Where each grain is stored (slot of grain i), for tests; identity without `sort`.
+  std::vector<std::uint32_t> slots() const {
+    if (sort_) return slot_;
+    std::vector<std::uint32_t> s(n_);
+    for (std::size_t i = 0; i < n_; ++i) s[i] = std::uint32_t(i);
+    return s;
+  }
   const Container& container() const { return c_; }
   const Config& config() const { return cfg_; }
   const NeighbourList& neighbours() const { return nl_; }
-  const WallCandidates& wall_candidates() const { return wall_cand_; }
   const WallStats& wall_stats() const { return wall_stats_; }
   bool monodisperse() const { return mono_; }
   bool rotation() const { return rotation_; }
-  double* omega() { return omega_.data(); }
-  double* torque() { return torque_.data(); }
   bool friction() const { return friction_; }
   bool soft_walls() const { return soft_; }
   bool records() const { return records_; }
@@ -205,52 +235,85 @@ class Simulation {
       throw std::invalid_argument(rotation_ ? "a rotating state needs N spins and N torques"
                                             : "spins and torques given for grains that do not "
                                               "rotate");
-    pos_ = pos;
-    vel_ = vel;
-    force_ = force;
-    if (rotation_) {
-      omega_ = omega;
-      torque_ = torque;
-    }
     step_ = step;
     step0_ = step0;
-    rebuild_from(ref.data(), ref.data() + n_);
+    if (!sort_) {
+      pos_ = pos;
+      vel_ = vel;
+      force_ = force;
+      if (rotation_) {
+        omega_ = omega;
+        torque_ = torque;
+      }
+      rebuild_from(ref.data(), ref.data() + n_);
+    } else {
+      // Into the current slots, then into the order the saved list was built in,
+      // which its reference positions give again.
+      std::vector<double> r(2 * n_);
+      take_xy(pos_, pos);
+      take_xy(vel_, vel);
+      take_xy(force_, force);
+      take_xy(r, ref);
+      if (rotation_) {
+        take(omega_, omega);
+        take(torque_, torque);
+      }
+      sort_cells(r.data(), r.data() + n_, &r);
+      rebuild_from(r.data(), r.data() + n_);
+      publish();
+    }
     remember_state();
     dirty_ = false;
   }
 
   // ---- the time loop -------------------------------------------------------------
   void step(std::uint64_t n_steps) {
-    if (user_changed_state()) dirty_ = true;
-    if (dirty_) {
-      check_finite();
-      rebuild_from(pos_.data(), pos_.data() + n_);
-      // The dashpot sees the current (full-step) velocities here.
-      with_kernel([&](auto k) {
-        soft_ ? forces_only<decltype(k), true>() : forces_only<decltype(k), false>();
-      });
-      dirty_ = false;
+    if (user_changed_state()) {
+      dirty_ = true;
+      if (sort_) {  // what Python wrote into the views
+        take_xy(pos_, pub_pos_);
+        take_xy(vel_, pub_vel_);
+        if (rotation_) take(omega_, pub_omega_);
+      }
     }
-    if (n_steps > 0) {
-      with_kernel([&](auto k) {
-        soft_ ? run<decltype(k), true>(n_steps) : run<decltype(k), false>(n_steps);
-      });
+    try {
+      if (dirty_) {
+        check_finite();
+        rebuild();
+        // The dashpot sees the current (full-step) velocities here.
+        with_kernel([&](auto k) {
+          soft_ ? forces_only<decltype(k), true>() : forces_only<decltype(k), false>();
+        });
+        dirty_ = false;
+      }
+      if (n_steps > 0) {
+        with_kernel([&](auto k) {
+          soft_ ? run<decltype(k), true>(n_steps) : run<decltype(k), false>(n_steps);
+        });
+      }
+    } catch (...) {  // a run that went bad: the views show where it stopped
+      publish();
+      remember_state();
+      throw;
     }
+    publish();
     remember_state();
   }
 
   // ---- observables -----------------------------------------------------------------
+  // Sums over grains run in id order, so they do not depend on `sort`.
   double kinetic_energy() const {  // translation, and rotation (I w^2) with grains.rotation
+    const double *v = id_vel(), *m = id_mass(), *r = id_radius(), *w = id_omega();
     double e = 0.0;
-    for (std::size_t i = 0; i < n_; ++i)
-      e += mass_[i] * (vel_[i] * vel_[i] + vel_[n_ + i] * vel_[n_ + i]);
+    for (std::size_t i = 0; i < n_; ++i) e += m[i] * (v[i] * v[i] + v[n_ + i] * v[n_ + i]);
     if (rotation_)
-      for (std::size_t i = 0; i < n_; ++i) e += omega_[i] * omega_[i] / inv_inertia_[i];
+      for (std::size_t i = 0; i < n_; ++i) e += w[i] * w[i] / inv_inertia(m[i], r[i]);
     return 0.5 * e;
   }
   double potential_energy() const {  // plain gravity, tube frame, zero at y = 0
+    const double *p = id_pos(), *m = id_mass();
     double e = 0.0;
-    for (std::size_t i = 0; i < n_; ++i) e += mass_[i] * pos_[n_ + i];
+    for (std::size_t i = 0; i < n_; ++i) e += m[i] * p[n_ + i];
     return cfg_.drive.g * e;
   }
   // Elastic energy stored in contacts (k_n/2 overlap^2 summed over pairs, and over
@@ -270,8 +333,9 @@ class Simulation {
     if (!a.defined) return {NAN, 0, 0};
     double sl = 0, sr = 0;
     std::uint64_t nl = 0, nr = 0;
+    const double* p = id_pos();
     for (std::size_t i = 0; i < n_; ++i) {
-      const double x = pos_[i], y = pos_[n_ + i];
+      const double x = p[i], y = p[n_ + i];
       if (y < a.y0) continue;
       if (x >= a.left_x0 && x <= a.left_x1) {
         sl += y;
@@ -289,6 +353,7 @@ class Simulation {
   std::vector<std::uint32_t> contacts() const {
     std::vector<std::uint64_t> keys;
     for_each_contact([&](std::size_t i, std::size_t j, double, double) {
+      if (j < i) std::swap(i, j);  // with `sort`, slots and ids need not agree on the order
       keys.push_back((std::uint64_t(i) << 32) | std::uint64_t(j));
     });
     std::sort(keys.begin(), keys.end());
@@ -315,10 +380,36 @@ class Simulation {
   // walls, which put grains back).
   double max_wall_overlap() const {
     double m = 0.0;
-    for_each_wall_contact([&](std::size_t i, double, double, double overlap) {
-      m = std::fmax(m, overlap / radius_[i]);
-    });
+    const double* r = id_radius();
+    for_each_wall_contact(
+        [&](std::size_t i, double, double, double overlap) { m = std::fmax(m, overlap / r[i]); });
     return m;
+  }
+
+  // The list's reference positions [x..., y...] in id order; empty before a build.
+  std::vector<double> reference_positions() const {
+    if (nl_.ref.size() != 2 * n_) return {};
+    if (!sort_) return nl_.ref;
+    std::vector<double> out(2 * n_);
+    for (std::size_t s = 0; s < n_; ++s) {
+      out[id_[s]] = nl_.ref[s];
+      out[n_ + id_[s]] = nl_.ref[n_ + s];
+    }
+    return out;
+  }
+  // The wall candidates as (grain id, wall) pairs, by grain id, then wall.
+  void wall_candidates(std::vector<std::uint32_t>& grain, std::vector<std::uint32_t>& wall) const {
+    grain = wall_cand_.grain;
+    wall = wall_cand_.wall;
+    if (!sort_) return;
+    std::vector<std::uint64_t> keys(grain.size());
+    for (std::size_t e = 0; e < grain.size(); ++e)
+      keys[e] = (std::uint64_t(id_[grain[e]]) << 32) | wall[e];
+    std::sort(keys.begin(), keys.end());
+    for (std::size_t e = 0; e < keys.size(); ++e) {
+      grain[e] = std::uint32_t(keys[e] >> 32);
+      wall[e] = std::uint32_t(keys[e]);
+    }
   }
 
   // Bytes held by the engine (state, neighbour list, buffers), for benchmarks.
@@ -327,34 +418,138 @@ class Simulation {
                           radius_.capacity() + mass_.capacity() + inv_mass_.capacity() +
                           pair_fx_.capacity() + pair_fy_.capacity() + last_pos_.capacity() +
                           last_vel_.capacity();
-    return 8 * (doubles + rec_.capacity()) + nl_.memory_bytes() + wall_cand_.memory_bytes();
+    doubles += pub_pos_.capacity() + pub_vel_.capacity() + pub_force_.capacity() +
+               radius_id_.capacity() + mass_id_.capacity();
+    return 8 * (doubles + rec_.capacity()) + 4 * (id_.capacity() + slot_.capacity()) +
+           nl_.memory_bytes() + wall_cand_.memory_bytes() + order_.memory_bytes();
   }
 
  private:
+  // f(i, j, overlap, d_ij) for each listed pair in contact, i and j grain ids. The
+  // positions are the views' (what Python sees now), or with `engine` the time loop's
+  // (for reports from inside a run, when the views are not yet written).
   template <class F>
-  void for_each_contact(F&& f) const {
-    const double* x = pos_.data();
-    const double* y = pos_.data() + n_;
+  void for_each_contact(F&& f, bool engine = false) const {
     if (nl_.n != n_) return;
+    const bool by_id = sort_ && !engine;
+    const double* x = by_id ? pub_pos_.data() : pos_.data();
+    const double* y = x + n_;
+    const double* r = by_id ? radius_id_.data() : radius_.data();
     nl_.for_each_pair([&](std::size_t i, std::size_t j) {
+      if (by_id) {
+        i = id_[i];
+        j = id_[j];
+      }
       const double dx = x[i] - x[j], dy = y[i] - y[j];
-      const double d_ij = radius_[i] + radius_[j];
+      const double d_ij = r[i] + r[j];
       const double r2 = dx * dx + dy * dy;
-      if (r2 < d_ij * d_ij) f(i, j, d_ij - std::sqrt(r2), d_ij);
+      if (r2 < d_ij * d_ij)
+        f(sort_ && engine ? id_[i] : i, sort_ && engine ? id_[j] : j, d_ij - std::sqrt(r2), d_ij);
     });
   }
 
-  // f(i, nx, ny, overlap) for each soft-wall contact now (none with hard walls).
+  // f(i, nx, ny, overlap) for each soft-wall contact now (none with hard walls), i a
+  // grain id; positions as in for_each_contact.
   template <class F>
-  void for_each_wall_contact(F&& f) const {
+  void for_each_wall_contact(F&& f, bool engine = false) const {
     if (!soft_ || nl_.n != n_) return;
+    const bool by_id = sort_ && !engine;
+    const double* x = by_id ? pub_pos_.data() : pos_.data();
+    const double* r = by_id ? radius_id_.data() : radius_.data();
     for (std::size_t e = 0; e < wall_cand_.size(); ++e) {
-      const std::uint32_t i = wall_cand_.grain[e];
+      const std::uint32_t s = wall_cand_.grain[e], i = by_id ? id_[s] : s;
       double nx, ny, overlap;
-      if (soft_wall_contact(c_, wall_cand_.wall[e], pos_[i], pos_[n_ + i], radius_[i], nx, ny,
-                            overlap))
-        f(i, nx, ny, overlap);
+      if (soft_wall_contact(c_, wall_cand_.wall[e], x[i], x[n_ + i], r[i], nx, ny, overlap))
+        f(sort_ ? id_[s] : s, nx, ny, overlap);
     }
+  }
+
+  // The id-ordered arrays (the views' memory).
+  const double* id_pos() const { return sort_ ? pub_pos_.data() : pos_.data(); }
+  const double* id_vel() const { return sort_ ? pub_vel_.data() : vel_.data(); }
+  const double* id_omega() const { return sort_ ? pub_omega_.data() : omega_.data(); }
+  const double* id_radius() const { return sort_ ? radius_id_.data() : radius_.data(); }
+  const double* id_mass() const { return sort_ ? mass_id_.data() : mass_.data(); }
+  static double inv_inertia(double m, double r) { return 2.0 / (m * r * r); }  // I = m r^2 / 2
+
+  // dst[slot] = src[id of the slot], for N-arrays and for [x..., y...] arrays.
+  void take(std::vector<double>& dst, const std::vector<double>& src) const {
+    for (std::size_t s = 0; s < n_; ++s) dst[s] = src[id_[s]];
+  }
+  void take_xy(std::vector<double>& dst, const std::vector<double>& src) const {
+    for (std::size_t s = 0; s < n_; ++s) {
+      dst[s] = src[id_[s]];
+      dst[n_ + s] = src[n_ + id_[s]];
+    }
+  }
+  void give(std::vector<double>& dst, const std::vector<double>& src) const {
+    for (std::size_t s = 0; s < n_; ++s) dst[id_[s]] = src[s];
+  }
+  void give_xy(std::vector<double>& dst, const std::vector<double>& src) const {
+    for (std::size_t s = 0; s < n_; ++s) {
+      dst[id_[s]] = src[s];
+      dst[n_ + id_[s]] = src[n_ + s];
+    }
+  }
+  // The views from the engine's arrays (with `sort`; without, they are the same memory).
+  void publish() {
+    if (!sort_) return;
+    give_xy(pub_pos_, pos_);
+    give_xy(pub_vel_, vel_);
+    give_xy(pub_force_, force_);
+    if (rotation_) {
+      give(pub_omega_, omega_);
+      give(pub_torque_, torque_);
+    }
+  }
+
+  // Stores the grains in cell order of the positions kx, ky (by slot); `also` is one
+  // more [x..., y...] array to carry along. Serial.
+  void sort_cells(const double* kx, const double* ky, std::vector<double>* also = nullptr) {
+    order_.order(sort_grid_, kx, ky, slot_, new_id_);
+    perm_.resize(n_);
+    bool same = true;
+    for (std::size_t s = 0; s < n_; ++s) {
+      perm_[s] = slot_[new_id_[s]];
+      same = same && perm_[s] == s;
+    }
+    if (same) return;
+    // In place (through one scratch buffer): the time loop holds pointers into these.
+    const auto move = [&](std::vector<double>& a, std::size_t stride) {
+      if (a.size() < stride * n_) return;
+      scratch_.resize(stride * n_);
+      for (std::size_t s = 0; s < n_; ++s)
+        for (std::size_t k = 0; k < stride; ++k)
+          scratch_[stride * s + k] = a[stride * perm_[s] + k];
+      std::copy(scratch_.begin(), scratch_.end(), a.begin());
+    };
+    const auto move_xy = [&](std::vector<double>& a) {
+      if (a.size() < 2 * n_) return;
+      scratch_.resize(2 * n_);
+      for (std::size_t s = 0; s < n_; ++s) {
+        scratch_[s] = a[perm_[s]];
+        scratch_[n_ + s] = a[n_ + perm_[s]];
+      }
+      std::copy(scratch_.begin(), scratch_.end(), a.begin());
+    };
+    for (std::vector<double>* a : {&pos_, &vel_, &force_, &pred_}) move_xy(*a);
+    if (also) move_xy(*also);
+    for (std::vector<double>* a : {&radius_, &mass_, &inv_mass_, &wall_gn_m_, &wall_gs_m_, &omega_,
+                                   &torque_, &pred_w_, &inv_inertia_})
+      move(*a, 1);
+    move(rec_, 4);  // the far record at the end stays
+    id_ = new_id_;
+    for (std::size_t s = 0; s < n_; ++s) slot_[id_[s]] = std::uint32_t(s);
+  }
+
+  // The neighbour list (and with `sort` the order first) from the current positions.
+  // Called by every thread of a team, or from serial code.
+  void rebuild() {
+    if (sort_) {
+#pragma omp single
+      sort_cells(pos_.data(), pos_.data() + n_);
+    }
+    rebuild_from(pos_.data(), pos_.data() + n_);
   }
 
   // Calls f(Kernel<friction, predicted, mono, mixed>{}) for this scene's switches.
@@ -624,7 +819,7 @@ class Simulation {
         sync.wait();
         if (error) break;
         if (need_rebuild) {
-          rebuild_from(a.x, a.y);
+          rebuild();
           if (tid == 0) a = arrays();
           sync.wait();
         }
@@ -737,7 +932,8 @@ class Simulation {
         cfg_.drive.tube_velocity((double(std::int64_t(step - step0_)) - 0.5) * cfg_.dt);
     with_wall_rule(cfg_.walls, [&](auto rule) {
       wall_pass<decltype(rule)>(c_, cfg_.walls, wall_cand_, e0, e1, cfg_.seed, step, x, y, vx, vy,
-                                radius_.data(), v_tube, part.stats, part.scratch, on_moved);
+                                radius_.data(), v_tube, sort_ ? id_.data() : nullptr, part.stats,
+                                part.scratch, on_moved);
     });
     return moved_far;
   }
@@ -751,21 +947,26 @@ class Simulation {
   [[noreturn]] void report_runaway() const {
     std::size_t bi = 0, bj = 0;
     double worst = -1.0;
-    for_each_contact([&](std::size_t i, std::size_t j, double overlap, double d_ij) {
-      if (overlap / d_ij > worst) {
-        worst = overlap / d_ij;
-        bi = i;
-        bj = j;
-      }
-    });
+    for_each_contact(
+        [&](std::size_t i, std::size_t j, double overlap, double d_ij) {
+          if (overlap / d_ij > worst) {
+            worst = overlap / d_ij;
+            bi = std::min(i, j);
+            bj = std::max(i, j);
+          }
+        },
+        true);
     std::size_t wi = 0;
     double wall_worst = -1.0;
-    for_each_wall_contact([&](std::size_t i, double, double, double overlap) {
-      if (overlap / radius_[i] > wall_worst) {
-        wall_worst = overlap / radius_[i];
-        wi = i;
-      }
-    });
+    const double* r = id_radius();  // by id: the ids for_each_wall_contact gives
+    for_each_wall_contact(
+        [&](std::size_t i, double, double, double overlap) {
+          if (overlap / r[i] > wall_worst) {
+            wall_worst = overlap / r[i];
+            wi = i;
+          }
+        },
+        true);
     std::ostringstream msg;
     msg << "runaway overlap at step " << step_ << " (t = " << time() << "): ";
     if (wall_worst > worst)
@@ -784,14 +985,14 @@ class Simulation {
       const double x = pos_[i], y = pos_[n_ + i], vx = vel_[i], vy = vel_[n_ + i];
       if (!(std::isfinite(x) && std::isfinite(y) && std::isfinite(vx) && std::isfinite(vy))) {
         std::ostringstream msg;
-        msg << "non-finite state at step " << step_ << " (t = " << time() << "): grain " << i
+        msg << "non-finite state at step " << step_ << " (t = " << time() << "): grain " << id(i)
             << " has position (" << x << ", " << y << ") and velocity (" << vx << ", " << vy << ")";
         throw SimulationError(msg.str());
       }
       if (x < c_.lo.x() - pad || x > c_.hi.x() + pad || y < c_.lo.y() - pad ||
           y > c_.hi.y() + pad) {
         std::ostringstream msg;
-        msg << "grain " << i << " left the container at step " << step_ << " (t = " << time()
+        msg << "grain " << id(i) << " left the container at step " << step_ << " (t = " << time()
             << "): position (" << x << ", " << y << ")";
         throw SimulationError(msg.str());
       }
@@ -818,17 +1019,18 @@ class Simulation {
     }
   }
 
+  std::size_t id(std::size_t slot) const { return sort_ ? id_[slot] : slot; }
+
   void remember_state() {
-    last_pos_ = pos_;
-    last_vel_ = vel_;
-    last_w_ = omega_;
+    last_pos_.assign(id_pos(), id_pos() + 2 * n_);
+    last_vel_.assign(id_vel(), id_vel() + 2 * n_);
+    last_w_.assign(id_omega(), id_omega() + (rotation_ ? n_ : 0));
   }
   bool user_changed_state() const {
-    return last_pos_.size() != pos_.size() ||
-           std::memcmp(last_pos_.data(), pos_.data(), pos_.size() * sizeof(double)) != 0 ||
-           std::memcmp(last_vel_.data(), vel_.data(), vel_.size() * sizeof(double)) != 0 ||
-           (rotation_ &&
-            std::memcmp(last_w_.data(), omega_.data(), omega_.size() * sizeof(double)) != 0);
+    const std::size_t b = 2 * n_ * sizeof(double);
+    return last_pos_.size() != 2 * n_ || std::memcmp(last_pos_.data(), id_pos(), b) != 0 ||
+           std::memcmp(last_vel_.data(), id_vel(), b) != 0 ||
+           (rotation_ && std::memcmp(last_w_.data(), id_omega(), n_ * sizeof(double)) != 0);
   }
 
   Container c_;
@@ -844,6 +1046,14 @@ class Simulation {
   std::vector<double> last_pos_, last_vel_;  // to notice writes through the NumPy views
   std::vector<double> rec_;  // with records_: the grain records (integrator.hpp, Arrays::rec)
   bool records_ = false;
+  bool sort_ = false;
+  // With sort_: the grain of each slot and the slot of each grain; the views' arrays
+  // (id order); the grid the order is taken on, and the sort's scratch.
+  std::vector<std::uint32_t> id_, slot_, new_id_, perm_;
+  std::vector<double> pub_pos_, pub_vel_, pub_force_, pub_omega_, pub_torque_, radius_id_, mass_id_;
+  std::vector<double> scratch_;
+  CellGrid sort_grid_;
+  CellOrder order_;
   NeighbourList nl_;
   WallCandidates wall_cand_;
   std::vector<WallPart> wall_parts_;  // one per thread

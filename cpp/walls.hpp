@@ -517,7 +517,8 @@ inline bool soft_wall_contact(const Container& c, std::uint32_t w, double x, dou
 //  2. their random directions (rough walls): theta = pi u, u from the counter-based
 //     stream, a pure function of (seed, step, grain, wall);
 //  3. the collision rule for each.
-// `scratch` holds the list and directions between passes.
+// `scratch` holds the list and directions between passes; `ids` gives the grain id of
+// each slot when the engine sorts its grains (nullptr: slots are ids).
 struct WallScratch {
   std::vector<std::uint32_t> hits, grain, wall;
   std::vector<double> ct, st;
@@ -527,7 +528,8 @@ template <class Rule, class OnMoved>
 inline void wall_pass(const Container& c, const WallParams& wp, const WallCandidates& cand,
                       std::size_t e0, std::size_t e1, std::uint64_t seed, std::uint64_t step,
                       double* x, double* y, double* vx, double* vy, const double* radius,
-                      double v_tube, WallStats& stats, WallScratch& scratch, OnMoved&& on_moved) {
+                      double v_tube, const std::uint32_t* ids, WallStats& stats,
+                      WallScratch& scratch, OnMoved&& on_moved) {
   constexpr WallModel Model = Rule::Model;
   scratch.hits.resize(e1 - e0);
   std::uint32_t* hits = scratch.hits.data();
@@ -544,7 +546,8 @@ inline void wall_pass(const Container& c, const WallParams& wp, const WallCandid
     for (auto* v : {&scratch.grain, &scratch.wall}) v->resize(k);
     for (auto* v : {&scratch.ct, &scratch.st}) v->resize(k);
     for (std::size_t h = 0; h < k; ++h) {
-      scratch.grain[h] = cand.grain[hits[h]];
+      const std::uint32_t g = cand.grain[hits[h]];
+      scratch.grain[h] = ids ? ids[g] : g;  // the stream is keyed by grain id, not slot
       scratch.wall[h] = cand.wall[hits[h]];
     }
     rough_directions(seed, step, scratch.grain.data(), scratch.wall.data(), k, scratch.ct.data(),

@@ -494,9 +494,9 @@ class Config:
         ...
 class Engine:
     drive_enabled: bool
-    def __init__(self, container: Container, config: Config, positions: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], velocities: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], radius: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], mass: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], threads: typing.SupportsInt | typing.SupportsIndex = 1, simd: str = '', partner_loads: str = '') -> None:
+    def __init__(self, container: Container, config: Config, positions: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], velocities: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], radius: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], mass: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], threads: typing.SupportsInt | typing.SupportsIndex = 1, simd: str = '', partner_loads: str = '', sort: str = '') -> None:
         """
-        simd: the vector path (simd_available()); empty: $UTUBE_SIMD, else the best. partner_loads: 'gather', 'records' or 'auto'; empty: $UTUBE_LOADS, else 'auto'
+        simd: the vector path (simd_available()); empty: $UTUBE_SIMD, else the best. partner_loads: 'gather', 'records' or 'auto'; empty: $UTUBE_LOADS, else 'auto'. sort: 'cells' (grains stored in cell order, re-sorted at each neighbour-list build) or 'off'; empty: $UTUBE_SORT, else 'cells'
         """
     def contact_energy(self) -> float:
         ...
@@ -589,8 +589,18 @@ class Engine:
         the vector path this engine runs
         """
     @property
+    def slots(self) -> numpy.typing.NDArray[numpy.uint32]:
+        """
+        where the engine stores each grain now (slot of grain i), for tests
+        """
+    @property
     def soft_walls(self) -> bool:
         ...
+    @property
+    def sort(self) -> str:
+        """
+        how the engine stores its grains: 'cells' (in cell order) or 'off' (slot i = grain i)
+        """
     @property
     def step_count(self) -> int:
         ...

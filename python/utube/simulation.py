@@ -146,9 +146,10 @@ class Simulation:
     (default: all ``grains.diameter``). The seed drives the fill's jitter and the
     wall-collision random stream; the same scene and seed give the same bits.
 
-    ``positions`` and ``velocities`` are (N, 2) float64 views of the engine's memory
-    (no copy; row i is grain i for the whole run). Writing into them is allowed: the
-    next step notices the change and recomputes forces and neighbours.
+    ``positions`` and ``velocities`` are (N, 2) float64 views of memory the engine
+    owns (no copy; row i is grain i for the whole run, whatever ``sort`` does inside).
+    Writing into them is allowed: the next step notices the change and recomputes
+    forces and neighbours.
 
     ``threads``: OpenMP threads of the time loop (default 1). Any number gives the
     same bits; it pays for large N (docs/performance.md).
@@ -160,6 +161,13 @@ class Simulation:
     partners, "gather" or "records" (per-grain records and in-register transposes, for
     CPUs with slow gathers); default ``$UTUBE_LOADS``, else "auto" (records on avx2, and
     on avx512 for the CPUs known for slow gathers). Both give the same bits.
+
+    ``sort``: "cells" (default, or ``$UTUBE_SORT``) stores the grains in cell order
+    inside the engine, renewed at each neighbour-list build, so that the cost per
+    particle-step stays flat as the grains mix and as N grows; the views stay in grain
+    order. "off" stores grain i in slot i (the engine of utube 0.2). The two differ in
+    the last bits (the forces on a grain are summed in another order); each gives the
+    same bits on every run (docs/performance.md).
     """
 
     def __init__(
@@ -172,6 +180,7 @@ class Simulation:
         threads: int = 1,
         simd: str | None = None,
         partner_loads: str | None = None,
+        sort: str | None = None,
     ):
         if not isinstance(scene, Scene):
             raise TypeError("scene must be a utube.Scene")
@@ -180,6 +189,11 @@ class Simulation:
             raise ValueError(
                 f"partner_loads = {partner_loads!r} is invalid: must be 'auto', 'gather' or "
                 "'records' (or None: $UTUBE_LOADS, else 'auto')"
+            )
+        if sort not in (None, "", "cells", "off"):
+            raise ValueError(
+                f"sort = {sort!r} is invalid: must be 'cells' or 'off' "
+                "(or None: $UTUBE_SORT, else 'cells')"
             )
         if not isinstance(seed, (int, np.integer)) or seed < 0 or seed >= 2**64:
             raise ValueError(f"seed = {seed!r} is invalid: must be an integer in [0, 2^64)")
@@ -222,6 +236,7 @@ class Simulation:
             threads=_check_threads(threads),
             simd=simd,
             partner_loads=partner_loads or "",
+            sort=sort or "",
         )
 
     def _check_placement(self, pos) -> None:
@@ -305,6 +320,11 @@ class Simulation:
     def partner_loads(self) -> str:
         """How the pair kernel loads partners: "gather" or "records"."""
         return self._engine.partner_loads
+
+    @property
+    def sort(self) -> str:
+        """How the engine stores its grains: "cells" (in cell order) or "off"."""
+        return self._engine.sort
 
     @property
     def container(self):

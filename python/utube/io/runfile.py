@@ -234,7 +234,7 @@ class RunFile(Writer):
         """Note in the file which code ran which stretch of it."""
         line = (
             f"from step {sim.step_count} (t = {sim.t:.6g} t0): utube {__version__}, "
-            f"git {files.git_revision()}, vector path {sim.simd}, h5py {h5py.version.version}, "
+            f"git {files.git_revision()}, vector path {sim.simd}, sort {sim.sort}, h5py {h5py.version.version}, "
             f"HDF5 {h5py.version.hdf5_version}"
         )
         old = [
