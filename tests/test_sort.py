@@ -167,3 +167,14 @@ def test_sort_choice_and_its_errors(tmp_path):
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
     assert out.returncode != 0
     assert "UTUBE_SORT='morton' is not one of 'cells', 'off'" in out.stderr
+
+
+@pytest.mark.parametrize("sort", ["cells", "off"])
+def test_a_run_file_records_the_order(tmp_path, sort):
+    import h5py
+
+    sim = utube.Simulation(utube.scenes.demo(), sort=sort)
+    sim.run(0.01, sample_interval=0.005, out=tmp_path / "run.h5", progress=False)
+    with h5py.File(tmp_path / "run.h5") as f:
+        segments = [s.decode() if isinstance(s, bytes) else s for s in f.attrs["utube_segments"]]
+    assert segments and all(f"sort {sort}," in s for s in segments)
