@@ -6,8 +6,8 @@
 // where it was at the build (then no unlisted pair can have come into contact).
 //
 // Layout. Grains are taken in blocks of W consecutive indices (grain i is lane
-// i % W of block i / W; grains keep their indices: the list, not the arrays, carries
-// the locality, and the fill order already puts neighbours at nearby indices).
+// i % W of block i / W; indices here are the engine's slots, which CellOrder below
+// keeps in an order where neighbours sit at nearby indices).
 //   out:  block b owns slot rows out_start[b] .. out_start[b+1]-1; entry
 //         row * W + lane is the s-th partner j > i of that lane's grain, or -1.
 //         A pair's force is stored at the same entry (the j-side pair buffer).
@@ -64,14 +64,16 @@ struct CellGrid {
 // cell high, bottom to top; within a band, by x (then id). That is close to sorting
 // by height, which suits the half list: every grain then has about half its
 // neighbours later in the order (those above it), so the W lanes of a block need
-// about as many rows each and the list is little padded, and a grain's partners lie
-// a few band-widths of a strip away, in L1. The strips keep that window small in wide
+// about as many rows each and the list is little padded; and a grain's partners lie
+// a few bands of its strip away, in L1. The strips keep that window small in wide
 // containers (128 cells, about 150 d: narrower strips' edges padded the list of a
-// settled wide box by 6 %). (Measured on the paper scene after 1000 t0 of shaking, whose grain ids
-// the mixing has scattered: 3.0 list slots per grain against 4.3 unsorted, and 1.28x
-// faster; ordering by whole cells instead, or along a Hilbert curve of cells, padded
-// the list to 3.9-4.6 slots and gained nothing.) The order is a function of the
-// positions and ids only, so a restored state finds it again.
+// settled wide box by 6 %).
+// Measured on the paper scene after 1000 t0 of shaking, whose grain ids the mixing
+// has scattered: 3.0 list slots per grain against 4.3 unsorted, 1.31x faster
+// (BENCHMARKS.md). Ordering by whole cells, or by cells along a Hilbert curve, padded
+// the list to 3.9-4.6 slots and was slower than no sort on fresh states.
+// The order is a function of the positions and ids only, so a restored state finds
+// it again.
 class CellOrder {
  public:
   static constexpr long kStrip = 128;  // cells
