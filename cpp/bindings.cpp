@@ -128,23 +128,27 @@ std::string join(const std::vector<std::string>& v) {
   return s;
 }
 
-// The path an engine runs when none is asked for: $UTUBE_SIMD if set, else the best
-// this CPU runs. An unknown or unavailable path is an error naming the choices.
-const SimdPath& find_path(std::string name, const char* source) {
-  if (name.empty()) {
-    const char* env = std::getenv("UTUBE_SIMD");
-    if (env && *env) {
-      name = env;
-      source = "UTUBE_SIMD";
-    }
-  }
+// An engine option as asked for: `name` if given, else $`env` if set (then `source`
+// becomes the variable's name, for errors), else `fallback`.
+std::string chosen(std::string name, std::string& source, const char* env, const char* fallback) {
+  if (!name.empty()) return name;
+  const char* v = std::getenv(env);
+  if (!(v && *v)) return fallback;
+  source = env;
+  return v;
+}
+
+// The path an engine runs: `name`, else $UTUBE_SIMD if set, else the best this CPU
+// runs. An unknown or unavailable path is an error naming the choices.
+const SimdPath& find_path(std::string name, std::string source) {
+  name = chosen(name, source, "UTUBE_SIMD", "");
   for (const SimdPath& p : compiled_paths()) {
     if (!name.empty() && name != p.name) continue;
     if (p.cpu_has()) return p;
-    throw std::invalid_argument(std::string(source) + "='" + name + "': this CPU lacks " + name +
+    throw std::invalid_argument(source + "='" + name + "': this CPU lacks " + name +
                                 " (it runs: " + join(simd_available()) + ")");
   }
-  throw std::invalid_argument(std::string(source) + "='" + name +
+  throw std::invalid_argument(source + "='" + name +
                               "' is not a vector path of this "
                               "build of utube (it has: " +
                               join(simd_compiled()) + "; this CPU runs: " + join(simd_available()) +
@@ -216,15 +220,7 @@ bool slow_gathers() {
 // else $UTUBE_LOADS, else "auto" (records on avx2, and on avx512 for the CPUs above).
 bool want_records(std::string name, const SimdPath& path) {
   std::string source = "partner_loads";
-  if (name.empty()) {
-    const char* env = std::getenv("UTUBE_LOADS");
-    if (env && *env) {
-      name = env;
-      source = "UTUBE_LOADS";
-    } else {
-      name = "auto";
-    }
-  }
+  name = chosen(name, source, "UTUBE_LOADS", "auto");
   const bool vector = std::string(path.name) != "scalar";
   if (name == "gather") return false;
   // avx2: records measured faster than its 4-lane gathers (BENCHMARKS.md); avx512:
@@ -244,11 +240,7 @@ bool want_records(std::string name, const SimdPath& path) {
 // given, else $UTUBE_SORT, else 'cells'.
 bool want_sort(std::string name) {
   std::string source = "sort";
-  if (name.empty()) {
-    const char* env = std::getenv("UTUBE_SORT");
-    name = env && *env ? env : "cells";
-    if (env && *env) source = "UTUBE_SORT";
-  }
+  name = chosen(name, source, "UTUBE_SORT", "cells");
   if (name == "cells") return true;
   if (name == "off") return false;
   throw std::invalid_argument(source + "='" + name + "' is not one of 'cells', 'off'");

@@ -31,6 +31,7 @@
 #include <sstream>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
 #if defined(_OPENMP)
@@ -180,10 +181,13 @@ class Simulation {
   std::size_t n() const { return n_; }
   // The grains in id order (what Python's views show; the engine's own arrays
   // without `sort`).
-  double* pos() { return sort_ ? pub_pos_.data() : pos_.data(); }
-  double* vel() { return sort_ ? pub_vel_.data() : vel_.data(); }
+  const double* pos() const { return sort_ ? pub_pos_.data() : pos_.data(); }
+  const double* vel() const { return sort_ ? pub_vel_.data() : vel_.data(); }
+  const double* omega() const { return sort_ ? pub_omega_.data() : omega_.data(); }
+  double* pos() { return const_cast<double*>(std::as_const(*this).pos()); }
+  double* vel() { return const_cast<double*>(std::as_const(*this).vel()); }
+  double* omega() { return const_cast<double*>(std::as_const(*this).omega()); }
   double* force() { return sort_ ? pub_force_.data() : force_.data(); }
-  double* omega() { return sort_ ? pub_omega_.data() : omega_.data(); }
   double* torque() { return sort_ ? pub_torque_.data() : torque_.data(); }
   const double* radius() const { return sort_ ? radius_id_.data() : radius_.data(); }
   const double* mass() const { return sort_ ? mass_id_.data() : mass_.data(); }
@@ -250,10 +254,10 @@ class Simulation {
       // Into the current slots, then into the order the saved list was built in,
       // which its reference positions give again.
       std::vector<double> r(2 * n_);
-      take_xy(pos_, pos);
-      take_xy(vel_, vel);
-      take_xy(force_, force);
-      take_xy(r, ref);
+      take(pos_, pos, 2);
+      take(vel_, vel, 2);
+      take(force_, force, 2);
+      take(r, ref, 2);
       if (rotation_) {
         take(omega_, omega);
         take(torque_, torque);
@@ -271,8 +275,8 @@ class Simulation {
     if (user_changed_state()) {
       dirty_ = true;
       if (sort_) {  // what Python wrote into the views
-        take_xy(pos_, pub_pos_);
-        take_xy(vel_, pub_vel_);
+        take(pos_, pub_pos_, 2);
+        take(vel_, pub_vel_, 2);
         if (rotation_) take(omega_, pub_omega_);
       }
     }
@@ -303,7 +307,7 @@ class Simulation {
   // ---- observables -----------------------------------------------------------------
   // Sums over grains run in id order, so they do not depend on `sort`.
   double kinetic_energy() const {  // translation, and rotation (I w^2) with grains.rotation
-    const double *v = id_vel(), *m = id_mass(), *r = id_radius(), *w = id_omega();
+    const double *v = vel(), *m = mass(), *r = radius(), *w = omega();
     double e = 0.0;
     for (std::size_t i = 0; i < n_; ++i) e += m[i] * (v[i] * v[i] + v[n_ + i] * v[n_ + i]);
     if (rotation_)
@@ -311,7 +315,7 @@ class Simulation {
     return 0.5 * e;
   }
   double potential_energy() const {  // plain gravity, tube frame, zero at y = 0
-    const double *p = id_pos(), *m = id_mass();
+    const double *p = pos(), *m = mass();
     double e = 0.0;
     for (std::size_t i = 0; i < n_; ++i) e += m[i] * p[n_ + i];
     return cfg_.drive.g * e;
@@ -333,7 +337,7 @@ class Simulation {
     if (!a.defined) return {NAN, 0, 0};
     double sl = 0, sr = 0;
     std::uint64_t nl = 0, nr = 0;
-    const double* p = id_pos();
+    const double* p = pos();
     for (std::size_t i = 0; i < n_; ++i) {
       const double x = p[i], y = p[n_ + i];
       if (y < a.y0) continue;
@@ -380,7 +384,7 @@ class Simulation {
   // walls, which put grains back).
   double max_wall_overlap() const {
     double m = 0.0;
-    const double* r = id_radius();
+    const double* r = radius();
     for_each_wall_contact(
         [&](std::size_t i, double, double, double overlap) { m = std::fmax(m, overlap / r[i]); });
     return m;
@@ -431,20 +435,16 @@ class Simulation {
   template <class F>
   void for_each_contact(F&& f, bool engine = false) const {
     if (nl_.n != n_) return;
-    const bool by_id = sort_ && !engine;
-    const double* x = by_id ? pub_pos_.data() : pos_.data();
+    const double* x = engine ? pos_.data() : pos();
     const double* y = x + n_;
-    const double* r = by_id ? radius_id_.data() : radius_.data();
-    nl_.for_each_pair([&](std::size_t i, std::size_t j) {
-      if (by_id) {
-        i = id_[i];
-        j = id_[j];
-      }
-      const double dx = x[i] - x[j], dy = y[i] - y[j];
-      const double d_ij = r[i] + r[j];
+    const double* r = engine ? radius_.data() : radius();
+    nl_.for_each_pair([&](std::size_t si, std::size_t sj) {
+      const std::size_t i = id(si), j = id(sj);
+      const std::size_t a = engine ? si : i, b = engine ? sj : j;  // where x and r hold them
+      const double dx = x[a] - x[b], dy = y[a] - y[b];
+      const double d_ij = r[a] + r[b];
       const double r2 = dx * dx + dy * dy;
-      if (r2 < d_ij * d_ij)
-        f(sort_ && engine ? id_[i] : i, sort_ && engine ? id_[j] : j, d_ij - std::sqrt(r2), d_ij);
+      if (r2 < d_ij * d_ij) f(i, j, d_ij - std::sqrt(r2), d_ij);
     });
   }
 
@@ -453,50 +453,34 @@ class Simulation {
   template <class F>
   void for_each_wall_contact(F&& f, bool engine = false) const {
     if (!soft_ || nl_.n != n_) return;
-    const bool by_id = sort_ && !engine;
-    const double* x = by_id ? pub_pos_.data() : pos_.data();
-    const double* r = by_id ? radius_id_.data() : radius_.data();
+    const double* x = engine ? pos_.data() : pos();
+    const double* r = engine ? radius_.data() : radius();
     for (std::size_t e = 0; e < wall_cand_.size(); ++e) {
-      const std::uint32_t s = wall_cand_.grain[e], i = by_id ? id_[s] : s;
+      const std::size_t s = wall_cand_.grain[e], i = id(s), a = engine ? s : i;
       double nx, ny, overlap;
-      if (soft_wall_contact(c_, wall_cand_.wall[e], x[i], x[n_ + i], r[i], nx, ny, overlap))
-        f(sort_ ? id_[s] : s, nx, ny, overlap);
+      if (soft_wall_contact(c_, wall_cand_.wall[e], x[a], x[n_ + a], r[a], nx, ny, overlap))
+        f(i, nx, ny, overlap);
     }
   }
 
-  // The id-ordered arrays (the views' memory).
-  const double* id_pos() const { return sort_ ? pub_pos_.data() : pos_.data(); }
-  const double* id_vel() const { return sort_ ? pub_vel_.data() : vel_.data(); }
-  const double* id_omega() const { return sort_ ? pub_omega_.data() : omega_.data(); }
-  const double* id_radius() const { return sort_ ? radius_id_.data() : radius_.data(); }
-  const double* id_mass() const { return sort_ ? mass_id_.data() : mass_.data(); }
   static double inv_inertia(double m, double r) { return 2.0 / (m * r * r); }  // I = m r^2 / 2
 
-  // dst[slot] = src[id of the slot], for N-arrays and for [x..., y...] arrays.
-  void take(std::vector<double>& dst, const std::vector<double>& src) const {
-    for (std::size_t s = 0; s < n_; ++s) dst[s] = src[id_[s]];
+  // dst[slot] = src[id of the slot] (take), and back (give), for arrays of `parts`
+  // consecutive N-blocks: 1 for N-arrays, 2 for [x..., y...].
+  void take(std::vector<double>& dst, const std::vector<double>& src, std::size_t parts = 1) const {
+    for (std::size_t h = 0; h < parts * n_; h += n_)
+      for (std::size_t s = 0; s < n_; ++s) dst[h + s] = src[h + id_[s]];
   }
-  void take_xy(std::vector<double>& dst, const std::vector<double>& src) const {
-    for (std::size_t s = 0; s < n_; ++s) {
-      dst[s] = src[id_[s]];
-      dst[n_ + s] = src[n_ + id_[s]];
-    }
-  }
-  void give(std::vector<double>& dst, const std::vector<double>& src) const {
-    for (std::size_t s = 0; s < n_; ++s) dst[id_[s]] = src[s];
-  }
-  void give_xy(std::vector<double>& dst, const std::vector<double>& src) const {
-    for (std::size_t s = 0; s < n_; ++s) {
-      dst[id_[s]] = src[s];
-      dst[n_ + id_[s]] = src[n_ + s];
-    }
+  void give(std::vector<double>& dst, const std::vector<double>& src, std::size_t parts = 1) const {
+    for (std::size_t h = 0; h < parts * n_; h += n_)
+      for (std::size_t s = 0; s < n_; ++s) dst[h + id_[s]] = src[h + s];
   }
   // The views from the engine's arrays (with `sort`; without, they are the same memory).
   void publish() {
     if (!sort_) return;
-    give_xy(pub_pos_, pos_);
-    give_xy(pub_vel_, vel_);
-    give_xy(pub_force_, force_);
+    give(pub_pos_, pos_, 2);
+    give(pub_vel_, vel_, 2);
+    give(pub_force_, force_, 2);
     if (rotation_) {
       give(pub_omega_, omega_);
       give(pub_torque_, torque_);
@@ -515,29 +499,23 @@ class Simulation {
     }
     if (same) return;
     // In place (through one scratch buffer): the time loop holds pointers into these.
-    const auto move = [&](std::vector<double>& a, std::size_t stride) {
-      if (a.size() < stride * n_) return;
-      scratch_.resize(stride * n_);
-      for (std::size_t s = 0; s < n_; ++s)
-        for (std::size_t k = 0; k < stride; ++k)
-          scratch_[stride * s + k] = a[stride * perm_[s] + k];
+    // Arrays of `parts` N-blocks of `stride` doubles a grain; absent ones are empty.
+    const auto move = [&](std::vector<double>& a, std::size_t parts, std::size_t stride) {
+      const std::size_t len = stride * n_;
+      if (a.size() < parts * len) return;
+      scratch_.resize(parts * len);
+      for (std::size_t h = 0; h < parts * len; h += len)
+        for (std::size_t s = 0; s < n_; ++s)
+          for (std::size_t k = 0; k < stride; ++k)
+            scratch_[h + stride * s + k] = a[h + stride * perm_[s] + k];
       std::copy(scratch_.begin(), scratch_.end(), a.begin());
     };
-    const auto move_xy = [&](std::vector<double>& a) {
-      if (a.size() < 2 * n_) return;
-      scratch_.resize(2 * n_);
-      for (std::size_t s = 0; s < n_; ++s) {
-        scratch_[s] = a[perm_[s]];
-        scratch_[n_ + s] = a[n_ + perm_[s]];
-      }
-      std::copy(scratch_.begin(), scratch_.end(), a.begin());
-    };
-    for (std::vector<double>* a : {&pos_, &vel_, &force_, &pred_}) move_xy(*a);
-    if (also) move_xy(*also);
+    for (std::vector<double>* a : {&pos_, &vel_, &force_, &pred_}) move(*a, 2, 1);
+    if (also) move(*also, 2, 1);
     for (std::vector<double>* a : {&radius_, &mass_, &inv_mass_, &wall_gn_m_, &wall_gs_m_, &omega_,
                                    &torque_, &pred_w_, &inv_inertia_})
-      move(*a, 1);
-    move(rec_, 4);  // the far record at the end stays
+      move(*a, 1, 1);
+    move(rec_, 1, 4);  // the far record at the end stays
     id_ = new_id_;
     for (std::size_t s = 0; s < n_; ++s) slot_[id_[s]] = std::uint32_t(s);
   }
@@ -958,7 +936,7 @@ class Simulation {
         true);
     std::size_t wi = 0;
     double wall_worst = -1.0;
-    const double* r = id_radius();  // by id: the ids for_each_wall_contact gives
+    const double* r = radius();  // by id: the ids for_each_wall_contact gives
     for_each_wall_contact(
         [&](std::size_t i, double, double, double overlap) {
           if (overlap / r[i] > wall_worst) {
@@ -1022,15 +1000,15 @@ class Simulation {
   std::size_t id(std::size_t slot) const { return sort_ ? id_[slot] : slot; }
 
   void remember_state() {
-    last_pos_.assign(id_pos(), id_pos() + 2 * n_);
-    last_vel_.assign(id_vel(), id_vel() + 2 * n_);
-    last_w_.assign(id_omega(), id_omega() + (rotation_ ? n_ : 0));
+    last_pos_.assign(pos(), pos() + 2 * n_);
+    last_vel_.assign(vel(), vel() + 2 * n_);
+    last_w_.assign(omega(), omega() + (rotation_ ? n_ : 0));
   }
   bool user_changed_state() const {
     const std::size_t b = 2 * n_ * sizeof(double);
-    return last_pos_.size() != 2 * n_ || std::memcmp(last_pos_.data(), id_pos(), b) != 0 ||
-           std::memcmp(last_vel_.data(), id_vel(), b) != 0 ||
-           (rotation_ && std::memcmp(last_w_.data(), id_omega(), n_ * sizeof(double)) != 0);
+    return last_pos_.size() != 2 * n_ || std::memcmp(last_pos_.data(), pos(), b) != 0 ||
+           std::memcmp(last_vel_.data(), vel(), b) != 0 ||
+           (rotation_ && std::memcmp(last_w_.data(), omega(), n_ * sizeof(double)) != 0);
   }
 
   Container c_;
