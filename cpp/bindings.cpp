@@ -143,7 +143,8 @@ std::string chosen(std::string name, std::string& source, const char* env, const
 const SimdPath& find_path(std::string name, std::string source) {
   name = chosen(name, source, "UTUBE_SIMD", "");
   for (const SimdPath& p : compiled_paths()) {
-    if (!name.empty() && name != p.name) continue;
+    // None asked for: the first (best) path the CPU runs; the last one always runs.
+    if (name.empty() ? !p.cpu_has() : name != p.name) continue;
     if (p.cpu_has()) return p;
     throw std::invalid_argument(source + "='" + name + "': this CPU lacks " + name +
                                 " (it runs: " + join(simd_available()) + ")");

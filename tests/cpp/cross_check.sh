@@ -7,8 +7,11 @@
 # 1e-9 d and its velocities to 1e-7 d/t0, with the same number of wall collisions;
 # the x86 vector builds run a second time with partners from grain records, which must
 # give their gather runs' bits.
-# Fails (exit 1) on a mismatch, and on a missing aarch64 toolchain unless
-# UTUBE_CROSS=skip is set (.ci/run installs it with apt).
+# Then the installed extension itself under qemu-x86_64 posing as CPUs without
+# AVX-512 (Haswell) and without AVX2 (Nehalem): an engine made with no path asked for
+# must run the best path that CPU has, and forcing a missing one must be a clear error.
+# Fails (exit 1) on a mismatch, and on a missing aarch64 toolchain or qemu-x86_64
+# unless UTUBE_CROSS=skip is set (.ci/run installs them with apt).
 set -euo pipefail
 here="$(cd "$(dirname "$0")" && pwd)"
 root="$(cd "$here/../.." && pwd)"
@@ -79,3 +82,25 @@ for name in runs:
         print(f"{name}: {'the bits of the gathers' if same else 'DIFFERS from the gathers'}")
 sys.exit(1 if bad else 0)
 PY
+
+if command -v qemu-x86_64 > /dev/null; then
+  for want in "Haswell avx2" "Nehalem scalar"; do
+    set -- $want
+    got="$(qemu-x86_64 -cpu "$1" "$(command -v "$py")" -c "
+import utube
+sim = utube.Simulation(utube.scenes.demo())
+sim.step(200)
+print(sim.simd)" 2> /dev/null)"
+    echo "a $1 CPU (qemu-x86_64): the default engine runs '$got' (expected '$2')"
+    [ "$got" = "$2" ] || exit 1
+  done
+  err="$(UTUBE_SIMD=avx512 qemu-x86_64 -cpu Haswell "$(command -v "$py")" -c "
+import utube
+utube.Simulation(utube.scenes.demo())" 2>&1 || true)"
+  echo "$err" | grep -q "UTUBE_SIMD='avx512': this CPU lacks avx512 (it runs: avx2, scalar)" ||
+    { echo "forcing avx512 on a Haswell CPU: no clear error: $err" >&2; exit 1; }
+  echo "a Haswell CPU with UTUBE_SIMD=avx512: a clear error"
+elif [ "${UTUBE_CROSS:-}" != skip ]; then
+  echo "cross_check: no qemu-x86_64 (apt install qemu-user)" >&2
+  exit 1
+fi
