@@ -147,16 +147,20 @@ def test_sigkill_then_resume_equals_an_uninterrupted_run(scene_file, reference, 
     _kill_with_rows_after_its_checkpoint(proc, out)
     assert proc.returncode == -signal.SIGKILL
 
-    # The killed file opens as it is and holds a consistent, monotone series.
+    # The killed file opens as it is, with plain h5py: its datasets are laid out for the
+    # whole run, the rows counted in utube_rows are a consistent, monotone series, and
+    # the rest still hold the fill value.
     with h5py.File(out, "r") as f:
-        assert f.attrs["utube_status"] == "running"
+        assert f.attrs["utube_status"] == b"running"  # fixed-length: rewritten in place
         obs = f["observables"]
+        n = int(obs.attrs["utube_rows"])
         steps = obs["delta_y/step"][:]
         times = obs["delta_y/time"][:]
-        n = len(steps)
-        for name in ("delta_y", "n_left", "n_right", "kinetic_energy"):
-            assert obs[name]["value"].shape[0] >= n - 1
-    assert n > 1 and np.all(np.diff(steps) > 0) and np.all(np.diff(times) > 0)
+        values = {name: obs[name]["value"][:] for name in ("delta_y", "n_left", "kinetic_energy")}
+    assert len(steps) == len(io.read_series(reference)) > n > 1
+    assert np.all(np.diff(steps[:n]) > 0) and np.all(np.diff(times[:n]) > 0)
+    assert np.all(steps[n:] == -1) and np.all(np.isnan(times[n:]))
+    assert np.all(np.isnan(values["delta_y"][n:])) and np.all(values["n_left"][n:] == -1)
     killed = io.read_series(out)
     ckpt_t = _checkpoint_time(out)
     assert np.all(np.diff(killed.t) > 0) and np.all(np.isfinite(killed.dy))

@@ -1,7 +1,8 @@
-"""Faults a run meets: a full disk or a file-size limit while writing, SIGKILL at any
-moment (settling included), truncated and corrupt files, inputs that used to pass
-silently. Every one ends with one clear line, a file that still opens with only the
-rows that were written, and a run that resumes to the bits of one never stopped."""
+"""Faults a run meets: a full disk or a file-size limit (before shaking, when the run's
+file is laid out, and while shaking), SIGKILL at any moment (settling included),
+truncated and corrupt files, inputs that used to pass silently. Every one ends with one
+clear line, a file that still opens with only the rows that were written, and a run
+that resumes to the bits of one never stopped."""
 
 from __future__ import annotations
 
@@ -65,45 +66,57 @@ def _same_run(path, reference) -> None:
     assert io.read_status(path) == "complete"
 
 
-def _check_stopped_cleanly(out, proc) -> None:
+LONG = ["--duration", "150"]  # a file of about 0.55 MB, laid out whole before shaking
+
+
+@pytest.fixture(scope="module")
+def reference150(scene_file, tmp_path_factory):
+    out = tmp_path_factory.mktemp("ref150") / "ref150.h5"
+    assert cli.main(["run", str(scene_file), "-o", str(out), "--no-progress"] + LONG) == 0
+    return out
+
+
+def _check_stopped_cleanly(out, proc, shaken: bool) -> None:
+    """One line naming the file, exit 2, a file that opens and says write-failed;
+    ``shaken``: it stopped while shaking, with rows and a whole checkpoint, else before
+    (the file could not be laid out), with none."""
     err = proc.stderr.strip()
     assert proc.returncode == 2, (proc.returncode, err)
     assert err.count("\n") == 0 and "Traceback" not in err and "Exception ignored" not in err, err
     assert err.startswith(f"utube run: error: cannot write {out}"), err
     series = io.read_series(out)  # the file opens ...
     assert io.read_status(out) == "write-failed"
-    assert len(series) > 10 and np.all(np.diff(series.t) > 0) and np.all(np.isfinite(series.dy))
     t, pos, vel = io.read_snapshots(out)  # ... with only rows that were written
+    if not shaken:
+        assert len(series) == 0 and len(t) == 0
+        return
+    assert len(series) > 10 and np.all(np.diff(series.t) > 0) and np.all(np.isfinite(series.dy))
     assert len(t) >= 1 and np.all(np.isfinite(pos)) and np.all(np.isfinite(vel))
     assert utube.Simulation.load_checkpoint(out).t <= series.t[-1]  # the checkpoint is whole
 
 
-def test_file_size_limit_stops_the_run_cleanly_and_it_resumes(scene_file, reference, tmp_path):
-    """RLIMIT_FSIZE in a child (EFBIG): one line naming the file and the cause, exit 2,
-    no traceback, no crash; the file opens and says write-failed; resumed once the
-    limit is gone, the run is the uninterrupted one bit for bit."""
+def _argv(prefix, out, scene_file, extra=()):
+    """A child `utube run` of the long run (``prefix``: how it is started)."""
+    return prefix + ["run", str(scene_file), "-o", str(out), "--no-progress", *LONG, *extra]
+
+
+def _run_child(argv):
+    return subprocess.run(argv, capture_output=True, text=True, env=_env(), timeout=300)
+
+
+def test_a_file_size_limit_stops_the_run_before_shaking_and_it_resumes(
+    scene_file, reference150, tmp_path
+):
+    """RLIMIT_FSIZE in a child (EFBIG) below what the run's file needs: the file is laid
+    out whole once settled, so the run stops there, before shaking, with one line naming
+    the file and the cause, exit 2, no traceback; the file opens and says write-failed;
+    resumed once the limit is gone, the run is the uninterrupted one bit for bit."""
     out = tmp_path / "run.h5"
-    proc = subprocess.run(
-        [
-            sys.executable,
-            "-c",
-            LIMITED,
-            "1500000",
-            "run",
-            str(scene_file),
-            "-o",
-            str(out),
-            "--no-progress",
-        ],
-        capture_output=True,
-        text=True,
-        env=_env(),
-        timeout=300,
-    )
-    _check_stopped_cleanly(out, proc)
+    proc = _run_child(_argv([sys.executable, "-c", LIMITED, "1500000"], out, scene_file))
+    _check_stopped_cleanly(out, proc, shaken=False)
     assert "File too large" in proc.stderr and "EFBIG" in proc.stderr
     assert cli.main(["run", "--resume", str(out), "--no-progress"]) == 0
-    _same_run(out, reference)
+    _same_run(out, reference150)
 
 
 def _tmpfs(path, size) -> bool:
@@ -116,46 +129,78 @@ def _tmpfs(path, size) -> bool:
     )
 
 
-def test_a_full_disk_stops_the_run_cleanly_and_it_resumes(scene_file, reference, tmp_path):
-    """Where the tests run as root: a small tmpfs, filled up but for 1.75 MB, fills up
-    (ENOSPC) while the run writes; the same clean stop; resumed once the filler is gone
-    (space is back), the uninterrupted run's bits. Elsewhere the file-size limit test
-    above covers the same path."""
+@contextlib.contextmanager
+def _tiny_disk(tmp_path):
+    """An 8 MB tmpfs where the tests run as root (None elsewhere: the file-size limit
+    test covers the same path)."""
     mnt = tmp_path / "tiny"
     if os.geteuid() != 0 or not _tmpfs(mnt, "8m"):
-        return  # not root here: the file-size limit test (EFBIG) covers the same path
+        yield None
+        return
     try:
-        st = os.statvfs(mnt)
-        with open(mnt / "filler", "wb") as fh:
-            fh.write(b"\0" * (st.f_bavail * st.f_frsize - 1_750_000))
+        yield mnt
+    finally:
+        subprocess.run(["umount", str(mnt)], capture_output=True)
+
+
+def _fill(mnt, leave: int) -> None:
+    st = os.statvfs(mnt)
+    with open(mnt / "filler", "wb") as fh:
+        fh.write(b"\0" * max(0, st.f_bavail * st.f_frsize - leave))
+
+
+def test_a_full_disk_stops_the_run_before_shaking_and_it_resumes(
+    scene_file, reference150, tmp_path
+):
+    """A disk with 1.5 MB left, less than the run's file needs with its margin: the
+    same clean stop before shaking (ENOSPC); resumed once the filler is gone, the
+    uninterrupted run's bits."""
+    with _tiny_disk(tmp_path) as mnt:
+        if mnt is None:
+            return
+        _fill(mnt, 1_500_000)
         out = mnt / "run.h5"
-        long = ["--duration", "150"]  # a file of about 1.5 MB, more than the room left
-        proc = subprocess.run(
-            [
-                sys.executable,
-                "-m",
-                "utube.cli",
-                "run",
-                str(scene_file),
-                "-o",
-                str(out),
-                "--no-progress",
-            ]
-            + long,
-            capture_output=True,
-            text=True,
-            env=_env(),
-            timeout=300,
-        )
-        _check_stopped_cleanly(out, proc)
+        proc = _run_child(_argv([sys.executable, "-m", "utube.cli"], out, scene_file))
+        _check_stopped_cleanly(out, proc, shaken=False)
         assert "No space left on device" in proc.stderr and "ENOSPC" in proc.stderr
         os.unlink(mnt / "filler")
         assert cli.main(["run", "--resume", str(out), "--no-progress"]) == 0
-        ref = tmp_path / "ref150.h5"
-        assert cli.main(["run", str(scene_file), "-o", str(ref), "--no-progress"] + long) == 0
-        _same_run(out, ref)
-    finally:
-        subprocess.run(["umount", str(mnt)], capture_output=True)
+        _same_run(out, reference150)
+
+
+def test_a_disk_that_fills_while_shaking_stops_the_run_cleanly_and_it_resumes(
+    scene_file, reference150, tmp_path
+):
+    """The disk fills up while the run shakes (the run frozen with SIGSTOP once its file
+    holds rows, the disk filled, the run let go): the run file needs no more room, the
+    next checkpoint does, and the run stops there, cleanly, with its rows; resumed once
+    there is room, the uninterrupted run's bits."""
+    with _tiny_disk(tmp_path) as mnt:
+        if mnt is None:
+            return
+        out = mnt / "run.h5"
+        argv = _argv(
+            [sys.executable, "-m", "utube.cli"], out, scene_file, ["--checkpoint-every", "5"]
+        )
+        proc = subprocess.Popen(
+            argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=_env()
+        )
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline:
+            if out.exists() and len(io.read_series(out)) > 10:
+                break
+            time.sleep(0.01)
+        proc.send_signal(signal.SIGSTOP)
+        _fill(mnt, 0)
+        proc.send_signal(signal.SIGCONT)
+        _, err = proc.communicate(timeout=300)
+        _check_stopped_cleanly(
+            out, subprocess.CompletedProcess(argv, proc.returncode, "", err), shaken=True
+        )
+        assert "No space left on device" in err and "ENOSPC" in err
+        os.unlink(mnt / "filler")
+        assert cli.main(["run", "--resume", str(out), "--no-progress"]) == 0
+        _same_run(out, reference150)
 
 
 # ---- SIGKILL at random moments, settling included ---------------------------------------

@@ -222,7 +222,7 @@ def test_blow_up_is_caught_and_the_file_keeps_what_came_before(tmp_path):
     assert len(series) >= 2 and np.all(np.diff(series.t) > 0)
     assert np.all(np.isfinite(series.dy))
     with h5py.File(out, "r") as f:
-        assert f.attrs["utube_status"] == "failed"
+        assert f.attrs["utube_status"] == b"failed"
         fail = f["failure"]
         assert "runaway overlap" in fail.attrs["message"] == f.attrs["utube_error"]
         assert fail.attrs["time"] > series.t[-1]

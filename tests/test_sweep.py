@@ -148,3 +148,30 @@ def test_sweep_cli_error_is_one_line(tmp_path, capsys):
     assert cli.main(["sweep", str(p)]) == 2
     err = capsys.readouterr().err.strip()
     assert "\n" not in err and "walls.e_w = 2.0" in err
+
+
+def test_progress_reads_how_far_a_run_file_has_got(tmp_path):
+    """The progress of a sweep counts a file's written rows, not its datasets' length
+    (laid out for the whole run, fill values past the rows): a run stopped at 1 t0 of
+    2 is half done."""
+    import io as _io
+
+    from io_scenes import small_scene
+
+    from utube import io
+    from utube.sweep_runner import Progress
+
+    scene = small_scene(settle={"min_time": 0.5, "max_time": 0.5})
+    path = tmp_path / "half.h5"
+    io.new_run(path, scene, 1, 1.0, 0.1)
+    with h5py.File(path, "r") as f:
+        assert f["observables/delta_y/time"].shape[0] == 11
+    io.resume(path, duration=2.0, progress=False)  # laid out for 2 t0, then cut back:
+    with h5py.File(path, "a") as f:
+        obs = f["observables"]
+        obs.attrs["utube_rows"] = np.int64(11)  # as if killed at 1 t0
+        obs["delta_y/time"][11:] = np.nan
+    job = Job(scene, 1, 2.0, sample_interval=0.1, path=str(path))
+    progress = Progress([job], enabled=False, stream=_io.StringIO())
+    progress.poll()
+    assert progress.done_steps[0] == progress.total[0] // 2

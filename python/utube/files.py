@@ -11,6 +11,7 @@ import errno
 import functools
 import getpass
 import os
+import shutil
 import subprocess
 import uuid
 
@@ -32,6 +33,9 @@ __all__ = [
     "read_parameters",
     "write_parameters",
     "atomic_h5",
+    "set_attrs",
+    "text",
+    "status_value",
     "fsync",
     "h5_reason",
     "ensure_room",
@@ -244,17 +248,18 @@ def require(f: h5py.File, path: str, kind: str) -> None:
 ROOM_MARGIN = 1 << 20  # bytes
 
 
-def ensure_room(path, payload: int, whole_file: bool = False) -> None:
+def ensure_room(path, payload: int, whole_file: bool = False, factor: float = 4.0) -> None:
     """Refuse, before writing, a write of about ``payload`` bytes to ``path`` that the
     file system (free space) or the process (RLIMIT_FSIZE) could not take, with room to
-    spare: a write that fails half way leaves an HDF5 file whose header points past its
-    end (unreadable), so a run stops while its file is still whole. ``whole_file``: the
-    payload is the file's whole size (a new file), else it is added to the present size.
-    Raises WriteError with ENOSPC or EFBIG."""
+    spare (``factor`` times the payload, plus 1 MiB): a write that fails half way leaves
+    an HDF5 file whose header points past its end (unreadable), so a run stops while
+    its file is still whole. ``whole_file``: the payload is the file's whole size (a
+    new file), else it is added to the present size. Raises WriteError with ENOSPC or
+    EFBIG."""
     import resource
 
     path = os.fspath(path)
-    need = 4 * int(payload) + ROOM_MARGIN
+    need = int(factor * int(payload)) + ROOM_MARGIN
     directory = os.path.dirname(os.path.abspath(path))
     st = os.statvfs(directory)
     free = st.f_bavail * st.f_frsize
@@ -292,11 +297,14 @@ def fsync(path: str) -> None:
         os.close(fd)
 
 
-def atomic_h5(path, write) -> None:
+def atomic_h5(path, write, edit: bool = False) -> None:
     """Write an HDF5 file through ``write(h5file)`` so that ``path`` is replaced in one
     rename: a reader, or a run killed at any moment, sees the old file whole or the new
-    one whole. A failure leaves the old file and no temporary; an OSError of the write
-    comes out as a WriteError naming ``path``."""
+    one whole. ``edit``: ``write`` changes a copy of the file at ``path`` (HDF5 changes
+    a file's structure, a new group, dataset or attribute or a resize, in several
+    writes, and a kill between two of them leaves a file that does not open; on a copy
+    renamed into place the change is one step). A failure leaves the old file and no
+    temporary; an OSError of the write comes out as a WriteError naming ``path``."""
     path = os.fspath(path)
     directory = os.path.dirname(os.path.abspath(path))
     tmp = os.path.join(directory, f".{os.path.basename(path)}.{uuid.uuid4().hex[:12]}.tmp")
@@ -304,7 +312,10 @@ def atomic_h5(path, write) -> None:
         # Created by hand rather than with mkstemp, so that the umask sets its mode as
         # for any other output file (mkstemp's is 0600).
         os.close(os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666))
-        with h5py.File(tmp, "w") as f:
+        if edit:
+            ensure_room(path, os.path.getsize(path), whole_file=True, factor=1.0)
+            shutil.copyfile(path, tmp)
+        with h5py.File(tmp, "a" if edit else "w") as f:
             write(f)
         fsync(tmp)
         os.replace(tmp, path)
@@ -322,3 +333,43 @@ def atomic_h5(path, write) -> None:
         if isinstance(exc, OSError) and not isinstance(exc, FileNotFoundError):
             raise WriteError(path, exc) from None
         raise
+
+
+def set_attrs(path, attrs: dict) -> None:
+    """Set root attributes of a closed HDF5 file so that a kill at any moment leaves it
+    whole: in place when every one exists with the same type and shape (HDF5 then
+    rewrites one object header, in one write), else on a copy (``atomic_h5``)."""
+    path = os.fspath(path)
+    with h5py.File(path, "a") as f:
+        values = {k: np.asarray(v) for k, v in attrs.items()}
+        if all(
+            k in f.attrs
+            and f.attrs.get_id(k).dtype == v.dtype
+            and f.attrs.get_id(k).shape == v.shape
+            for k, v in values.items()
+        ):
+            for k, v in values.items():
+                f.attrs.modify(k, v)
+            return
+
+    def write(f):
+        for k, v in attrs.items():
+            f.attrs[k] = v
+
+    atomic_h5(path, write, edit=True)
+
+
+# The status of a run file is a fixed-length string, so that changing it rewrites one
+# attribute in place (a variable-length one goes to HDF5's global heap: a new
+# allocation, several writes).
+STATUS_DTYPE = np.dtype("S16")
+
+
+def status_value(status: str) -> np.ndarray:
+    """``status`` as the file stores it."""
+    return np.array(status.encode(), dtype=STATUS_DTYPE)
+
+
+def text(value) -> str:
+    """A string attribute as text: fixed-length ones read back as bytes."""
+    return value.decode() if isinstance(value, bytes) else str(value)

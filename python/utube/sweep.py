@@ -30,6 +30,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from . import files
 from .scene import Scene, SceneError
 from .series import TimeSeries
 
@@ -287,10 +288,13 @@ def _file_result(
 
 
 def _add_wall(path: str, seconds: float) -> None:
+    """Add to the wall time a run file records (in place once the attribute exists, so
+    that a kill at any moment leaves the file whole: ``files.set_attrs``)."""
     import h5py
 
-    with h5py.File(path, "a") as f:
-        f.attrs[_WALL_ATTR] = float(f.attrs.get(_WALL_ATTR, 0.0)) + seconds
+    with h5py.File(path, "r") as f:
+        wall = float(f.attrs.get(_WALL_ATTR, 0.0))
+    files.set_attrs(path, {_WALL_ATTR: np.float64(wall + seconds)})
 
 
 def _check_same_run(job: Job, path: str) -> None:

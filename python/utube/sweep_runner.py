@@ -95,8 +95,10 @@ class Progress:
                 continue
             try:
                 with h5py.File(j.path, "r", locking=False) as f:
+                    # the datasets are laid out for the whole run: the counted rows
+                    rows = int(f["observables"].attrs.get("utube_rows", 0))
                     times = f["observables/delta_y/time"]
-                    last = float(times[times.shape[0] - 1]) if times.shape[0] else 0.0
+                    last = float(times[rows - 1]) if rows else 0.0
             except Exception:  # a file being created, settling or cut short: look later
                 continue
             if math.isfinite(last):

@@ -96,7 +96,7 @@ def read_scene(path):
 def read_status(path) -> str:
     """The status of a run file: created, settling, running (or killed while running),
     interrupted, failed, write-failed, complete."""
-    return _reading(path, lambda f: str(f.attrs["utube_status"]))
+    return _reading(path, lambda f: files.text(f.attrs["utube_status"]))
 
 
 def read_error(path) -> str | None:

@@ -3,10 +3,17 @@
 Layout (H5MD 1.1 where it fits; docs/output.md): ``/h5md`` metadata, the grains under
 ``/particles/all`` (position and velocity snapshots as ``{step, time, value}``), the
 time series under ``/observables``, the scene and provenance under ``/parameters``.
-Rows are buffered for at most ``flush_interval`` seconds, then appended and flushed,
+Rows are buffered for at most ``flush_interval`` seconds, then written and flushed,
 so a killed run leaves a file that opens and holds everything up to its last flush.
-After each complete append the group's ``utube_rows`` attribute says how many rows
-are whole: readers never return a row that a failed write left half done.
+
+A kill at any moment, between any two of HDF5's writes, leaves a file that opens: HDF5
+changes a file's structure (a new group, dataset or attribute, a resize) in several
+writes, so every such change is made on a copy renamed onto the path; the datasets
+are laid out for the whole run when it begins (allocated, holding the fill value), and
+while it goes only rows, the groups' ``utube_rows`` counts and the fixed-length status
+are written, in place, which changes no structure. ``utube_rows`` is written after the
+rows it counts: readers never return a row that a kill or a failed write left half
+done (tests/test_crash_consistency.py replays every prefix of a run's writes).
 
 Every write goes through one guard: an OSError (disk full, file too large, I/O error,
 permission) becomes a ``WriteError`` naming the file and the cause, the run stops, the
@@ -63,16 +70,22 @@ def _check_writable(path: str, overwrite: bool) -> None:
 
 
 def _resizable(
-    group: h5py.Group, name: str, shape: tuple, dtype, unit: str | None, chunk_rows: int
+    group: h5py.Group, name: str, shape: tuple, dtype, unit: str | None, chunk_rows: int, rows: int
 ) -> h5py.Dataset:
+    """A dataset of ``rows`` rows allocated now (filled with the fill value), so that
+    writing rows into it later changes no HDF5 structure; resizable for a run that is
+    extended."""
     fill = -1 if np.issubdtype(dtype, np.integer) else np.nan
+    dcpl = h5py.h5p.create(h5py.h5p.DATASET_CREATE)
+    dcpl.set_alloc_time(h5py.h5d.ALLOC_TIME_EARLY)
     ds = group.create_dataset(
         name,
-        shape=(0,) + shape,
+        shape=(rows,) + shape,
         maxshape=(None,) + shape,
         dtype=dtype,
         chunks=(chunk_rows,) + shape,
         fillvalue=fill,
+        dcpl=dcpl,
     )
     if unit is not None:
         ds.attrs["unit"] = unit
@@ -86,26 +99,49 @@ def _time_dependent(
     dtype,
     unit: str,
     chunk_rows: int,
+    rows: int,
     share: h5py.Group | None = None,
 ) -> h5py.Group:
     """An H5MD time-dependent element {step, time, value}; ``share``: another element
     whose step and time datasets this one links to (sampled together: one copy)."""
     g = parent.create_group(name)
     if share is None:
-        _resizable(g, "step", (), np.int64, "1", max(chunk_rows, 1024))
-        _resizable(g, "time", (), np.float64, "t0", max(chunk_rows, 1024))
+        _resizable(g, "step", (), np.int64, "1", max(chunk_rows, 1024), rows)
+        _resizable(g, "time", (), np.float64, "t0", max(chunk_rows, 1024), rows)
     else:
         g["step"] = share["step"]
         g["time"] = share["time"]
-    _resizable(g, "value", shape, dtype, unit, chunk_rows)
+    _resizable(g, "value", shape, dtype, unit, chunk_rows, rows)
     return g
 
 
-def _append(ds: h5py.Dataset, values) -> None:
-    values = np.asarray(values)
-    n = ds.shape[0]
-    ds.resize(n + len(values), axis=0)
-    ds[n:] = values
+def rows_after(grid, every: int, step: int) -> int:
+    """Rows a run on ``grid`` writes after ``step`` when it samples ``every`` steps
+    from the start (0: only at the end): one at each multiple between, one at the end."""
+    if step >= grid.end:
+        return 0
+    if every == 0:
+        return 1
+    return (grid.end - 1 - grid.start) // every - (step - grid.start) // every + 1
+
+
+def _groups(f: h5py.File) -> list[tuple[h5py.Group, list[h5py.Dataset]]]:
+    """The two groups of rows and every dataset of each (step and time first)."""
+    obs, part = f["observables"], f["particles/all"]
+    series = [n for n, *_ in SERIES if n in obs]  # a file from before dy_surface lacks it
+    return [
+        (obs, [obs["delta_y/step"], obs["delta_y/time"]] + [obs[n]["value"] for n in series]),
+        (
+            part,
+            [part["position/step"], part["position/time"]]
+            + [part[n]["value"] for n in ("position", "velocity")],
+        ),
+    ]
+
+
+def _open(path: str) -> h5py.File:
+    """The run file opened to write (one place: tests record every write through it)."""
+    return h5py.File(path, "a")
 
 
 class RunFile(Writer):
@@ -113,7 +149,13 @@ class RunFile(Writer):
     work, so that an unwritable output fails first); ``settle`` records the settling;
     as a writer of ``Simulation.run`` it takes the run; ``utube.io.resume`` reopens one
     at its checkpoint. Statuses (root attribute ``utube_status``): created, settling,
-    running, interrupted, failed, write-failed, complete."""
+    running, interrupted, failed, write-failed, complete.
+
+    A kill at any moment leaves a file that opens (docs/output.md): every change of the
+    file's structure is made on a copy renamed onto the path (``_restructure``); while
+    the run goes, rows are written into datasets allocated for the whole run when it is
+    laid out, and the row counts and the status are rewritten in place, which changes
+    no structure."""
 
     snapshots = True
     handles_signals = True
@@ -134,6 +176,7 @@ class RunFile(Writer):
         self._last_flush = time.monotonic()
         self._last_sample_step = -1
         self._last_snapshot_step = -1
+        self._resume_rows: tuple[int, int] | None = None
         self._broken: WriteError | None = None
 
     # ---- the guard of every write ----
@@ -149,6 +192,21 @@ class RunFile(Writer):
         except (OSError, RuntimeError) as exc:
             self._broken = WriteError(self.path, exc)
             raise self._broken from None
+
+    def _restructure(self, edit, payload: int = 0) -> None:
+        """``edit(h5)`` on a copy of the file renamed onto it (``files.atomic_h5``):
+        the file is closed meanwhile, so its rows and counts on disk are the latest.
+        ``payload``: the bytes the edit allocates (room is checked for them and the
+        copy)."""
+        with self._writing():
+            self.h5.close()
+            try:
+                files.ensure_room(
+                    self.path, os.path.getsize(self.path) + payload, whole_file=True, factor=1.25
+                )
+                files.atomic_h5(self.path, edit, edit=True)
+            finally:
+                self.h5 = _open(self.path)
 
     # ---- opening ----
     @classmethod
@@ -177,7 +235,7 @@ class RunFile(Writer):
             h5.attrs["utube_format"] = files.RUN_FORMAT
             h5.attrs["utube_format_version"] = files.FORMAT_VERSION
             h5.attrs["utube_run_id"] = uuid.uuid4().hex
-            h5.attrs["utube_status"] = "created"
+            h5.attrs["utube_status"] = files.status_value("created")
             md = h5.create_group("h5md")
             md.attrs["version"] = np.array([1, 1], dtype=np.int32)
             md.create_group("author").attrs["name"] = files.author()
@@ -185,12 +243,10 @@ class RunFile(Writer):
             creator.attrs["name"] = "utube"
             creator.attrs["version"] = __version__
 
-        # The header is written beside the path and renamed onto it: a run killed at
-        # any moment leaves either no file or one that opens.
         try:
             files.ensure_room(path, 64 << 10, whole_file=True)
             files.atomic_h5(path, header)
-            h5 = h5py.File(path, "a")
+            h5 = _open(path)
         except WriteError:
             raise
         except (OSError, ValueError) as exc:
@@ -208,7 +264,7 @@ class RunFile(Writer):
     ) -> RunFile:
         path = os.fspath(path)
         try:
-            h5 = h5py.File(path, "a")
+            h5 = _open(path)
         except OSError as exc:
             raise RunFileError(f"cannot open {path} for writing: {files.h5_reason(exc)}") from None
         return cls(path, h5, flush_interval, checkpoint_wall)
@@ -221,125 +277,116 @@ class RunFile(Writer):
     def started(self) -> bool:
         return "observables" in self.h5
 
+    # ---- the status ----
     def set_status(self, status: str, error: str | None = None) -> None:
-        with self._writing():
-            self.h5.attrs["utube_status"] = status
-            if error is not None:
-                self.h5.attrs["utube_error"] = error
-            elif "utube_error" in self.h5.attrs:
-                del self.h5.attrs["utube_error"]
-            self.h5.flush()
-
-    def _segment(self, sim) -> None:
-        """Note in the file which code ran which stretch of it."""
-        line = (
-            f"from step {sim.step_count} (t = {sim.t:.6g} t0): utube {__version__}, "
-            f"git {files.git_revision()}, vector path {sim.simd}, sort {sim.sort}, h5py {h5py.version.version}, "
-            f"HDF5 {h5py.version.hdf5_version}"
-        )
-        old = [
-            s.decode() if isinstance(s, bytes) else str(s)
-            for s in self.h5.attrs.get("utube_segments", [])
-        ]
-        with self._writing():
-            self.h5.attrs["utube_segments"] = old + [line]
-
-    def _parameters(self, sim) -> None:
-        """The scene, seed and provenance, written once (before settling, so that a run
-        that fails or is killed there still says what it was)."""
-        if "parameters" not in self.h5:
+        """The status, rewritten in place where that changes no structure (a status
+        stored fixed-length, no error message to add or remove), else on a copy."""
+        attrs = self.h5.attrs
+        if error is None and "utube_error" not in attrs and self._status_in_place():
             with self._writing():
-                files.write_parameters(self.h5, sim.scene, sim.seed)
+                attrs.modify("utube_status", files.status_value(status))
                 self.h5.flush()
+            return
+        self._restructure(lambda f: _put_status(f, status, error))
+
+    def _status_in_place(self) -> bool:
+        return self.h5.attrs.get_id("utube_status").dtype == files.STATUS_DTYPE
+
+    def _segment_line(self, sim) -> str:
+        """Which code ran which stretch of the file."""
+        return (
+            f"from step {sim.step_count} (t = {sim.t:.6g} t0): utube {__version__}, "
+            f"git {files.git_revision()}, vector path {sim.simd}, sort {sim.sort}, "
+            f"h5py {h5py.version.version}, HDF5 {h5py.version.hdf5_version}"
+        )
 
     # ---- settling (before the run) ----
     def settle(self, sim, planned: dict | None = None, progress: bool = False):
         """``sim.settle()``, recorded in the file. ``planned``: the run's plan (duration,
         sample_interval, snapshot_interval, checkpoint_every in t0) kept on the root, so
         that a run killed while settling can be started again from its file alone. A
-        blow-up while settling is written down like one while shaking."""
+        blow-up while settling is written down like one while shaking. The scene, seed
+        and provenance are written before settling, so that a run that fails or is
+        killed there still says what it was."""
         from ..simulation import SimulationError
 
-        self._parameters(sim)
-        if planned:
-            with self._writing():
-                for key, value in planned.items():
-                    self.h5.attrs[f"planned_{key}"] = math.nan if value is None else float(value)
-        self.set_status("settling")
+        def before(f):
+            if "parameters" not in f:
+                files.write_parameters(f, sim.scene, sim.seed)
+            for key, value in (planned or {}).items():
+                f.attrs[f"planned_{key}"] = math.nan if value is None else float(value)
+            _put_status(f, "settling")
+
+        self._restructure(before)
         try:
             res = sim.settle(progress=progress)
         except SimulationError as exc:
             self.record_failure(sim, exc)
             self.close()
             raise
-        with self._writing():
-            self.h5.attrs["settle_time"] = res.time
-            self.h5.attrs["settle_kinetic_energy_per_grain"] = res.kinetic_energy_per_grain
-            self.h5.attrs["settle_converged"] = res.converged
-            self.h5.flush()
+
+        def after(f):
+            f.attrs["settle_time"] = res.time
+            f.attrs["settle_kinetic_energy_per_grain"] = res.kinetic_energy_per_grain
+            f.attrs["settle_converged"] = res.converged
+
+        self._restructure(after)
         return res
 
     # ---- the writer ----
     def begin(self, sim, info: RunInfo) -> None:
+        grid = info.grid
+        line = self._segment_line(sim)
         if info.resumed:
-            self._set_end(info.grid, info.duration)
-            self._segment(sim)
-            self.set_status("running")
+            kept = self._resume_rows or (self.series_rows, self.snapshot_rows)
+            step = sim.step_count
+            rows = (
+                kept[0] + rows_after(grid, grid.sample, step),
+                kept[1] + rows_after(grid, grid.snapshot, step),
+            )
+
+            def resumed(f):
+                for (group, _), n in zip(_groups(f), kept):  # back to the checkpoint's
+                    group.attrs[ROWS_ATTR] = np.int64(n)
+                if "failure" in f:
+                    del f["failure"]
+                _set_end(f, grid, info.duration)
+                _allocate(f, rows)
+                _add_segment(f, line)
+                _put_status(f, "running")
+
+            self._restructure(resumed, _bytes_to_allocate(self.h5, rows))
             return
         if self.started:
             raise RunFileError(f"{self.path} already holds a run; continue it with resume()")
-        with self._writing():
-            self._layout(sim, info)
-        self._segment(sim)
-        self.set_status("running")
-
-    def _layout(self, sim, info: RunInfo) -> None:
-        f = self.h5
-        scene = sim.scene
-        self._parameters(sim)
-        grid = info.grid
-        run = f["parameters"].create_group("run")
-        run.attrs["dt"] = scene.dt
-        run.attrs["start_step"] = grid.start
-        run.attrs["start_time"] = sim.t
-        run.attrs["sample_steps"] = grid.sample
-        run.attrs["sample_interval"] = float(info.sample_interval)
-        run.attrs["snapshot_steps"] = grid.snapshot
-        run.attrs["snapshot_interval"] = (
-            math.nan if info.snapshot_interval is None else float(info.snapshot_interval)
+        rows = tuple(
+            1 + rows_after(grid, every, grid.start) for every in (grid.sample, grid.snapshot)
         )
-        self._set_end(grid, info.duration)
-        run.attrs["checkpoint"] = os.path.basename(self.checkpoint_path)
+
+        def layout(f):
+            if "parameters" not in f:
+                files.write_parameters(f, sim.scene, sim.seed)
+            _layout(f, sim, info, os.path.basename(self.checkpoint_path), rows)
+            _add_segment(f, line)
+            _put_status(f, "running")
 
         n = sim.n_grains
-        part = f.create_group("particles/all")
-        part.attrs[ROWS_ATTR] = np.int64(0)
-        box = part.create_group("box")
-        box.attrs["dimension"] = np.int32(2)
-        box.attrs["boundary"] = np.array([b"none", b"none"])
-        edges = box.create_dataset(
-            "edges", data=np.array([scene.container.L_x, scene.container.L_y])
-        )
-        edges.attrs["unit"] = "d"
-        box.attrs["container"] = scene.container.kind
-        part.create_dataset("diameter", data=np.array(sim.diameters)).attrs["unit"] = "d"
-        part.create_dataset("mass", data=np.array(sim.masses)).attrs["unit"] = "m0"
-        pos = _time_dependent(part, "position", (n, 2), np.float64, "d", 1)
-        _time_dependent(part, "velocity", (n, 2), np.float64, "d/t0", 1, share=pos)
+        self._restructure(layout, rows[0] * 8 * (2 + len(SERIES)) + rows[1] * n * 16 * 2)
 
-        obs = f.create_group("observables")
-        obs.attrs[ROWS_ATTR] = np.int64(0)
-        first = None
-        for name, _, dtype, unit in SERIES:
-            g = _time_dependent(obs, name, (), dtype, unit, 1024, share=first)
-            if first is None:
-                first = g
-
-    def _set_end(self, grid, duration: float) -> None:
-        with self._writing():
-            run = self.h5["parameters/run"]
-            run.attrs["end_step"] = grid.end
-            run.attrs["duration"] = float(duration)
+    def resume_at(self, rows: int, snapshots: int, last_sample: int, last_snapshot: int) -> None:
+        """Continue after the checkpoint's rows (the ones after it are redone): checked
+        here, written with the rest of the resume by ``begin``."""
+        for (group, datasets), n, last_step in zip(
+            _groups(self.h5), (rows, snapshots), (last_sample, last_snapshot)
+        ):
+            held = min(min(d.shape[0] for d in datasets), int(group.attrs.get(ROWS_ATTR, 0)))
+            if held < n or (n > 0 and int(datasets[0][n - 1]) != last_step):
+                raise RunFileError(
+                    f"{self.path} does not hold the {n} rows of {group.name} its "
+                    f"checkpoint refers to (it has {held}): the file was damaged"
+                )
+        self._resume_rows = (rows, snapshots)
+        self._last_sample_step, self._last_snapshot_step = last_sample, last_snapshot
 
     def sample(self, sim, row: Sample) -> None:
         self._rows.append(row)
@@ -349,32 +396,46 @@ class RunFile(Writer):
         if self._rows and time.monotonic() - self._last_flush >= self.flush_interval:
             self.flush()
 
+    def _put_rows(self, group: h5py.Group, columns) -> None:
+        """Rows written into the allocated datasets, then counted (in place)."""
+        datasets = _groups(self.h5)[0 if group.name == "/observables" else 1][1]
+        n = int(group.attrs[ROWS_ATTR])
+        k = len(columns[0])
+        if n + k > datasets[0].shape[0]:  # more rows than planned: never expected
+            raise RunFileError(
+                f"{self.path}: {group.name} was laid out for {datasets[0].shape[0]} rows, "
+                f"the run writes row {n + k}"
+            )
+        for d, col in zip(datasets, columns):
+            d[n : n + k] = col
+        group.attrs.modify(ROWS_ATTR, np.int64(n + k))
+
     def flush(self) -> None:
-        """Append the buffered rows and flush the file to the operating system."""
+        """Write the buffered rows and flush the file to the operating system."""
         with self._writing():
-            files.ensure_room(self.path, 8 * len(SERIES) * len(self._rows) + (64 << 10))
             if self._rows:
                 obs = self.h5["observables"]
                 cols = list(zip(*self._rows))
-                _append(obs["delta_y/step"], np.array(cols[0], dtype=np.int64))
-                _append(obs["delta_y/time"], np.array(cols[1], dtype=np.float64))
+                columns = [np.array(cols[0], dtype=np.int64), np.array(cols[1], dtype=np.float64)]
                 for k, (name, _, dtype, _) in enumerate(SERIES):
                     if name in obs:  # a resumed file from before dy_surface lacks it
-                        _append(obs[name]["value"], np.array(cols[2 + k], dtype=dtype))
-                obs.attrs[ROWS_ATTR] = np.int64(obs["delta_y/step"].shape[0])
+                        columns.append(np.array(cols[2 + k], dtype=dtype))
+                self._put_rows(obs, columns)
                 self._rows.clear()
             self.h5.flush()
         self._last_flush = time.monotonic()
 
     def snapshot(self, sim) -> None:
         with self._writing():
-            files.ensure_room(self.path, 32 * sim.n_grains + (64 << 10))
-            part = self.h5["particles/all"]
-            _append(part["position/step"], [sim.step_count])
-            _append(part["position/time"], [sim.t])
-            _append(part["position/value"], np.ascontiguousarray(sim.positions)[None])
-            _append(part["velocity/value"], np.ascontiguousarray(sim.velocities)[None])
-            part.attrs[ROWS_ATTR] = np.int64(part["position/step"].shape[0])
+            self._put_rows(
+                self.h5["particles/all"],
+                [
+                    np.array([sim.step_count]),
+                    np.array([sim.t]),
+                    np.ascontiguousarray(sim.positions)[None],
+                    np.ascontiguousarray(sim.velocities)[None],
+                ],
+            )
         self._last_snapshot_step = sim.step_count
         self.flush()
 
@@ -431,29 +492,39 @@ class RunFile(Writer):
             self.close()
 
     def _mark_write_failed(self, error) -> None:
-        """Best effort: the disk may still take a small attribute (HDF5 reuses freed
-        space), or not; either way the rows already counted stay readable."""
+        """Best effort: the status in place (it needs no room), then the message on a
+        copy if there is room for one; either way the rows already counted stay
+        readable."""
         self._broken = None
         self._rows.clear()
         with contextlib.suppress(Exception):
-            self.h5.attrs["utube_status"] = "write-failed"
-            self.h5.attrs["utube_error"] = str(error)
-            self.h5.flush()
+            if self._status_in_place():
+                self.h5.attrs.modify("utube_status", files.status_value("write-failed"))
+                self.h5.flush()
+            self._restructure(lambda f: _put_status(f, "write-failed", str(error)))
+        self._broken = None
 
     def record_failure(self, sim, exc: BaseException) -> None:
         """Keep the rows so far and the failed state (under /failure) for diagnosis."""
         self.flush()
-        with self._writing():
-            if "failure" in self.h5:
-                del self.h5["failure"]
-            g = self.h5.create_group("failure")
+        state = {
+            "position": (np.array(sim.positions), "d"),
+            "velocity": (np.array(sim.velocities), "d/t0"),
+            "force": (np.array(sim.forces), "m0 g"),
+        }
+
+        def failure(f):
+            if "failure" in f:
+                del f["failure"]
+            g = f.create_group("failure")
             g.attrs["message"] = str(exc)
             g.attrs["step"] = sim.step_count
             g.attrs["time"] = sim.t
-            g.create_dataset("position", data=np.array(sim.positions)).attrs["unit"] = "d"
-            g.create_dataset("velocity", data=np.array(sim.velocities)).attrs["unit"] = "d/t0"
-            g.create_dataset("force", data=np.array(sim.forces)).attrs["unit"] = "m0 g"
-        self.set_status("failed", error=str(exc))
+            for name, (value, unit) in state.items():
+                g.create_dataset(name, data=value).attrs["unit"] = unit
+            _put_status(f, "failed", str(exc))
+
+        self._restructure(failure, sum(v.nbytes for v, _ in state.values()))
 
     def close(self) -> None:
         if not self.h5.id.valid:
@@ -477,3 +548,82 @@ class RunFile(Writer):
         # Already failing: keep what can be kept, and let the original error through.
         with contextlib.suppress(Exception):
             self.close()
+
+
+# ---- structure: only ever on a copy of the file (RunFile._restructure) -------------------
+def _put_status(f: h5py.File, status: str, error: str | None = None) -> None:
+    f.attrs["utube_status"] = files.status_value(status)
+    if error is not None:
+        f.attrs["utube_error"] = error
+    elif "utube_error" in f.attrs:
+        del f.attrs["utube_error"]
+
+
+def _add_segment(f: h5py.File, line: str) -> None:
+    old = [files.text(s) for s in f.attrs.get("utube_segments", [])]
+    f.attrs["utube_segments"] = old + [line]
+
+
+def _set_end(f: h5py.File, grid, duration: float) -> None:
+    run = f["parameters/run"]
+    run.attrs["end_step"] = grid.end
+    run.attrs["duration"] = float(duration)
+
+
+def _allocate(f: h5py.File, rows: tuple[int, int]) -> None:
+    """Every dataset of the two groups made ``rows`` long (series, snapshots): a run is
+    extended, or a file from before the datasets were allocated for the whole run.
+    Rows past the counted ones are refilled with the fill value."""
+    for (group, datasets), n in zip(_groups(f), rows):
+        counted = int(group.attrs.get(ROWS_ATTR, 0))
+        for d in datasets:
+            d.resize(max(n, counted), axis=0)
+            if d.shape[0] > counted:
+                d[counted:] = d.fillvalue
+
+
+def _bytes_to_allocate(f: h5py.File, rows: tuple[int, int]) -> int:
+    total = 0
+    for (_, datasets), n in zip(_groups(f), rows):
+        for d in datasets:
+            total += max(0, n - d.shape[0]) * d.dtype.itemsize * int(np.prod(d.shape[1:]))
+    return total
+
+
+def _layout(f: h5py.File, sim, info: RunInfo, checkpoint_name: str, rows: tuple[int, int]) -> None:
+    scene = sim.scene
+    grid = info.grid
+    run = f["parameters"].create_group("run")
+    run.attrs["dt"] = scene.dt
+    run.attrs["start_step"] = grid.start
+    run.attrs["start_time"] = sim.t
+    run.attrs["sample_steps"] = grid.sample
+    run.attrs["sample_interval"] = float(info.sample_interval)
+    run.attrs["snapshot_steps"] = grid.snapshot
+    run.attrs["snapshot_interval"] = (
+        math.nan if info.snapshot_interval is None else float(info.snapshot_interval)
+    )
+    _set_end(f, grid, info.duration)
+    run.attrs["checkpoint"] = checkpoint_name
+
+    n = sim.n_grains
+    part = f.create_group("particles/all")
+    part.attrs[ROWS_ATTR] = np.int64(0)
+    box = part.create_group("box")
+    box.attrs["dimension"] = np.int32(2)
+    box.attrs["boundary"] = np.array([b"none", b"none"])
+    edges = box.create_dataset("edges", data=np.array([scene.container.L_x, scene.container.L_y]))
+    edges.attrs["unit"] = "d"
+    box.attrs["container"] = scene.container.kind
+    part.create_dataset("diameter", data=np.array(sim.diameters)).attrs["unit"] = "d"
+    part.create_dataset("mass", data=np.array(sim.masses)).attrs["unit"] = "m0"
+    pos = _time_dependent(part, "position", (n, 2), np.float64, "d", 1, rows[1])
+    _time_dependent(part, "velocity", (n, 2), np.float64, "d/t0", 1, rows[1], share=pos)
+
+    obs = f.create_group("observables")
+    obs.attrs[ROWS_ATTR] = np.int64(0)
+    first = None
+    for name, _, dtype, unit in SERIES:
+        g = _time_dependent(obs, name, (), dtype, unit, 1024, rows[0], share=first)
+        if first is None:
+            first = g

@@ -22,7 +22,7 @@ from ..files import RUN_FORMAT, RunFileError
 from ..scene import Scene
 from ..writers import RunInfo
 from .readers import read_series
-from .runfile import CHECKPOINT_WALL, FLUSH_INTERVAL, ROWS_ATTR, SERIES, RunFile
+from .runfile import CHECKPOINT_WALL, FLUSH_INTERVAL, RunFile
 
 __all__ = ["run_to_file", "resume", "plan", "whole_steps", "scene_difference", "new_run"]
 
@@ -195,7 +195,7 @@ def _check_resumable(path: str, duration, scene, seed, checkpoint_every):
 
     with files.reading(path) as f:
         files.require(f, path, RUN_FORMAT)
-        status = str(f.attrs["utube_status"])
+        status = files.text(f.attrs["utube_status"])
         run_id = str(f.attrs["utube_run_id"])
         if status == "failed":
             raise RunFileError(
@@ -350,7 +350,7 @@ def resume(
         path, flush_interval, None if checkpoint_every is not None else checkpoint_wall
     )
     try:
-        _truncate(rf, path, r)
+        rf.resume_at(r.rows, r.snapshots, r.last_sample, r.last_snapshot)
         _remove_stale_temporaries(rf.checkpoint_path)
     except BaseException:
         rf.close()
@@ -367,33 +367,6 @@ def resume(
 
     r.sim.run_grid(r.grid, info, [ProgressWriter(progress), rf])
     return r.sim, read_series(path)
-
-
-def _truncate(rf: RunFile, path: str, r: _Resumable) -> None:
-    """Cut the series and snapshots back to the rows the checkpoint counted."""
-    f = rf.h5
-    groups = [
-        (f["observables"], [n for n, *_ in SERIES if n in f["observables"]], r.rows, r.last_sample),
-        (f["particles/all"], ["position", "velocity"], r.snapshots, r.last_snapshot),
-    ]
-    with rf._writing():
-        for parent, names, n, last_step in groups:
-            datasets = [parent[names[0]]["step"], parent[names[0]]["time"]] + [
-                parent[x]["value"] for x in names
-            ]
-            held = min(d.shape[0] for d in datasets)
-            if held < n or (n > 0 and int(datasets[0][n - 1]) != last_step):
-                raise RunFileError(
-                    f"{path} does not hold the {n} rows of {parent.name} its "
-                    f"checkpoint refers to (it has {held}): the file was damaged"
-                )
-            for d in datasets:
-                d.resize(n, axis=0)
-            parent.attrs[ROWS_ATTR] = n
-        if "failure" in f:
-            del f["failure"]
-        f.flush()
-    rf._last_sample_step, rf._last_snapshot_step = r.last_sample, r.last_snapshot
 
 
 def _remove_stale_temporaries(ckpt_path: str) -> None:
