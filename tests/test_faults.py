@@ -400,3 +400,19 @@ def test_second_ctrl_c_leaves_a_readable_file(scene_file, tmp_path):
     assert io.read_status(out) in ("interrupted", "running")
     assert len(io.read_series(out)) > 0
     assert cli.main(["run", "--resume", str(out), "--no-progress"]) == 0
+
+
+def test_replacing_a_text_file_is_all_or_nothing(tmp_path):
+    """The sweep's csv files are written beside their path and renamed: an error half
+    way leaves the old file whole and no temporary."""
+    from utube import files
+
+    path = tmp_path / "summary.csv"
+    path.write_text("old\n")
+    with pytest.raises(RuntimeError), files.replacing(path) as fh:
+        fh.write("new, half written")
+        raise RuntimeError("killed")
+    assert path.read_text() == "old\n" and os.listdir(tmp_path) == ["summary.csv"]
+    with files.replacing(path) as fh:
+        fh.write("new\n")
+    assert path.read_text() == "new\n" and os.listdir(tmp_path) == ["summary.csv"]

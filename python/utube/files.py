@@ -7,6 +7,7 @@ this module; it depends on the Scene only.
 
 from __future__ import annotations
 
+import contextlib
 import errno
 import functools
 import getpass
@@ -34,6 +35,7 @@ __all__ = [
     "write_parameters",
     "atomic_h5",
     "set_attrs",
+    "replacing",
     "text",
     "status_value",
     "fsync",
@@ -333,6 +335,25 @@ def atomic_h5(path, write, edit: bool = False) -> None:
         if isinstance(exc, OSError) and not isinstance(exc, FileNotFoundError):
             raise WriteError(path, exc) from None
         raise
+
+
+@contextlib.contextmanager
+def replacing(path):
+    """``with replacing(path) as fh:`` a text file (for csv) written beside ``path`` and
+    renamed onto it when the block ends without error: a kill leaves the old file or
+    the new one, whole."""
+    path = os.fspath(path)
+    tmp = os.path.join(
+        os.path.dirname(os.path.abspath(path)),
+        f".{os.path.basename(path)}.{uuid.uuid4().hex[:12]}.tmp",
+    )
+    try:
+        with open(tmp, "w", newline="") as fh:
+            yield fh
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
 
 
 def set_attrs(path, attrs: dict) -> None:

@@ -546,7 +546,6 @@ def write_results(
     of ``parameter``), ``runs.csv`` (one row per run) and ``series.h5`` (every run's
     time series with its scene and seed; layout in docs/sweeps.md). ``basename``
     prefixes the file names. Returns the paths written."""
-    import h5py
 
     from . import __version__
 
@@ -557,7 +556,7 @@ def write_results(
         for k, ext in (("summary", "csv"), ("runs", "csv"), ("series", "h5"))
     }
     groups = group_by_value(results, parameter)
-    with open(paths["summary"], "w", newline="") as fh:
+    with files.replacing(paths["summary"]) as fh:
         w = csv.writer(fh)
         w.writerow((parameter,) + SUMMARY_COLUMNS[1:])
         for value, rs in groups:
@@ -575,7 +574,7 @@ def write_results(
                     repr(rs[0].saturation.t_from),
                 ]
             )
-    with open(paths["runs"], "w", newline="") as fh:
+    with files.replacing(paths["runs"]) as fh:
         w = csv.writer(fh)
         w.writerow(("run", parameter) + RUNS_COLUMNS[2:])
         for k, r in enumerate(results):
@@ -598,7 +597,8 @@ def write_results(
                     f"{r.wall_time:.3f}",
                 ]
             )
-    with h5py.File(paths["series"], "w") as f:
+
+    def write(f):
         f.attrs["utube_version"] = __version__
         f.attrs["parameter"] = parameter
         f.attrs["created"] = time.strftime("%Y-%m-%dT%H:%M:%S%z")
@@ -629,6 +629,8 @@ def write_results(
                     "tags": repr(r.job.tags),
                 }
             )
+
+    files.atomic_h5(paths["series"], write)
     return paths
 
 

@@ -24,6 +24,7 @@ import time
 
 import numpy as np
 
+from . import files
 from .sweep import Job, JobResult, SweepSpec, ensemble
 
 __all__ = ["summarise", "write_sweep", "plot_readings", "SUMMARY_COLUMNS"]
@@ -217,7 +218,6 @@ def write_sweep(
     """Write ``summary.csv``, ``runs.csv``, ``series.h5`` (and ``figure.png``) of a
     sweep into ``directory`` (default the spec's output), each name prefixed by the
     spec's ``prefix``. Returns the paths written."""
-    import h5py
 
     from . import __version__
 
@@ -230,19 +230,20 @@ def write_sweep(
         + ([spec.parameter] if spec.parameter else [])
         + list(SUMMARY_COLUMNS[2:])
     )
-    with open(paths["summary"], "w", newline="") as fh:
+    with files.replacing(paths["summary"]) as fh:
         w = csv.DictWriter(fh, fieldnames=cols)
         w.writeheader()
         w.writerows(rows)
     rcols = (
         list(RUN_COLUMNS[:2]) + ([spec.parameter] if spec.parameter else []) + list(RUN_COLUMNS[2:])
     )
-    with open(paths["runs"], "w", newline="") as fh:
+    with files.replacing(paths["runs"]) as fh:
         w = csv.DictWriter(fh, fieldnames=rcols)
         w.writeheader()
         for k, (j, r) in enumerate(zip(jobs, results)):
             w.writerow(_run_row(spec, k, j, r))
-    with h5py.File(paths["series"], "w") as f:
+
+    def write(f):
         f.attrs["utube_version"] = __version__
         f.attrs["parameter"] = spec.parameter or ""
         f.attrs["created"] = time.strftime("%Y-%m-%dT%H:%M:%S%z")
@@ -281,6 +282,8 @@ def write_sweep(
                     "path": getattr(j, "path", None) or "",
                 }
             )
+
+    files.atomic_h5(paths["series"], write)
     if figure:
         try:
             plot_readings(spec, jobs, results, rows, paths["figure"])
