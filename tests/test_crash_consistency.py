@@ -169,3 +169,57 @@ def test_datasets_are_laid_out_for_the_whole_run(tmp_path):
                         assert np.all(obj["step"][:] >= 0), name
     # samples at 0, 0.05, ..., 1.0, at the first run's end 1.03, then 1.05, ..., 1.7
     assert len(io.read_series(out)) == 21 + 1 + 14
+
+
+def _as_written_before_the_layout(path) -> None:
+    """Rewrite a run file as utube wrote them before its datasets were laid out for the
+    whole run: each dataset exactly its rows long, chunks allocated on first write, the
+    status a variable-length string."""
+    with h5py.File(path, "a") as f:
+        f.attrs["utube_status"] = "complete"
+        for group in ("observables", "particles/all"):
+            rows = int(f[group].attrs["utube_rows"])
+            for name in list(f[group]):
+                g = f[group][name]
+                if not (isinstance(g, h5py.Group) and "value" in g):
+                    continue
+                for key in ("step", "time", "value"):
+                    d = g[key]
+                    if key != "value" and name not in ("delta_y", "position"):
+                        continue  # links to the first element's
+                    data, fill, chunks = d[:rows], d.fillvalue, d.chunks
+                    del g[key]
+                    g.create_dataset(
+                        key,
+                        data=data,
+                        maxshape=(None,) + data.shape[1:],
+                        chunks=chunks,
+                        fillvalue=fill,
+                    )
+            first = "delta_y" if group == "observables" else "position"
+            for name in list(f[group]):
+                g = f[group][name]
+                if isinstance(g, h5py.Group) and "value" in g and name != first:
+                    for key in ("step", "time"):
+                        del g[key]
+                        g[key] = f[group][first][key]
+
+
+def test_a_file_written_before_the_layout_resumes_with_every_prefix_whole(recorded, tmp_path):
+    """Run files written before this layout (the campaign's) resume and extend: the
+    resume lays them out on its copy, so the run's writes are in place as for a new
+    file, and the result is the bits of a run never stopped."""
+    out = tmp_path / "old.h5"
+    io.new_run(out, small_scene(**SCENE), 1, 1.0, 0.05, 0.25, 0.5)
+    _as_written_before_the_layout(out)
+    with h5py.File(out, "r") as f:
+        assert f["observables/delta_y/step"].shape[0] == 21
+        assert isinstance(f.attrs["utube_status"], str)
+    first = len(recorded)
+    io.resume(out, duration=2.0, progress=False)
+    assert _check_every_prefix(recorded[first:], out, tmp_path / "probe.h5") > 30
+    ref = tmp_path / "ref.h5"
+    io.new_run(ref, small_scene(**SCENE), 1, 2.0, 0.05, 0.25, 0.5)
+    for a, b in zip(io.read_snapshots(out), io.read_snapshots(ref)):
+        assert a.tobytes() == b.tobytes()
+    assert io.read_series(out).dy.tobytes() == io.read_series(ref).dy.tobytes()

@@ -578,8 +578,18 @@ def _allocate(f: h5py.File, rows: tuple[int, int]) -> None:
         counted = int(group.attrs.get(ROWS_ATTR, 0))
         for d in datasets:
             d.resize(max(n, counted), axis=0)
-            if d.shape[0] > counted:
-                d[counted:] = d.fillvalue
+            _fill_from(d, counted)
+
+
+def _fill_from(d: h5py.Dataset, start: int, block_bytes: int = 16 << 20) -> None:
+    """Rows ``start:`` set to the fill value, in blocks of whole arrays (h5py writes a
+    scalar broadcast to a selection one element at a time), which also allocates their
+    chunks in a dataset whose chunks are allocated on first write (older files)."""
+    row = d.dtype.itemsize * int(np.prod(d.shape[1:]))
+    step = max(1, block_bytes // max(row, 1))
+    for a in range(start, d.shape[0], step):
+        b = min(a + step, d.shape[0])
+        d[a:b] = np.full((b - a,) + d.shape[1:], d.fillvalue, dtype=d.dtype)
 
 
 def _bytes_to_allocate(f: h5py.File, rows: tuple[int, int]) -> int:
