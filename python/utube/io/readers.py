@@ -1,8 +1,9 @@
 """Reading run files: the series, the snapshots, the scene, the status (docs/output.md).
 
-Readers return only rows that were written whole: the smaller of what every dataset
-of a group holds, with no fill values (a run killed inside a flush), and of the
-group's ``utube_rows`` count (a write that failed half way, e.g. on a full disk).
+Readers return only rows that were written whole: the group's ``utube_rows`` count
+(written after the rows it counts; the datasets are laid out for the whole run, so
+past it they hold the fill value), bounded by what every dataset holds and cut at the
+first row that reads as the fill value (files of older versions, written by appends).
 Files that are truncated or corrupt are reported as such.
 """
 
