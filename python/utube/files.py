@@ -302,11 +302,12 @@ def fsync(path: str) -> None:
 def atomic_h5(path, write, edit: bool = False) -> None:
     """Write an HDF5 file through ``write(h5file)`` so that ``path`` is replaced in one
     rename: a reader, or a run killed at any moment, sees the old file whole or the new
-    one whole. ``edit``: ``write`` changes a copy of the file at ``path`` (HDF5 changes
-    a file's structure, a new group, dataset or attribute or a resize, in several
-    writes, and a kill between two of them leaves a file that does not open; on a copy
-    renamed into place the change is one step). A failure leaves the old file and no
-    temporary; an OSError of the write comes out as a WriteError naming ``path``."""
+    one whole. ``edit``: ``write`` changes a copy of the file at ``path``, for which the
+    caller checks the room (``ensure_room``): HDF5 changes a file's structure (a new
+    group, dataset or attribute, a resize) in several writes, and a kill between two of
+    them leaves a file that does not open; on a copy renamed into place the change is
+    one step. A failure leaves the old file and no temporary; an OSError of the write
+    comes out as a WriteError naming ``path``."""
     path = os.fspath(path)
     directory = os.path.dirname(os.path.abspath(path))
     tmp = os.path.join(directory, f".{os.path.basename(path)}.{uuid.uuid4().hex[:12]}.tmp")
@@ -315,7 +316,6 @@ def atomic_h5(path, write, edit: bool = False) -> None:
         # for any other output file (mkstemp's is 0600).
         os.close(os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666))
         if edit:
-            ensure_room(path, os.path.getsize(path), whole_file=True, factor=1.0)
             shutil.copyfile(path, tmp)
         with h5py.File(tmp, "a" if edit else "w") as f:
             write(f)
@@ -377,6 +377,7 @@ def set_attrs(path, attrs: dict) -> None:
         for k, v in attrs.items():
             f.attrs[k] = v
 
+    ensure_room(path, os.path.getsize(path), whole_file=True, factor=1.0)
     atomic_h5(path, write, edit=True)
 
 

@@ -396,9 +396,10 @@ class RunFile(Writer):
         if self._rows and time.monotonic() - self._last_flush >= self.flush_interval:
             self.flush()
 
-    def _put_rows(self, group: h5py.Group, columns) -> None:
-        """Rows written into the allocated datasets, then counted (in place)."""
-        datasets = _groups(self.h5)[0 if group.name == "/observables" else 1][1]
+    def _put_rows(self, which: int, columns) -> None:
+        """Rows written into the allocated datasets of group ``which`` (0: the series,
+        1: the snapshots; ``_groups``), then counted (in place)."""
+        group, datasets = _groups(self.h5)[which]
         n = int(group.attrs[ROWS_ATTR])
         k = len(columns[0])
         if n + k > datasets[0].shape[0]:  # more rows than planned: never expected
@@ -420,7 +421,7 @@ class RunFile(Writer):
                 for k, (name, _, dtype, _) in enumerate(SERIES):
                     if name in obs:  # a resumed file from before dy_surface lacks it
                         columns.append(np.array(cols[2 + k], dtype=dtype))
-                self._put_rows(obs, columns)
+                self._put_rows(0, columns)
                 self._rows.clear()
             self.h5.flush()
         self._last_flush = time.monotonic()
@@ -428,7 +429,7 @@ class RunFile(Writer):
     def snapshot(self, sim) -> None:
         with self._writing():
             self._put_rows(
-                self.h5["particles/all"],
+                1,
                 [
                     np.array([sim.step_count]),
                     np.array([sim.t]),
