@@ -77,7 +77,7 @@ inline void eq1_force(R k_n, R mu, R nx, R ny, R overlap, R dvx, R dvy, R gn_m, 
 
 template <class R, bool Friction>
 inline void contact_force(R k_n, R mu, R dx, R dy, R dvx, R dvy, R d_ij, R gap2, R gn_mr, R gs_mr,
-                          simd::Mask touch, R& fx, R& fy) {
+                          simd::Lanes touch, R& fx, R& fy) {
   using simd::fmadd;
   const R zero = simd::Real<R>::splat(0.0);
   const R r2 = fmadd(dx, dx, dy * dy);

@@ -94,6 +94,8 @@ inline void pair_pack(const Arrays& a, const NeighbourList& nl, const PairCoeffs
                       std::size_t sub, simd::VD& ax, simd::VD& ay, simd::VD& at,
                       simd::VD& min_ratio) {
   using namespace simd;
+  const std::int32_t* const out_j = nl.out_j.data();
+  const std::int32_t* const out_rec = nl.out_rec.data();
   using R = std::conditional_t<K::Mixed, VF, VD>;
   const std::size_t i0 = b * W + sub;
   const Mask mi = lanes_below(a.n - i0);
@@ -113,13 +115,21 @@ inline void pair_pack(const Arrays& a, const NeighbourList& nl, const PairCoeffs
     rad_i = K::Mono ? broadcast(0.5 * c.d) : ri;
     w_i = load(ws + i0, mi);
   }
+  // Records and one diameter: no partner index is needed. An empty entry's record is
+  // far away, so its lane is never in contact.
+  constexpr bool kNoIndex = uses_records<K>() && K::Mono;
+  VD m2 = far;  // Mono: the smallest r_ij^2 of the rows that hold a contact
   for (std::uint32_t row = nl.out_start[b], end = nl.out_start[b + 1]; row < end; ++row) {
     const std::size_t e = std::size_t(row) * W + sub;
-    const VI j = load(nl.out_j.data() + e);
-    const Mask listed = non_negative(j);
+    VI j{};
+    Mask listed = lanes_below(P);
+    if constexpr (!kNoIndex) {
+      j = load(out_j + e);
+      listed = non_negative(j);
+    }
     VD xj, yj, vxj, vyj;
     if constexpr (uses_records<K>()) {
-      load_records(a.rec, nl.out_j.data() + e, a.n, xj, yj, vxj, vyj);
+      load_records(a.rec, out_rec + e, xj, yj, vxj, vyj);
     } else {
       xj = gather(a.x, j, listed, far);
       yj = gather(a.y, j, listed, far);
@@ -134,7 +144,15 @@ inline void pair_pack(const Arrays& a, const NeighbourList& nl, const PairCoeffs
       d_ij = ri + gather(a.radius, j, listed, zero);
       d2 = d_ij * d_ij;
     }
-    const Mask touch = Mask((r2 < d2) & listed);
+    Mask touch;
+    Lanes in_contact;
+    if constexpr (kNoIndex) {
+      in_contact = less(r2, d2);
+      touch = mask_bits(in_contact);
+    } else {
+      touch = Mask((r2 < d2) & listed);
+      in_contact = lanes(touch);
+    }
     if (!any(touch)) {
       store(a.pfx + e, zero);
       store(a.pfy + e, zero);
@@ -146,11 +164,15 @@ inline void pair_pack(const Arrays& a, const NeighbourList& nl, const PairCoeffs
       vyj = gather(vy, j, touch, zero);
     }
     const VD dvx = vxi - vxj, dvy = vyi - vyj;
-    VD gn_mr, gs_mr, ratio;
+    // The peak overlap: lanes out of contact have r_ij^2 >= d_ij^2 (ratio >= 1, the
+    // start of min_ratio) and NaN lanes lose to the first operand of min, so neither
+    // needs a select. With one diameter min r_ij^2 is taken and scaled once: the same
+    // value, as rounding keeps the order.
+    VD gn_mr, gs_mr, ratio = one;
     if constexpr (K::Mono) {
       gn_mr = broadcast(c.gn_mr);
       gs_mr = broadcast(c.gs_mr);
-      ratio = r2 * broadcast(c.inv_d2);
+      m2 = min(r2, m2);
     } else {
       const VD mj = gather(a.mass, j, touch, one);
       const VD m_r = mi_ * mj / (mi_ + mj);
@@ -170,15 +192,16 @@ inline void pair_pack(const Arrays& a, const NeighbourList& nl, const PairCoeffs
       contact_force<R, K::Friction>(k_n, mu, Real<R>::from(dx), Real<R>::from(dy),
                                     Real<R>::from(dvx), Real<R>::from(dvy), Real<R>::from(d_ij),
                                     Real<R>::from(d2 - r2), Real<R>::from(gn_mr),
-                                    Real<R>::from(gs_mr), touch, fx, fy);
+                                    Real<R>::from(gs_mr), in_contact, fx, fy);
     }
     const VD gx = Real<R>::to_double(fx), gy = Real<R>::to_double(fy);
     sx = sx + gx;
     sy = sy + gy;
     store(a.pfx + e, gx);
     store(a.pfy + e, gy);
-    mr = min(mr, select(touch, ratio, one));
+    if constexpr (!K::Mono) mr = min(ratio, mr);
   }
+  if constexpr (K::Mono) mr = min(m2 * broadcast(c.inv_d2), mr);
   ax = sx;
   ay = sy;
   at = st;
@@ -203,10 +226,9 @@ inline void finish_pack(const Arrays& a, const NeighbourList& nl, const StepCoef
   } else {
     for (std::uint32_t row = nl.in_start[b], end = nl.in_start[b + 1]; row < end; ++row) {
       const VI e = load(nl.in_entry.data() + std::size_t(row) * W + sub);
-      const Mask m = non_negative(e);
-      ax = ax - gather(a.pfx, e, m, zero);
-      ay = ay - gather(a.pfy, e, m, zero);
-      if constexpr (K::Rotation) at = at + gather(a.ptq, e, m, zero);  // torques add
+      ax = ax - gather(a.pfx, e);
+      ay = ay - gather(a.pfy, e);
+      if constexpr (K::Rotation) at = at + gather(a.ptq, e);  // torques add
     }
     // Mid-run the total force is used here and now; it is stored where someone reads
     // it: at the end of a call (the next call's first kick, Python, checkpoints), and

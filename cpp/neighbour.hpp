@@ -12,7 +12,9 @@
 //         row * W + lane is the s-th partner j > i of that lane's grain, or -1.
 //         A pair's force is stored at the same entry (the j-side pair buffer).
 //   in:   the transpose: entry row * W + lane of block b's in rows is the out entry
-//         of a pair (k, i) with k < i, i that lane's grain, or -1.
+//         of a pair (k, i) with k < i, i that lane's grain, or, for an empty entry,
+//         out_j.size(): one past the out entries, where the pair buffer keeps a zero,
+//         so the in rows are read without a mask.
 //   reach[b]: the last block holding an out partner of block b (b if none): a block
 //         shares pairs with blocks b .. reach[b] only, which is what lets threads
 //         sweep their own ranges of blocks (simulation.hpp).
@@ -125,8 +127,13 @@ class NeighbourList {
   static constexpr int W = simd::W;
   std::size_t n = 0, n_blocks = 0, pairs = 0;
   std::vector<std::uint32_t> out_start, in_start;  // n_blocks + 1 row offsets
-  std::vector<std::int32_t> out_j, in_entry;       // rows * W entries, -1 = empty
+  std::vector<std::int32_t> out_j, in_entry;       // rows * W entries (empty: see above)
   std::vector<std::uint32_t> reach;                // n_blocks
+  // With `records` (set by the engine when partners come from its grain records):
+  // out_rec[e] = 4 j, the offset of out entry e's partner record, or 4 n (the far
+  // record) for an empty entry, so the pair loop loads a record without a test.
+  bool records = false;
+  std::vector<std::int32_t> out_rec;
   std::vector<double> ref;  // reference positions [x..., y...] of the last build
   std::uint64_t builds = 0;
 
@@ -169,6 +176,7 @@ class NeighbourList {
         out_start[b + 1] = out_start[b] + rows;
       }
       out_j.assign(std::size_t(out_start[n_blocks]) * W, -1);
+      out_rec.resize(records ? out_j.size() : 0);
       reach.resize(n_blocks);
     }
 #pragma omp for schedule(static)
@@ -181,8 +189,10 @@ class NeighbourList {
     for (std::size_t b = 0; b < n_blocks; ++b) {
       std::int32_t last = std::int32_t(b * W);
       for (std::size_t e = std::size_t(out_start[b]) * W; e < std::size_t(out_start[b + 1]) * W;
-           ++e)
+           ++e) {
         last = std::max(last, out_j[e]);
+        if (records) out_rec[e] = 4 * (out_j[e] < 0 ? std::int32_t(n) : out_j[e]);
+      }
       reach[b] = std::uint32_t(last) / W;
     }
 #pragma omp single
@@ -207,7 +217,7 @@ class NeighbourList {
   }
 
   std::size_t memory_bytes() const {
-    return 4 * (out_start.capacity() + in_start.capacity() + out_j.capacity() +
+    return 4 * (out_start.capacity() + in_start.capacity() + out_j.capacity() + out_rec.capacity() +
                 in_entry.capacity() + reach.capacity() + cell_of_.capacity() +
                 cell_start_.capacity() + sorted_.capacity() + fill_.capacity() + count_.capacity() +
                 in_count_.capacity()) +
@@ -258,7 +268,7 @@ class NeighbourList {
         rows = std::max(rows, in_count_[i]);
       in_start[b + 1] = in_start[b] + rows;
     }
-    in_entry.assign(std::size_t(in_start[n_blocks]) * W, -1);
+    in_entry.assign(std::size_t(in_start[n_blocks]) * W, std::int32_t(out_j.size()));
     std::fill(in_count_.begin(), in_count_.end(), 0);
     for (std::size_t e = 0; e < out_j.size(); ++e) {
       const std::int32_t j = out_j[e];

@@ -11,8 +11,9 @@
 //   so the engine builds and gives the same physics on any machine.
 // In the vector paths the pair loop runs branch-free over a block's rows. The paths
 // round 1/sqrt differently (avx512: the 14-bit estimate and two Newton steps, avx2: a
-// float estimate and three, scalar: a division and a square root), so their last bits
-// differ; each path gives the same bits on every run and any number of threads.
+// float estimate and one fourth-order step, scalar: a division and a square root), so
+// their last bits differ; each path gives the same bits on every run and any number of
+// threads.
 //
 // The engine builds with -ffp-contract=off: an expression rounds the same way in the
 // pack code and in plain C++, so a step split across two step() calls gives the same
@@ -65,6 +66,7 @@ inline void store(double* p, VD a, Mask m) { _mm512_mask_storeu_pd(p, m, a.v); }
 inline VD gather(const double* base, VI idx, Mask m, VD other) {
   return {_mm512_mask_i32gather_pd(other.v, m, idx.v, base, 8)};
 }
+inline VD gather(const double* base, VI idx) { return {_mm512_i32gather_pd(idx.v, base, 8)}; }
 inline VD operator+(VD a, VD b) { return {_mm512_add_pd(a.v, b.v)}; }
 inline VD operator-(VD a, VD b) { return {_mm512_sub_pd(a.v, b.v)}; }
 inline VD operator*(VD a, VD b) { return {_mm512_mul_pd(a.v, b.v)}; }
@@ -106,6 +108,11 @@ inline VF max(VF a, VF b) { return {_mm256_max_ps(a.v, b.v)}; }
 inline VF abs(VF a) { return {_mm256_andnot_ps(_mm256_set1_ps(-0.0f), a.v)}; }
 inline Mask operator>(VF a, VF b) { return _mm256_cmp_ps_mask(a.v, b.v, _CMP_GT_OQ); }
 inline VF select(Mask m, VF a, VF b) { return {_mm256_mask_blend_ps(m, b.v, a.v)}; }
+// Lanes: a lane mask in the form compares give (here, as in the portable path, Mask).
+using Lanes = Mask;
+inline Lanes lanes(Mask m) { return m; }
+inline Lanes less(VD a, VD b) { return a < b; }
+inline Mask mask_bits(Lanes m) { return m; }
 // One Newton step on the 14-bit estimate: 2^-27, below float's 2^-24.
 inline VF inv_sqrt(VF x) {
   const __m256 half_x = _mm256_mul_ps(_mm256_set1_ps(0.5f), x.v);
@@ -147,12 +154,10 @@ inline VD lookup8(const double* table, VD k) {
 }
 inline VD neg(VD a) { return {_mm512_xor_pd(a.v, _mm512_set1_pd(-0.0))}; }
 
-// The records of the partners j[0..7] (j < 0: the record `dummy`) as four packs: two
-// records a register, then the 4 x 4 transpose of each half and one two-source
-// permute per pack.
-inline void load_records(const double* rec, const std::int32_t* j, std::size_t dummy, VD& x, VD& y,
-                         VD& vx, VD& vy) {
-  const auto at = [&](int k) { return rec + 4 * (j[k] < 0 ? dummy : std::size_t(j[k])); };
+// The records at rec + off[0..7] (NeighbourList::out_rec) as four packs: two records
+// a register, then the 4 x 4 transpose of each half and one two-source permute per pack.
+inline void load_records(const double* rec, const std::int32_t* off, VD& x, VD& y, VD& vx, VD& vy) {
+  const auto at = [&](int k) { return rec + off[k]; };
   const auto pair = [&](int k) {
     return _mm512_insertf64x4(_mm512_castpd256_pd512(_mm256_loadu_pd(at(k))),
                               _mm256_loadu_pd(at(k + 4)), 1);
@@ -236,13 +241,23 @@ inline Mask bits(__m128 c) { return Mask(_mm_movemask_ps(c)); }
 // ---- doubles ----------------------------------------------------------------------
 inline VD broadcast(double a) { return {_mm256_set1_pd(a)}; }
 inline VD load(const double* p) { return {_mm256_loadu_pd(p)}; }
-inline VD load(const double* p, Mask m) { return {_mm256_maskload_pd(p, detail::mask64(m))}; }
+// Masked loads and stores cost several times a plain one (the store most), and all but
+// the last pack of the grains are whole: those take the plain ones.
+inline VD load(const double* p, Mask m) {
+  return m == 15 ? VD{_mm256_loadu_pd(p)} : VD{_mm256_maskload_pd(p, detail::mask64(m))};
+}
 inline void store(double* p, VD a) { _mm256_storeu_pd(p, a.v); }
-inline void store(double* p, VD a, Mask m) { _mm256_maskstore_pd(p, detail::mask64(m), a.v); }
+inline void store(double* p, VD a, Mask m) {
+  if (m == 15)
+    _mm256_storeu_pd(p, a.v);
+  else
+    _mm256_maskstore_pd(p, detail::mask64(m), a.v);
+}
 inline VD gather(const double* base, VI idx, Mask m, VD other) {
   return {
       _mm256_mask_i32gather_pd(other.v, base, idx.v, _mm256_castsi256_pd(detail::mask64(m)), 8)};
 }
+inline VD gather(const double* base, VI idx) { return {_mm256_i32gather_pd(base, idx.v, 8)}; }
 inline VD operator+(VD a, VD b) { return {_mm256_add_pd(a.v, b.v)}; }
 inline VD operator-(VD a, VD b) { return {_mm256_sub_pd(a.v, b.v)}; }
 inline VD operator*(VD a, VD b) { return {_mm256_mul_pd(a.v, b.v)}; }
@@ -263,16 +278,19 @@ inline double reduce_min(VD a) {
   return _mm_cvtsd_f64(_mm_min_sd(h, _mm_unpackhi_pd(h, h)));
 }
 // 1/sqrt(x) to double precision (a few ulp): AVX2 has no double estimate, so the
-// float one (12 bits) and three Newton steps (24, 48, full). x must lie in float's
-// normal range (1e-38 .. 1e38): r^2 of listed pairs does; the far lanes, which come
-// out NaN, are discarded by the callers' selects.
+// float one y (relative error below 1.5 2^-12) and one step of the series
+//   1/sqrt(x) = y (1 - e)^(-1/2) = y (1 + e/2 + 3e^2/8 + 5e^3/16 + 35e^4/128 + ...),
+// e = 1 - x y^2, cut after e^4: the rest is below 0.25 e^5 < 2^-58. Seven operations
+// and a shorter chain than the three Newton steps it replaces (24, 48, 53 bits).
+// x must lie in float's normal range (1e-38 .. 1e38): r^2 of listed pairs does; the
+// far lanes, which come out NaN, are discarded by the callers' selects.
 inline VD inv_sqrt(VD x) {
-  const __m256d half_x = _mm256_mul_pd(_mm256_set1_pd(0.5), x.v);
-  const __m256d c = _mm256_set1_pd(1.5);
-  __m256d y = _mm256_cvtps_pd(_mm_rsqrt_ps(_mm256_cvtpd_ps(x.v)));
-  for (int k = 0; k < 3; ++k)
-    y = _mm256_mul_pd(y, _mm256_fnmadd_pd(_mm256_mul_pd(half_x, y), y, c));
-  return {y};
+  const __m256d y = _mm256_cvtps_pd(_mm_rsqrt_ps(_mm256_cvtpd_ps(x.v)));
+  const __m256d e = _mm256_fnmadd_pd(_mm256_mul_pd(x.v, y), y, _mm256_set1_pd(1.0));
+  __m256d p = _mm256_fmadd_pd(_mm256_set1_pd(35.0 / 128), e, _mm256_set1_pd(5.0 / 16));
+  p = _mm256_fmadd_pd(p, e, _mm256_set1_pd(3.0 / 8));
+  p = _mm256_fmadd_pd(p, e, _mm256_set1_pd(0.5));
+  return {_mm256_fmadd_pd(_mm256_mul_pd(y, e), p, y)};
 }
 
 // ---- floats (4 lanes, the mixed-precision pair arithmetic) ---------------------------
@@ -292,6 +310,21 @@ inline Mask operator>(VF a, VF b) { return detail::bits(_mm_cmp_ps(a.v, b.v, _CM
 inline VF select(Mask m, VF a, VF b) {
   return {_mm_blendv_ps(b.v, a.v, _mm_castsi128_ps(detail::mask32(m)))};
 }
+// Lanes: a lane mask kept as the vector a compare gives (all ones in a set lane), so
+// that a select after a compare needs no trip through bits and the mask table.
+struct Lanes {
+  __m256d v;
+};
+inline Lanes lanes(Mask m) { return {_mm256_castsi256_pd(detail::mask64(m))}; }
+inline Lanes less(VD a, VD b) { return {_mm256_cmp_pd(a.v, b.v, _CMP_LT_OQ)}; }
+inline Mask mask_bits(Lanes m) { return detail::bits(m.v); }
+// A lane mask is all ones or all zeros: and / andnot (any port) rather than blendv.
+inline VD select(Lanes m, VD a, VD b) {
+  return {_mm256_or_pd(_mm256_and_pd(m.v, a.v), _mm256_andnot_pd(m.v, b.v))};
+}
+// blendv reads a lane's sign bit only, and a set lane (all ones: a negative NaN)
+// converts to a negative float NaN, a clear one to +0.
+inline VF select(Lanes m, VF a, VF b) { return {_mm_blendv_ps(b.v, a.v, _mm256_cvtpd_ps(m.v))}; }
 // Two Newton steps on the 12-bit estimate: 2^-24 and below, float's precision.
 inline VF inv_sqrt(VF x) {
   const __m128 half_x = _mm_mul_ps(_mm_set1_ps(0.5f), x.v);
@@ -347,11 +380,10 @@ inline VD lookup8(const double* table, VD k) {
 }
 inline VD neg(VD a) { return {_mm256_xor_pd(a.v, _mm256_set1_pd(-0.0))}; }
 
-// The records of the partners j[0..3] (j < 0: the record `dummy`, far away and at
-// rest) as four packs.
-inline void load_records(const double* rec, const std::int32_t* j, std::size_t dummy, VD& x, VD& y,
-                         VD& vx, VD& vy) {
-  const auto at = [&](int k) { return rec + 4 * (j[k] < 0 ? dummy : std::size_t(j[k])); };
+// The records at rec + off[0..3] (NeighbourList::out_rec: an empty entry's is the far
+// record, at rest) as four packs.
+inline void load_records(const double* rec, const std::int32_t* off, VD& x, VD& y, VD& vx, VD& vy) {
+  const auto at = [&](int k) { return rec + off[k]; };
   const __m256d r0 = _mm256_loadu_pd(at(0)), r1 = _mm256_loadu_pd(at(1));
   const __m256d r2 = _mm256_loadu_pd(at(2)), r3 = _mm256_loadu_pd(at(3));
   const __m256d t0 = _mm256_unpacklo_pd(r0, r1), t1 = _mm256_unpackhi_pd(r0, r1);
@@ -403,6 +435,7 @@ inline void store(double* p, VD a, Mask m) {
 inline VD gather(const double* base, VI idx, Mask m, VD other) {
   UTUBE_LANES(VD, (m >> k) & 1 ? base[idx.v[k]] : other.v[k]);
 }
+inline VD gather(const double* base, VI idx) { UTUBE_LANES(VD, base[idx.v[k]]); }
 inline VD operator+(VD a, VD b) { UTUBE_LANES(VD, a.v[k] + b.v[k]); }
 inline VD operator-(VD a, VD b) { UTUBE_LANES(VD, a.v[k] - b.v[k]); }
 inline VD operator*(VD a, VD b) { UTUBE_LANES(VD, a.v[k] * b.v[k]); }
@@ -448,6 +481,10 @@ inline VF max(VF a, VF b) { UTUBE_LANES(VF, a.v[k] > b.v[k] ? a.v[k] : b.v[k]); 
 inline VF abs(VF a) { UTUBE_LANES(VF, std::fabs(a.v[k])); }
 UTUBE_CMP(VF, >)
 inline VF select(Mask m, VF a, VF b) { UTUBE_LANES(VF, (m >> k) & 1 ? a.v[k] : b.v[k]); }
+using Lanes = Mask;
+inline Lanes lanes(Mask m) { return m; }
+inline Lanes less(VD a, VD b) { return a < b; }
+inline Mask mask_bits(Lanes m) { return m; }
 inline VF inv_sqrt(VF x) { UTUBE_LANES(VF, 1.0f / std::sqrt(x.v[k])); }
 
 inline VI load(const std::int32_t* p) { UTUBE_LANES(VI, p[k]); }
@@ -477,7 +514,7 @@ inline VD neg(VD a) { UTUBE_LANES(VD, -a.v[k]); }
 #endif
 
 #if !UTUBE_SIMD_AVX2 && !UTUBE_SIMD_AVX512
-inline void load_records(const double*, const std::int32_t*, std::size_t, VD&, VD&, VD&, VD&) {}
+inline void load_records(const double*, const std::int32_t*, VD&, VD&, VD&, VD&) {}
 inline void store_records(double*, VD, VD, VD, VD) {}
 #endif
 

@@ -136,6 +136,7 @@ class Simulation {
       rec_[4 * n_] = rec_[4 * n_ + 1] = 1e100;  // the far record of empty list slots
     }
     rotation_ = cfg_.rotation;
+    nl_.records = records_ && !rotation_;  // as uses_records (integrator.hpp)
     if (rotation_) {
       omega_.assign(n_, 0.0);
       torque_.assign(n_, 0.0);
@@ -983,9 +984,12 @@ class Simulation {
 #pragma omp single
     {
       build_wall_candidates(c_, x, y, radius_.data(), n_, cfg_.skin, wall_cand_);
-      pair_fx_.resize(nl_.out_j.size());
-      pair_fy_.resize(nl_.out_j.size());
-      if (rotation_) pair_tq_.resize(nl_.out_j.size());
+      // One entry more than the list: the zero that empty in entries read.
+      for (std::vector<double>* v : {&pair_fx_, &pair_fy_, &pair_tq_}) {
+        if (v == &pair_tq_ && !rotation_) continue;
+        v->resize(nl_.out_j.size() + 1);
+        v->back() = 0.0;
+      }
       if (soft_) {  // each block's first candidate (candidates are in grain order)
         wall_block_start_.resize(nl_.n_blocks + 1);
         const auto& g = wall_cand_.grain;

@@ -33,6 +33,7 @@ def dense_packing(rng, n_side=14, spacing=0.97, polydispersity=0.0):
     for r in range(n_side):
         for c in range(n_side):
             rows.append((0.8 + spacing * (c + 0.5 * (r % 2)), 0.8 + spacing * np.sqrt(3) / 2 * r))
+    rows = rows[:-3]  # 193 grains: the last pack of every path is partial (masked)
     pos = np.array(rows) + rng.uniform(-0.015, 0.015, (len(rows), 2))
     vel = rng.normal(0.0, 1.0, pos.shape)
     diam = 1.0 + polydispersity * rng.uniform(-1.0, 1.0, len(pos))
