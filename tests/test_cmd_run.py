@@ -89,9 +89,11 @@ def _wait_until(proc, cond, what, timeout=60.0) -> None:
     end = time.monotonic() + timeout
     while not cond():
         if proc.poll() is not None:
-            pytest.fail(f"the run ended (rc {proc.returncode}) before {what}: {proc.stderr.read()}")
+            err = proc.communicate()[1]  # also closes the pipes, which a failure leaks
+            pytest.fail(f"the run ended (rc {proc.returncode}) before {what}: {err}")
         if time.monotonic() > end:
             proc.kill()
+            proc.communicate()
             pytest.fail(f"timed out waiting for {what}")
         time.sleep(0.01)
 

@@ -12,13 +12,17 @@ This is exhaustive where ``test_faults.py``'s kills at random moments are a samp
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
+
 import h5py
 import numpy as np
 import pytest
 from io_scenes import blow_up_scene, small_scene
 
 import utube
-from utube import io
+from utube import files, io
 from utube.io import runfile
 
 
@@ -223,3 +227,52 @@ def test_a_file_written_before_the_layout_resumes_with_every_prefix_whole(record
     for a, b in zip(io.read_snapshots(out), io.read_snapshots(ref)):
         assert a.tobytes() == b.tobytes()
     assert io.read_series(out).dy.tobytes() == io.read_series(ref).dy.tobytes()
+
+
+READER = """
+import sys, h5py
+try:
+    f = h5py.File(sys.argv[1], "r")  # HDF5's default: a shared lock while open
+except OSError:
+    print("refused", flush=True)
+else:
+    print("open", flush=True)
+    sys.stdin.read()  # holds the file until the test lets go
+    f.close()
+"""
+
+
+def test_a_reader_when_the_file_appears_does_not_stop_the_run(tmp_path, monkeypatch):
+    """A run file reaches its path by a rename (``files.atomic_h5``): when it is new and
+    at each change of its structure. Another process opening it right then, with HDF5's
+    default locking, must not keep the run from writing it: the run holds the new file
+    open before the rename. (CI's SIGINT test, polling the file every 10 ms, once lost
+    its run this way: "it is open in another process".)"""
+    out = tmp_path / "run.h5"
+    readers, refused = [], 0
+    replace = os.replace
+
+    def replace_then_read(src, dst, *args, **kwargs):
+        nonlocal refused
+        replace(src, dst, *args, **kwargs)
+        if os.fspath(dst) == os.fspath(out):
+            p = subprocess.Popen(
+                [sys.executable, "-c", READER, os.fspath(dst)],
+                stdin=subprocess.PIPE,
+                stdout=subprocess.PIPE,
+                text=True,
+            )
+            if p.stdout.readline().strip() == "open":
+                readers.append(p)
+            else:
+                refused += 1
+                p.communicate()
+
+    monkeypatch.setattr(files.os, "replace", replace_then_read)
+    try:
+        io.new_run(out, small_scene(**SCENE), 1, 1.0, 0.05, 0.25, 0.5)
+    finally:
+        for p in readers:
+            p.communicate()
+    assert io.read_status(out) == "complete"
+    assert not readers and refused >= 2  # created, laid out, ...

@@ -299,7 +299,7 @@ def fsync(path: str) -> None:
         os.close(fd)
 
 
-def atomic_h5(path, write, edit: bool = False) -> None:
+def atomic_h5(path, write, edit: bool = False, opener=None):
     """Write an HDF5 file through ``write(h5file)`` so that ``path`` is replaced in one
     rename: a reader, or a run killed at any moment, sees the old file whole or the new
     one whole. ``edit``: ``write`` changes a copy of the file at ``path``, for which the
@@ -307,10 +307,16 @@ def atomic_h5(path, write, edit: bool = False) -> None:
     group, dataset or attribute, a resize) in several writes, and a kill between two of
     them leaves a file that does not open; on a copy renamed into place the change is
     one step. A failure leaves the old file and no temporary; an OSError of the write
-    comes out as a WriteError naming ``path``."""
+    comes out as a WriteError naming ``path``.
+
+    ``opener``: the new file is opened with ``opener(its path)`` before the rename and
+    that open file is returned, so that a writer holds it from the moment it appears at
+    ``path``: opened after the rename, a reader that got in first (holding HDF5's
+    shared lock) would make the writer's open fail."""
     path = os.fspath(path)
     directory = os.path.dirname(os.path.abspath(path))
     tmp = os.path.join(directory, f".{os.path.basename(path)}.{uuid.uuid4().hex[:12]}.tmp")
+    opened = None
     try:
         # Created by hand rather than with mkstemp, so that the umask sets its mode as
         # for any other output file (mkstemp's is 0600).
@@ -320,13 +326,18 @@ def atomic_h5(path, write, edit: bool = False) -> None:
         with h5py.File(tmp, "a" if edit else "w") as f:
             write(f)
         fsync(tmp)
+        if opener is not None:
+            opened = opener(tmp)
         os.replace(tmp, path)
         dfd = os.open(directory, os.O_RDONLY)
         try:
             os.fsync(dfd)  # makes the rename itself durable
         finally:
             os.close(dfd)
+        return opened
     except BaseException as exc:
+        if opened is not None:
+            opened.close()
         if os.path.exists(tmp):
             try:
                 os.unlink(tmp)

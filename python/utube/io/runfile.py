@@ -200,13 +200,15 @@ class RunFile(Writer):
         copy)."""
         with self._writing():
             self.h5.close()
+            self.h5 = None
             try:
                 files.ensure_room(
                     self.path, os.path.getsize(self.path) + payload, whole_file=True, factor=1.25
                 )
-                files.atomic_h5(self.path, edit, edit=True)
+                self.h5 = files.atomic_h5(self.path, edit, edit=True, opener=_open)
             finally:
-                self.h5 = _open(self.path)
+                if self.h5 is None:  # the edit failed: the file at the path is the old one
+                    self.h5 = _open(self.path)
 
     # ---- opening ----
     @classmethod
@@ -245,8 +247,7 @@ class RunFile(Writer):
 
         try:
             files.ensure_room(path, 64 << 10, whole_file=True)
-            files.atomic_h5(path, header)
-            h5 = _open(path)
+            h5 = files.atomic_h5(path, header, opener=_open)
         except WriteError:
             raise
         except (OSError, ValueError) as exc:
