@@ -985,11 +985,13 @@ class Simulation {
     {
       build_wall_candidates(c_, x, y, radius_.data(), n_, cfg_.skin, wall_cand_);
       // One entry more than the list: the zero that empty in entries read.
-      for (std::vector<double>* v : {&pair_fx_, &pair_fy_, &pair_tq_}) {
-        if (v == &pair_tq_ && !rotation_) continue;
-        v->resize(nl_.out_j.size() + 1);
-        v->back() = 0.0;
-      }
+      const auto size = [&](std::vector<double>& v) {
+        v.resize(nl_.out_j.size() + 1);
+        v.back() = 0.0;
+      };
+      size(pair_fx_);
+      size(pair_fy_);
+      if (rotation_) size(pair_tq_);
       if (soft_) {  // each block's first candidate (candidates are in grain order)
         wall_block_start_.resize(nl_.n_blocks + 1);
         const auto& g = wall_cand_.grain;
