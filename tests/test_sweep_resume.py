@@ -264,3 +264,50 @@ def test_slurm_snippet_of_the_docs_builds_its_cluster():
         assert "source ~/venvs/utube/bin/activate" in script
     finally:
         cluster.close()
+
+
+def test_a_reader_of_the_finished_file_does_not_fail_the_job(tmp_path, tiny_scene, monkeypatch):
+    """Another process opens a job's run file (h5py, default locking) right after the
+    run has finished, before the sweep adds the run's wall time to it: the job is still
+    complete, its result counts the wall time, and a warning says the file lacks it.
+    (Before: 'cannot write ...: it is open in another process', the job failed.)"""
+    from utube import sweep
+
+    readers = []
+    real_new_run = io.new_run
+
+    def new_run_then_a_reader(path, *args, **kwargs):
+        out = real_new_run(path, *args, **kwargs)
+        reader = subprocess.Popen(
+            [sys.executable, "-c", _HOLD_OPEN, str(path)], stdout=subprocess.PIPE, text=True
+        )
+        readers.append(reader)
+        assert reader.stdout.readline().strip() == "open"
+        return out
+
+    monkeypatch.setattr(io, "new_run", new_run_then_a_reader)
+    job = sweep.Job(
+        tiny_scene, seed=3, duration=1.0, sample_interval=0.5, path=str(tmp_path / "held.h5")
+    )
+    try:
+        with pytest.warns(RuntimeWarning, match="held.h5: the run is complete, but its wall"):
+            (result,) = sweep.run_jobs([job], workers=1)
+    finally:
+        for reader in readers:
+            reader.kill()
+            reader.communicate()
+    assert len(readers) == 1
+    assert result.status == "complete", result.error
+    assert result.wall_time > 0
+    assert len(result.series) == 3
+    with h5py.File(job.path, "r") as f:  # the reader gone: the file is whole and complete
+        assert io.read_status(job.path) == "complete"
+        assert sweep._WALL_ATTR not in f.attrs
+
+
+_HOLD_OPEN = """
+import sys, time, h5py
+f = h5py.File(sys.argv[1], "r")
+print("open", flush=True)
+time.sleep(60)
+"""

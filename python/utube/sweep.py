@@ -287,14 +287,36 @@ def _file_result(
     )
 
 
-def _add_wall(path: str, seconds: float) -> None:
+def _add_wall(path: str, seconds: float) -> float:
     """Add to the wall time a run file records (in place once the attribute exists, so
-    that a kill at any moment leaves the file whole: ``files.set_attrs``)."""
+    that a kill at any moment leaves the file whole: ``files.set_attrs``). Returns the
+    seconds it could not record: 0.0, or all of them when another process holds the
+    file open (HDF5's lock: a reader that opened the finished run). The run itself is
+    whole then, so the job is not failed for its bookkeeping: the result counts the
+    time, and a warning says the file's record lacks it."""
+    import warnings
+
     import h5py
 
-    with h5py.File(path, "r") as f:
-        wall = float(f.attrs.get(_WALL_ATTR, 0.0))
-    files.set_attrs(path, {_WALL_ATTR: np.float64(wall + seconds)})
+    for wait in (0.05, 0.1, 0.2, 0.4, None):
+        try:
+            with h5py.File(path, "r", locking=False) as f:
+                wall = float(f.attrs.get(_WALL_ATTR, 0.0))
+            files.set_attrs(path, {_WALL_ATTR: np.float64(wall + seconds)})
+            return 0.0
+        except OSError as exc:
+            if "open in another process" not in files.h5_reason(exc):
+                raise
+            if wait is not None:
+                time.sleep(wait)
+    warnings.warn(
+        f"{path}: the run is complete, but its wall time ({seconds:.3g} s this time) was "
+        "not added to the file's record: another process holds the file open; the "
+        "sweep's results count it",
+        RuntimeWarning,
+        stacklevel=2,
+    )
+    return seconds
 
 
 def _check_same_run(job: Job, path: str) -> None:
@@ -370,11 +392,11 @@ def _run_job_file(job: Job) -> JobResult:
                 overwrite=True,
                 checkpoint_wall=job.checkpoint_wall,
             )
-        _add_wall(path, time.perf_counter() - start)
-        return _file_result(job, "complete")
+        unrecorded = _add_wall(path, time.perf_counter() - start)
+        return _file_result(job, "complete", extra_wall=unrecorded)
     except SimulationError as exc:
-        _add_wall(path, time.perf_counter() - start)
-        return _file_result(job, "failed", error=str(exc))
+        unrecorded = _add_wall(path, time.perf_counter() - start)
+        return _file_result(job, "failed", error=str(exc), extra_wall=unrecorded)
     except (io.RunFileError, OSError, ValueError) as exc:
         return _failed_result(job, f"{type(exc).__name__}: {exc}")
 
