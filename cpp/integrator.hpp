@@ -47,7 +47,10 @@ struct Arrays {
   double *px, *py;  // the velocity the dashpot sees when Predicted
   const double *radius, *mass, *inv_mass;
   const double *ref_x, *ref_y;
-  double *pfx, *pfy;  // force on i of each out entry (i, j)
+  // The pair buffer: the force on i of each out entry e = (i, j), at pfx[e] and pfy[e];
+  // with records, (f_x, f_y) side by side at pfx[2e], pfx[2e + 1] (pfy unused), so
+  // that the in rows read them back without gathers (simd.hpp, load_pair_forces).
+  double *pfx, *pfy;
   // Rotation: angular velocities (1/t0), torques (m0 g d), the spin the dashpot sees
   // when Predicted, 1/I, and the torque on j of each out entry (i, j).
   double *w, *tq, *pw;
@@ -154,8 +157,13 @@ inline void pair_pack(const Arrays& a, const NeighbourList& nl, const PairCoeffs
       in_contact = lanes(touch);
     }
     if (!any(touch)) {
-      store(a.pfx + e, zero);
-      store(a.pfy + e, zero);
+      if constexpr (uses_records<K>()) {
+        store(a.pfx + 2 * e, zero);
+        store(a.pfx + 2 * e + P, zero);
+      } else {
+        store(a.pfx + e, zero);
+        store(a.pfy + e, zero);
+      }
       if constexpr (K::Rotation) store(a.ptq + e, zero);
       continue;
     }
@@ -197,8 +205,12 @@ inline void pair_pack(const Arrays& a, const NeighbourList& nl, const PairCoeffs
     const VD gx = Real<R>::to_double(fx), gy = Real<R>::to_double(fy);
     sx = sx + gx;
     sy = sy + gy;
-    store(a.pfx + e, gx);
-    store(a.pfy + e, gy);
+    if constexpr (uses_records<K>()) {
+      store_pair_forces(a.pfx + 2 * e, gx, gy);
+    } else {
+      store(a.pfx + e, gx);
+      store(a.pfy + e, gy);
+    }
     if constexpr (!K::Mono) mr = min(ratio, mr);
   }
   if constexpr (K::Mono) mr = min(m2 * broadcast(c.inv_d2), mr);
@@ -225,10 +237,18 @@ inline void finish_pack(const Arrays& a, const NeighbourList& nl, const StepCoef
     if constexpr (K::Rotation) at = load(a.tq + i0, mi);
   } else {
     for (std::uint32_t row = nl.in_start[b], end = nl.in_start[b + 1]; row < end; ++row) {
-      const VI e = load(nl.in_entry.data() + std::size_t(row) * W + sub);
-      ax = ax - gather(a.pfx, e);
-      ay = ay - gather(a.pfy, e);
-      if constexpr (K::Rotation) at = at + gather(a.ptq, e);  // torques add
+      const std::int32_t* const e = nl.in_entry.data() + std::size_t(row) * W + sub;
+      if constexpr (uses_records<K>()) {
+        VD fx, fy;
+        load_pair_forces(a.pfx, e, fx, fy);
+        ax = ax - fx;
+        ay = ay - fy;
+      } else {
+        const VI ev = load(e);
+        ax = ax - gather(a.pfx, ev);
+        ay = ay - gather(a.pfy, ev);
+        if constexpr (K::Rotation) at = at + gather(a.ptq, ev);  // torques add
+      }
     }
     // Mid-run the total force is used here and now; it is stored where someone reads
     // it: at the end of a call (the next call's first kick, Python, checkpoints), and

@@ -194,6 +194,29 @@ inline void store_records(double* rec, VD x, VD y, VD vx, VD vy) {
   _mm256_storeu_pd(rec + 28, _mm512_extractf64x4_pd(o1, 1));
 }
 
+// Pair forces with records (integrator.hpp): an entry's (f_x, f_y) side by side. A
+// row's 8 are stored as two permutes of (gx, gy); an in row's 8 are read back as eight
+// 128-bit loads into two registers (entries 0 2 4 6 and 1 3 5 7) and one unpack per
+// component, where two gathers would read 16 doubles one by one.
+inline void store_pair_forces(double* pf, VD gx, VD gy) {
+  const __m512i lo = _mm512_setr_epi64(0, 8, 1, 9, 2, 10, 3, 11);
+  const __m512i hi = _mm512_setr_epi64(4, 12, 5, 13, 6, 14, 7, 15);
+  _mm512_storeu_pd(pf, _mm512_permutex2var_pd(gx.v, lo, gy.v));
+  _mm512_storeu_pd(pf + 8, _mm512_permutex2var_pd(gx.v, hi, gy.v));
+}
+inline void load_pair_forces(const double* pf, const std::int32_t* e, VD& fx, VD& fy) {
+  const auto at = [&](int k) { return _mm_loadu_pd(pf + 2 * std::size_t(e[k])); };
+  const auto four = [&](int k) {  // entries k, k + 2, k + 4, k + 6
+    __m512d v = _mm512_castpd128_pd512(at(k));
+    v = _mm512_insertf64x2(v, at(k + 2), 1);
+    v = _mm512_insertf64x2(v, at(k + 4), 2);
+    return _mm512_insertf64x2(v, at(k + 6), 3);
+  };
+  const __m512d p = four(0), q = four(1);
+  fx = {_mm512_unpacklo_pd(p, q)};
+  fy = {_mm512_unpackhi_pd(p, q)};
+}
+
 #elif UTUBE_SIMD_AVX2  // ---- AVX2 + FMA: 4 doubles a register --------------------------
 
 // Partners' (x, y, v_x, v_y) by gathers, or from per-grain records of 4 doubles: one
@@ -403,6 +426,28 @@ inline void store_records(double* rec, VD x, VD y, VD vx, VD vy) {
   _mm256_storeu_pd(rec + 12, _mm256_permute2f128_pd(t1, t3, 0x31));
 }
 
+// Pair forces with records (integrator.hpp): an entry's (f_x, f_y) side by side. A
+// row's 4 are stored as the 128-bit halves of two unpacks; an in row's 4 are read back
+// as four 128-bit loads into two registers (entries 0 2 and 1 3) and one in-lane
+// unpack per component, where two gathers would read 8 doubles one by one.
+inline void store_pair_forces(double* pf, VD gx, VD gy) {
+  const __m256d t0 = _mm256_unpacklo_pd(gx.v, gy.v), t1 = _mm256_unpackhi_pd(gx.v, gy.v);
+  _mm_storeu_pd(pf, _mm256_castpd256_pd128(t0));
+  _mm_storeu_pd(pf + 2, _mm256_castpd256_pd128(t1));
+  _mm_storeu_pd(pf + 4, _mm256_extractf128_pd(t0, 1));
+  _mm_storeu_pd(pf + 6, _mm256_extractf128_pd(t1, 1));
+}
+inline void load_pair_forces(const double* pf, const std::int32_t* e, VD& fx, VD& fy) {
+  const auto two = [&](int k) {  // entries k, k + 2
+    return _mm256_insertf128_pd(
+        _mm256_castpd128_pd256(_mm_loadu_pd(pf + 2 * std::size_t(e[k]))),
+        _mm_loadu_pd(pf + 2 * std::size_t(e[k + 2])), 1);
+  };
+  const __m256d p = two(0), q = two(1);
+  fx = {_mm256_unpacklo_pd(p, q)};
+  fy = {_mm256_unpackhi_pd(p, q)};
+}
+
 #else  // ---- portable lanes ---------------------------------------------------------
 
 constexpr bool kRecords = false;  // one grain at a time: plain loads
@@ -515,6 +560,8 @@ inline VD neg(VD a) { UTUBE_LANES(VD, -a.v[k]); }
 
 #if !UTUBE_SIMD_AVX2 && !UTUBE_SIMD_AVX512
 inline void load_records(const double*, const std::int32_t*, VD&, VD&, VD&, VD&) {}
+inline void store_pair_forces(double*, VD, VD) {}
+inline void load_pair_forces(const double*, const std::int32_t*, VD&, VD&) {}
 inline void store_records(double*, VD, VD, VD, VD) {}
 #endif
 

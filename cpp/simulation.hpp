@@ -984,14 +984,15 @@ class Simulation {
 #pragma omp single
     {
       build_wall_candidates(c_, x, y, radius_.data(), n_, cfg_.skin, wall_cand_);
-      // One entry more than the list: the zero that empty in entries read.
-      const auto size = [&](std::vector<double>& v) {
-        v.resize(nl_.out_j.size() + 1);
-        v.back() = 0.0;
+      // One entry more than the list: the zero that empty in entries read. With
+      // records the pair forces are (f_x, f_y) pairs in pair_fx_ (integrator.hpp).
+      const auto size = [&](std::vector<double>& v, std::size_t per_entry) {
+        v.resize(per_entry * (nl_.out_j.size() + 1));
+        std::fill(v.end() - std::ptrdiff_t(per_entry), v.end(), 0.0);
       };
-      size(pair_fx_);
-      size(pair_fy_);
-      if (rotation_) size(pair_tq_);
+      size(pair_fx_, nl_.records ? 2 : 1);
+      size(pair_fy_, nl_.records ? 0 : 1);
+      if (rotation_) size(pair_tq_, 1);
       if (soft_) {  // each block's first candidate (candidates are in grain order)
         wall_block_start_.resize(nl_.n_blocks + 1);
         const auto& g = wall_cand_.grain;
