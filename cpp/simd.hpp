@@ -9,7 +9,8 @@
 //   packs, masks are vector compares turned into bits;
 // - scalar (anything else, and the reference): P = 1, plain C++ one grain at a time,
 //   so the engine builds and gives the same physics on any machine.
-// In the vector paths the pair loop runs branch-free over a block's rows. The paths
+// In the vector paths a row's pack of pairs is computed branch-free; a row with no
+// pair in contact is skipped as a whole (its stored forces set to zero). The paths
 // round 1/sqrt differently (avx512: the 14-bit estimate and two Newton steps, avx2: a
 // float estimate and one fourth-order step, scalar: a division and a square root), so
 // their last bits differ; each path gives the same bits on every run and any number of
@@ -439,9 +440,8 @@ inline void store_pair_forces(double* pf, VD gx, VD gy) {
 }
 inline void load_pair_forces(const double* pf, const std::int32_t* e, VD& fx, VD& fy) {
   const auto two = [&](int k) {  // entries k, k + 2
-    return _mm256_insertf128_pd(
-        _mm256_castpd128_pd256(_mm_loadu_pd(pf + 2 * std::size_t(e[k]))),
-        _mm_loadu_pd(pf + 2 * std::size_t(e[k + 2])), 1);
+    return _mm256_insertf128_pd(_mm256_castpd128_pd256(_mm_loadu_pd(pf + 2 * std::size_t(e[k]))),
+                                _mm_loadu_pd(pf + 2 * std::size_t(e[k + 2])), 1);
   };
   const __m256d p = two(0), q = two(1);
   fx = {_mm256_unpacklo_pd(p, q)};
