@@ -13,7 +13,8 @@ the compressed window (1 t0 from T + 5.5, about 2 contacts per grain) and a full
 drive period [T, 2T] of the fig2a preset (N = 1610, dt = 1e-4, double). Builds with
 the same engine compute the same bits. A third window times the Python loop around the
 engine: ``Simulation.run`` over 12.8 t0 from the period's state, sampled every 1 t0. Rounds alternate the builds (old, new, old, new, ...), so the machine's noise
-falls on both alike; medians over the rounds, and the ratio of the medians.
+falls on both alike; medians over the rounds, the ratio of the medians, and the median
+(and range) of each round's own ratio, in which the machine's drift cancels.
 
 ``--readings``: with the last build given, the same windows of the same states with
 the scene's readings changed (soft walls at mu = 0.5 and at mu = 0, the rough rule in
@@ -132,6 +133,9 @@ def main() -> None:
     p.add_argument("--label", action="append", default=None, help="a name per --python")
     p.add_argument("--rounds", type=int, default=5)
     p.add_argument("--readings", action="store_true")
+    p.add_argument(
+        "--out", default=None, help="results JSON (default benchmarks/results/builds_compare.json)"
+    )
     args = p.parse_args()
     labels = args.label or [f"build {k}" for k in range(len(args.python))]
     paper_snapshots()  # makes the cache if needed
@@ -162,7 +166,20 @@ def main() -> None:
                 "cycles_per_particle_step": float(1e9 / np.median(a) * ghz),
                 "vs_first": float(np.median(a) / np.median(rates[base][w])),
             }
+            # Paired by round: the builds of a round ran minutes apart at most, so the
+            # machine's drift (other tenants) cancels in their ratio.
+            q = a / np.array(rates[base][w])
+            row[w]["vs_first_by_round"] = {
+                "median": float(np.median(q)),
+                "min": float(q.min()),
+                "max": float(q.max()),
+            }
         result["cases"][label] = row
+        by_round = "   ".join(
+            f"{w} {row[w]['vs_first_by_round']['median']:.3f}x "
+            f"[{row[w]['vs_first_by_round']['min']:.3f}-{row[w]['vs_first_by_round']['max']:.3f}]"
+            for w in windows
+        )
         print(
             f"{label:40s} compressed {row['compressed']['median']:.3g} p-steps/s "
             f"[{row['compressed']['min']:.3g}-{row['compressed']['max']:.3g}] "
@@ -173,10 +190,11 @@ def main() -> None:
             f"{row['compressed']['ns_per_particle_step']:.2f} "
             f"({row['compressed']['cycles_per_particle_step']:.1f}), "
             f"{row['period']['ns_per_particle_step']:.2f} "
-            f"({row['period']['cycles_per_particle_step']:.1f})"
+            f"({row['period']['cycles_per_particle_step']:.1f})\n"
+            f"{'':40s} against {base}, round by round (median [min-max]): {by_round}"
         )
     os.makedirs(os.path.join(HERE, "results"), exist_ok=True)
-    with open(os.path.join(HERE, "results", "builds_compare.json"), "w") as fh:
+    with open(args.out or os.path.join(HERE, "results", "builds_compare.json"), "w") as fh:
         json.dump(result, fh, indent=1)
     m = result["machine"]
     print(
