@@ -290,7 +290,7 @@ def test_a_reader_of_the_finished_file_does_not_fail_the_job(tmp_path, tiny_scen
         tiny_scene, seed=3, duration=1.0, sample_interval=0.5, path=str(tmp_path / "held.h5")
     )
     try:
-        with pytest.warns(RuntimeWarning, match="held.h5: the run is complete, but its wall"):
+        with pytest.warns(RuntimeWarning, match="held.h5: the run's wall time .* was not added"):
             (result,) = sweep.run_jobs([job], workers=1)
     finally:
         for reader in readers:

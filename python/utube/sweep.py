@@ -310,9 +310,8 @@ def _add_wall(path: str, seconds: float) -> float:
             if wait is not None:
                 time.sleep(wait)
     warnings.warn(
-        f"{path}: the run is complete, but its wall time ({seconds:.3g} s this time) was "
-        "not added to the file's record: another process holds the file open; the "
-        "sweep's results count it",
+        f"{path}: the run's wall time ({seconds:.3g} s this time) was not added to the "
+        "file's record: another process holds the file open; the sweep's results count it",
         RuntimeWarning,
         stacklevel=2,
     )
