@@ -13,7 +13,7 @@ import os
 import numpy as np
 
 import utube
-from utube.plotting import _pyplot
+from utube.analysis.plotting import _pyplot
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 

@@ -22,8 +22,8 @@ import pytest
 from io_scenes import blow_up_scene, small_scene
 
 import utube
-from utube import files, io
-from utube.io import runfile
+from utube import io
+from utube.io import files, runfile
 
 
 class Recorder:

@@ -405,7 +405,7 @@ def test_second_ctrl_c_leaves_a_readable_file(scene_file, tmp_path):
 def test_replacing_a_text_file_is_all_or_nothing(tmp_path):
     """The sweep's csv files are written beside their path and renamed: an error half
     way leaves the old file whole and no temporary."""
-    from utube import files
+    from utube.io import files
 
     path = tmp_path / "summary.csv"
     path.write_text("old\n")

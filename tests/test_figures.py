@@ -5,7 +5,8 @@ import csv
 import numpy as np
 import pytest
 
-from utube import cli, figures
+from utube import cli
+from utube.paper import figures
 
 
 def test_figure2_quick_cli(tmp_path, monkeypatch, capsys):

@@ -5,7 +5,7 @@ import pytest
 
 import utube
 from utube import FitError, fit_decay, fit_growth, fit_relaxation
-from utube.fits import statistical_inefficiency
+from utube.analysis.fits import statistical_inefficiency
 from utube.series import TimeSeries
 
 T = np.arange(0.0, 30000.0, 10.0)

@@ -121,7 +121,7 @@ def test_checkpoint_write_is_atomic(settled, tmp_path, monkeypatch):
     def broken(*args, **kwargs):
         raise OSError("disk full (simulated)")
 
-    monkeypatch.setattr(utube.files, "write_parameters", broken)
+    monkeypatch.setattr(utube.io.files, "write_parameters", broken)
     with pytest.raises(OSError, match="simulated"):
         sim.save_checkpoint(path)
     assert path.read_bytes() == before  # the old checkpoint is untouched

@@ -7,7 +7,7 @@ import pytest
 from PIL import Image
 
 import utube
-from utube import plotting
+from utube.analysis import plotting
 
 
 @pytest.fixture(scope="module")

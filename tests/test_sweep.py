@@ -9,7 +9,7 @@ import pytest
 
 from utube import cli
 from utube.scene import SceneError
-from utube.sweep import Job, ensemble, load_spec, read_results, run_jobs, saturation
+from utube.sweeps import Job, ensemble, load_spec, read_results, run_jobs, saturation
 
 
 def _jobs(scene):
@@ -159,7 +159,7 @@ def test_progress_reads_how_far_a_run_file_has_got(tmp_path):
     from io_scenes import small_scene
 
     from utube import io
-    from utube.sweep_runner import Progress
+    from utube.sweeps import Progress
 
     scene = small_scene(settle={"min_time": 0.5, "max_time": 0.5})
     path = tmp_path / "half.h5"

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from utube import cli, io
-from utube.sweep import load_spec
+from utube.sweeps import load_spec
 
 SWEEP = """
     base = "tiny.toml"
@@ -179,8 +179,7 @@ def test_longer_duration_extends_finished_runs(tmp_path, tiny_scene):
 def test_local_dask_cluster_and_executor_match_the_pool(tmp_path, tiny_scene):
     from concurrent.futures import ThreadPoolExecutor
 
-    from utube.sweep_report import summarise
-    from utube.sweep_runner import run_sweep
+    from utube.sweeps import run_sweep, summarise
 
     path = _write(tmp_path, tiny_scene, "pool", duration=2.0)
     assert cli.main(["sweep", str(path), "--no-progress"]) == 0
@@ -271,7 +270,7 @@ def test_a_reader_of_the_finished_file_does_not_fail_the_job(tmp_path, tiny_scen
     run has finished, before the sweep adds the run's wall time to it: the job is still
     complete, its result counts the wall time, and a warning says the file lacks it.
     (Before: 'cannot write ...: it is open in another process', the job failed.)"""
-    from utube import sweep
+    from utube import sweeps as sweep
 
     readers = []
     real_new_run = io.new_run
@@ -302,7 +301,7 @@ def test_a_reader_of_the_finished_file_does_not_fail_the_job(tmp_path, tiny_scen
     assert len(result.series) == 3
     with h5py.File(job.path, "r") as f:  # the reader gone: the file is whole and complete
         assert io.read_status(job.path) == "complete"
-        assert sweep._WALL_ATTR not in f.attrs
+        assert sweep.jobs._WALL_ATTR not in f.attrs
 
 
 _HOLD_OPEN = """

@@ -7,6 +7,13 @@
     series = sim.run(1000.0, sample_interval=10.0)
 
 Units: grain diameter d, gravity g and mass m0 are 1; t0 = sqrt(d/g).
+
+The package's face. The engine facade (``Simulation``, scenes as data, state, writers,
+timing) and the file layer ``utube.io`` load with it; the layers above them load on
+first use: ``utube.analysis`` (``fit_growth``, ``fit_decay``, ``fit_relaxation``,
+``FitError``, ``FitResult``), ``utube.sweeps``, ``utube.scenes`` (the preset catalogue
+with the paper's presets), ``utube.paper`` and ``utube.cli``. docs/architecture.md has
+the layers and which may import which.
 """
 
 import os as _os
@@ -17,10 +24,11 @@ import os as _os
 # unless the user chose otherwise (docs/performance.md). Read when _core loads.
 _os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
-from . import io, physics, scenes, writers
+import importlib as _importlib
+
+from . import catalogue, io, physics, writers
 from ._core import __version__  # noqa: E402
 from .buildinfo import build_info
-from .fits import FitError, FitResult, fit_decay, fit_growth, fit_relaxation
 from .physics import (
     OverdampedError,
     contact_time,
@@ -75,10 +83,33 @@ __all__ = [
     "io",
     "build_info",
     "physics",
+    "catalogue",
     "scenes",
+    "analysis",
+    "sweeps",
+    "paper",
     "fit_growth",
     "fit_decay",
     "fit_relaxation",
     "FitError",
     "FitResult",
 ]
+
+# Loaded on first use (PEP 562): the layers above the facade, and the fits' names.
+_LAZY_MODULES = ("analysis", "sweeps", "scenes", "paper", "cli")
+_LAZY_NAMES = {
+    name: "analysis"
+    for name in ("fit_growth", "fit_decay", "fit_relaxation", "FitError", "FitResult")
+}
+
+
+def __getattr__(name: str):
+    if name in _LAZY_MODULES:
+        return _importlib.import_module(f"{__name__}.{name}")
+    if name in _LAZY_NAMES:
+        return getattr(_importlib.import_module(f"{__name__}.{_LAZY_NAMES[name]}"), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_LAZY_MODULES) | set(_LAZY_NAMES))

@@ -2,10 +2,44 @@
 
 from __future__ import annotations
 
+import functools
 import os
 import platform
+import subprocess
 
-__all__ = ["build_info", "cpu_info"]
+__all__ = ["build_info", "cpu_info", "git_revision"]
+
+
+@functools.cache
+def git_revision() -> str:
+    """``git rev-parse HEAD`` of the source tree this package was imported from, with
+    ``-dirty`` if tracked files differ from it; for an installed copy, the revision
+    recorded at build time (``utube._build_info``) if it was built from a clone;
+    ``unknown`` otherwise."""
+    pkg = os.path.dirname(os.path.realpath(__file__))
+
+    def git(*args):
+        out = subprocess.run(["git", "-C", pkg, *args], capture_output=True, text=True, timeout=10)
+        if out.returncode != 0:
+            raise OSError(out.stderr)
+        return out.stdout.strip()
+
+    try:
+        top = git("rev-parse", "--show-toplevel")
+        # A wheel installed into a virtual environment that sits inside some other
+        # checkout would otherwise report that checkout's revision.
+        if os.path.realpath(os.path.join(top, "python", "utube")) == pkg:
+            rev = git("rev-parse", "HEAD")
+            if git("status", "--porcelain", "--untracked-files=no"):
+                rev += "-dirty"
+            return rev
+    except (OSError, subprocess.SubprocessError):
+        pass
+    try:
+        from ._build_info import GIT_REVISION
+    except ImportError:
+        return "unknown"
+    return GIT_REVISION or "unknown"
 
 
 def cpu_info() -> dict:
@@ -59,7 +93,6 @@ def build_info() -> dict:
     in the time loop), ``version``, ``git_revision`` and ``cpu`` (``cpu_info()``).
     The paths are chosen at run time (docs/performance.md)."""
     from . import _core
-    from .files import git_revision
 
     return {
         "simd": _core.simd_default(),

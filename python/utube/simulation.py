@@ -2,9 +2,9 @@
 time loop (``Simulation.run``, which hands samples, snapshots and checkpoint moments
 to writers, ``utube.writers``).
 
-Nothing here knows about run files: ``utube.io`` registers the writer that
-``run(out=path)`` uses (``register_output``), and depends on this module, never the
-reverse. Checkpoints are ``utube.checkpoint``'s plain state files.
+Nothing here knows about files: ``utube.io`` registers the writer that
+``run(out=path)`` uses and how checkpoints are stored (``register_io``), and depends on
+this module, never the reverse (docs/architecture.md).
 """
 
 from __future__ import annotations
@@ -16,8 +16,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import _core, checkpoint
-from .files import WriteError
+from . import _core
+from .errors import WriteError
 from .fill import arm_ranges, make_container, make_fill
 from .progress import Chunker
 from .scene import Scene
@@ -35,18 +35,27 @@ __all__ = [
     "SettleResult",
     "Diagnostics",
     "engine_config",
-    "register_output",
+    "register_io",
 ]
 
-# run(out=...) -> a Writer; registered by utube.io (the file layer depends on this
-# module, not the other way round).
-_OUTPUT_FACTORY = None
+# How run(out=...) writes and how checkpoints are stored: registered by utube.io (the
+# file layer depends on this module, not the other way round). utube/__init__ imports
+# utube.io, so they are set whenever the package is.
+_IO: dict = {"output": None, "save_checkpoint": None, "load_checkpoint": None}
 
 
-def register_output(factory) -> None:
-    """``factory(out, sim)`` -> the Writer that ``Simulation.run(out=...)`` writes with."""
-    global _OUTPUT_FACTORY
-    _OUTPUT_FACTORY = factory
+def register_io(*, output, save_checkpoint, load_checkpoint) -> None:
+    """The file layer's hooks: ``output(out, sim)`` -> the Writer that
+    ``Simulation.run(out=...)`` writes with; ``save_checkpoint(sim, path)``;
+    ``load_checkpoint(cls, path)`` -> a ``cls`` instance."""
+    _IO.update(output=output, save_checkpoint=save_checkpoint, load_checkpoint=load_checkpoint)
+
+
+def _io(name: str):
+    hook = _IO[name]
+    if hook is None:
+        raise RuntimeError(f"{name} needs utube.io: import utube (not utube.simulation alone)")
+    return hook
 
 
 @dataclass(frozen=True)
@@ -514,11 +523,7 @@ class Simulation:
             self.dt, self.step_count, duration, sample_interval, snapshot_interval, checkpoint_every
         )
         if out is not None:
-            if _OUTPUT_FACTORY is None:  # utube/__init__ imports utube.io, which registers it
-                raise RuntimeError(
-                    "run(out=...) needs utube.io: import utube (not utube.simulation alone)"
-                )
-            writers.append(_OUTPUT_FACTORY(out, self))
+            writers.append(_io("output")(out, self))
         info = RunInfo(
             grid=grid,
             t_start=self.t,
@@ -637,31 +642,17 @@ class Simulation:
     # ---- checkpoints ------------------------------------------------------------------
     def save_checkpoint(self, path) -> None:
         """Write the full dynamical state to ``path`` (HDF5, written to a temporary
-        file and renamed, so ``path`` always holds a whole checkpoint).
-        ``Simulation.load_checkpoint(path)`` continues bit-identically."""
-        checkpoint.write_checkpoint(
-            path, self.scene, self.seed, self.get_state(), self.diameters, self.masses
-        )
+        file and renamed, so ``path`` always holds a whole checkpoint;
+        ``utube.io.checkpoint``). ``Simulation.load_checkpoint(path)`` continues
+        bit-identically."""
+        _io("save_checkpoint")(self, path)
 
     @classmethod
     def load_checkpoint(cls, path) -> Simulation:
         """The Simulation saved by ``save_checkpoint(path)`` (or the checkpoint that
         ``utube run`` keeps beside its output, ``run.h5.ckpt``; the run file's path
         works too)."""
-        from .files import RunFileError
-
-        scene, seed, state, diameters, masses, _, where = checkpoint.read_checkpoint(path)
-        sim = cls(
-            scene,
-            seed=seed,
-            positions=state.positions,
-            velocities=state.velocities,
-            diameters=diameters,
-        )
-        if not np.array_equal(sim.masses, masses):
-            raise RunFileError(f"{where}: the masses do not follow from the scene's grains.density")
-        sim.set_state(state)
-        return sim
+        return _io("load_checkpoint")(cls, path)
 
     def _sample(self) -> tuple:
         return tuple(self._sample_row())[1:]

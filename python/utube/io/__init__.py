@@ -2,30 +2,33 @@
 
 The file layer of the package, split by job:
 
-* ``utube.files``: format names, provenance, opening and atomic writes (shared);
-* ``utube.checkpoint``: a Simulation's state in a small file, written atomically;
+* ``utube.io.files``: format names, provenance, opening and atomic writes (shared);
+* ``utube.io.checkpoint``: a Simulation's state in a small file, written atomically;
 * ``utube.io.runfile``: the run file, a writer of ``Simulation.run``;
 * ``utube.io.readers``: reading run files back (only rows written whole);
-* ``utube.io.runs``: runs into files, and resuming them from any moment.
+* ``utube.io.runs``: runs into files, and resuming them from any moment;
+* ``utube.io.gsd``: a run's snapshots as a GSD trajectory (OVITO, freud).
 
-It depends on ``utube.simulation``, never the reverse: importing it registers the
-run-file writer that ``Simulation.run(out=path)`` uses.
+Layer: it imports the engine facade (``utube.simulation``, ``utube.scene``, ...) and
+nothing above it (docs/architecture.md); the facade never imports it: importing it
+registers the run-file writer that ``Simulation.run(out=path)`` uses and the
+checkpoint format of ``Simulation.save_checkpoint`` (``simulation.register_io``).
 """
 
 from __future__ import annotations
 
 from .. import simulation as _simulation
-from ..checkpoint import CHECKPOINT_SUFFIX, checkpoint_path
-from ..files import (
-    CHECKPOINT_FORMAT,
-    FORMAT_VERSION,
-    RUN_FORMAT,
-    RunFileError,
-    WriteError,
-    git_revision,
-)
+from ..buildinfo import git_revision
+from ..errors import RunFileError, WriteError
 from ..signals import RunInterrupted
 from ..timing import Grid
+from .checkpoint import (
+    CHECKPOINT_SUFFIX,
+    checkpoint_path,
+    load_simulation,
+    save_simulation,
+)
+from .files import CHECKPOINT_FORMAT, FORMAT_VERSION, RUN_FORMAT
 from .readers import read_error, read_scene, read_series, read_snapshots, read_status
 from .runfile import CHECKPOINT_WALL, FLUSH_INTERVAL, RunFile
 from .runs import new_run, plan, resume, run_to_file, scene_difference, whole_steps
@@ -83,4 +86,6 @@ def _output(out, sim):
     return out if isinstance(out, RunFile) else RunFile.create(out)
 
 
-_simulation.register_output(_output)
+_simulation.register_io(
+    output=_output, save_checkpoint=save_simulation, load_checkpoint=load_simulation
+)

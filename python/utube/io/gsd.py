@@ -24,7 +24,7 @@ import os
 
 import numpy as np
 
-from ..files import RunFileError
+from .files import RunFileError
 
 __all__ = ["to_gsd", "TYPES"]
 
@@ -53,7 +53,7 @@ def to_gsd(run_path, out_path, overwrite: bool = False) -> str:
         import gsd.hoomd
     except ImportError:
         raise RuntimeError('utube.io.to_gsd needs gsd: pip install "utube[viz]"') from None
-    from .. import files
+    from . import files
     from .readers import read_scene, read_snapshots
 
     run_path, out_path = os.fspath(run_path), os.fspath(out_path)

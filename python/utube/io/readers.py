@@ -13,9 +13,9 @@ import os
 
 import numpy as np
 
-from .. import files
-from ..files import RUN_FORMAT, RunFileError
 from ..series import TimeSeries
+from . import files
+from .files import RUN_FORMAT, RunFileError
 from .runfile import ROWS_ATTR, SERIES
 
 __all__ = ["read_series", "read_snapshots", "read_scene", "read_status", "read_error", "rows_held"]

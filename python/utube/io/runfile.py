@@ -32,11 +32,11 @@ import uuid
 import h5py
 import numpy as np
 
-from .. import checkpoint as ckpt
-from .. import files
 from .._core import __version__
-from ..files import RunFileError, WriteError
 from ..writers import RunInfo, Sample, Writer
+from . import checkpoint as ckpt
+from . import files
+from .files import RunFileError, WriteError
 
 __all__ = ["RunFile", "SERIES", "FLUSH_INTERVAL", "CHECKPOINT_WALL", "ROWS_ATTR"]
 

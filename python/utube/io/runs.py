@@ -15,12 +15,13 @@ import os
 import warnings
 from dataclasses import dataclass
 
-from .. import checkpoint as ckpt
-from .. import files, timing
+from .. import timing
 from .._core import __version__
-from ..files import RUN_FORMAT, RunFileError
 from ..scene import Scene
 from ..writers import RunInfo
+from . import checkpoint as ckpt
+from . import files
+from .files import RUN_FORMAT, RunFileError
 from .readers import read_series
 from .runfile import CHECKPOINT_WALL, FLUSH_INTERVAL, RunFile
 

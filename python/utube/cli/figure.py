@@ -82,8 +82,8 @@ def add_parser(sub) -> None:
 
 
 def run(args) -> int:
-    from . import figures
-    from .cli import CLIError
+    from ..paper import figures
+    from . import CLIError
 
     values = None
     if args.values is not None:
@@ -143,8 +143,8 @@ def run(args) -> int:
 def _print_cost(p) -> None:
     import numpy as np
 
-    from .figures import jobs_for
-    from .fill import make_fill
+    from ..fill import make_fill
+    from ..paper.figures import jobs_for
 
     total = 0.0
     print(f"{p.parameter:>18} {'N':>6} {'runs':>5} {'t0 each':>9} {'particle-steps':>15}")
@@ -168,7 +168,7 @@ def measured_rate(scene, seconds: float = 0.5) -> float:
     about ``seconds`` of wall time after a short warm-up (one core)."""
     import time as _time
 
-    from .simulation import Simulation
+    from ..simulation import Simulation
 
     sim = Simulation(scene, seed=0)
     sim.step(200)  # lists built, forces in place

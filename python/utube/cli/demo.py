@@ -14,7 +14,7 @@ import math
 import os
 import time
 
-from .writers import Writer
+from ..writers import Writer
 
 
 def add_parser(sub) -> None:
@@ -66,11 +66,12 @@ class _Flight(Writer):
 def run(args) -> int:
     import numpy as np
 
-    from . import Simulation, scenes
-    from .cli import CLIError
-    from .plotting import _pyplot, arm_legend, draw_tube, plot_series
+    from ..analysis.plotting import _pyplot, arm_legend, draw_tube, plot_series
+    from ..paper.presets import demo
+    from ..simulation import Simulation
+    from . import CLIError
 
-    scene = scenes.demo()
+    scene = demo()
     duration = scene.output.duration if args.duration is None else args.duration
     if not (math.isfinite(duration) and duration > 0):
         raise CLIError(f"--duration {duration:g} is invalid: must be a number of t0 > 0")

@@ -1,7 +1,7 @@
 """Checkpoints: a Simulation's full dynamical state in a small HDF5 file.
 
 Written to a temporary file in the same directory, fsynced and renamed over the old
-one (``utube.files.atomic_h5``), so the path always holds a whole checkpoint: a run
+one (``utube.io.files.atomic_h5``), so the path always holds a whole checkpoint: a run
 killed, or a disk that fills up, while one is written leaves the previous one valid.
 The file holds the scene and seed (as a run file does), the state of
 ``Simulation.get_state()``, the masses and diameters, and for a run file's checkpoint
@@ -14,12 +14,19 @@ import os
 
 import numpy as np
 
+from ..scene import Scene
+from ..state import SimState
 from . import files
-from .files import CHECKPOINT_FORMAT, FORMAT_VERSION, RUN_FORMAT
-from .scene import Scene
-from .state import SimState
+from .files import CHECKPOINT_FORMAT, FORMAT_VERSION, RUN_FORMAT, RunFileError
 
-__all__ = ["write_checkpoint", "read_checkpoint", "checkpoint_path", "CHECKPOINT_SUFFIX"]
+__all__ = [
+    "write_checkpoint",
+    "read_checkpoint",
+    "checkpoint_path",
+    "save_simulation",
+    "load_simulation",
+    "CHECKPOINT_SUFFIX",
+]
 
 CHECKPOINT_SUFFIX = ".ckpt"
 
@@ -91,3 +98,25 @@ def read_checkpoint(path) -> tuple[Scene, int, SimState, np.ndarray, np.ndarray,
         )
         attrs = {k: (v.item() if hasattr(v, "item") else v) for k, v in f.attrs.items()}
     return scene, seed, state, a["diameter"], a["mass"], attrs, path
+
+
+def save_simulation(sim, path) -> None:
+    """``Simulation.save_checkpoint(path)``: the simulation's whole state."""
+    write_checkpoint(path, sim.scene, sim.seed, sim.get_state(), sim.diameters, sim.masses)
+
+
+def load_simulation(cls, path):
+    """``Simulation.load_checkpoint(path)``: a ``cls`` (a Simulation) rebuilt from the
+    checkpoint at ``path`` (or that of the run file at ``path``)."""
+    scene, seed, state, diameters, masses, _, where = read_checkpoint(path)
+    sim = cls(
+        scene,
+        seed=seed,
+        positions=state.positions,
+        velocities=state.velocities,
+        diameters=diameters,
+    )
+    if not np.array_equal(sim.masses, masses):
+        raise RunFileError(f"{where}: the masses do not follow from the scene's grains.density")
+    sim.set_state(state)
+    return sim

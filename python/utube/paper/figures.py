@@ -14,13 +14,13 @@ the command line is ``utube figure N``. Presets:
 
 Each figure writes, with ``figN`` as prefix: ``figN.png``; ``figN_data.csv`` (every
 plotted line or point, in long form: ``line, x, y, yerr``); ``figN_summary.csv``,
-``figN_runs.csv`` and ``figN_series.h5`` (``utube.sweep.write_results``);
+``figN_runs.csv`` and ``figN_series.h5`` (``utube.sweeps.write_results``);
 ``figN_comparison.csv`` (statement, paper, ours). Fig. 2 adds ``fig2_fits.csv``.
 
 Sampling: four samples per drive period (2 pi / omega, rounded to whole time steps),
 so that averages over whole periods weigh the phases of the drive equally; at most a
 tenth of the duration for very short runs. The saturation estimate is
-``utube.sweep.saturation`` (mean Delta y over the last fifth of each run).
+``utube.analysis.saturation`` (mean Delta y over the last fifth of each run).
 """
 
 from __future__ import annotations
@@ -33,10 +33,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import scenes
-from .fits import FitError, fit_decay, fit_growth, fit_relaxation
-from .sweep import DEFAULT_WINDOW, Job, ensemble, group_by_value, write_results
-from .timing import steps_near
+from ..analysis.fits import FitError, fit_decay, fit_growth, fit_relaxation
+from ..analysis.saturation import DEFAULT_WINDOW, ensemble
+from ..sweeps import Job, group_by_value, load_results, run_sweep, write_results
+from ..timing import steps_near
+from . import presets as scenes
 
 __all__ = [
     "Plan",
@@ -266,7 +267,7 @@ def _write_comparison(path, rows):
 
 def _pm(v, e, unit=""):
     """value ± error [unit]; without a finite error, the value and a note saying so."""
-    from .fits import _pm as pm
+    from ..analysis.fits import _pm as pm
 
     suffix = f" {unit}" if unit else ""
     if not np.isfinite(e):
@@ -540,8 +541,6 @@ def _plan_and_results(
     figure, preset, duration, runs, values, workers, scheduler, progress, replot, outdir="."
 ):
     if replot is None:
-        from .sweep_runner import run_sweep
-
         p = plan(figure, preset, duration, runs, values)
         # Each run in its own file under figN_runs/: progress in grain-steps read from
         # the files, and a stopped figure continues where it was (finished runs kept).
@@ -553,8 +552,6 @@ def _plan_and_results(
                 f"{len(failed)} run(s) of figure {figure} failed, the first: {failed[0].error}"
             )
         return p, results
-    from .sweep import load_results
-
     results = load_results(replot)
     if not results:
         raise ValueError(f"{replot} holds no runs")

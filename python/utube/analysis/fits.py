@@ -197,7 +197,7 @@ def _as_arrays(t, dy, observable: str = "dy"):
         )
     if dy is None:
         if isinstance(t, (str, os.PathLike)):
-            from .io import read_series
+            from ..io import read_series
 
             t = read_series(t)
         if hasattr(t, "t") and hasattr(t, observable):

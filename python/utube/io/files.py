@@ -1,7 +1,7 @@
 """What every utube HDF5 file shares: format names, provenance, the scene as stored,
 opening for reading with errors that say what is wrong, and atomic whole-file writes.
 
-The run files (``utube.io``) and the checkpoints (``utube.checkpoint``) are built on
+The run files (``utube.io``) and the checkpoints (``utube.io.checkpoint``) are built on
 this module; it depends on the Scene only.
 """
 
@@ -9,18 +9,18 @@ from __future__ import annotations
 
 import contextlib
 import errno
-import functools
 import getpass
 import os
 import shutil
-import subprocess
 import uuid
 
 import h5py
 import numpy as np
 
-from ._core import __version__
-from .scene import Scene, SceneError
+from .._core import __version__
+from ..buildinfo import git_revision
+from ..errors import RunFileError, WriteError, h5_reason
+from ..scene import Scene, SceneError
 
 __all__ = [
     "RUN_FORMAT",
@@ -49,60 +49,7 @@ CHECKPOINT_FORMAT = "utube-checkpoint"
 FORMAT_VERSION = 1
 
 
-class RunFileError(ValueError):
-    """A file that cannot be used as asked: not a utube run or checkpoint, truncated or
-    corrupt, a run of another scene, a run that cannot be resumed, an output that
-    cannot be written."""
-
-
-class WriteError(RunFileError, OSError):
-    """Writing a run file or checkpoint failed (disk full, file too large, I/O error,
-    permission): the message names the file and the cause. What was written before
-    stays readable, and the last checkpoint that was written whole stays valid. Both a
-    RunFileError and an OSError."""
-
-    def __init__(self, path, cause: BaseException):
-        self.path = os.fspath(path)
-        self.cause = cause
-        RunFileError.__init__(self, f"cannot write {self.path}: {h5_reason(cause)}")
-
-    def __str__(self) -> str:
-        return self.args[0]
-
-
 # ---- provenance ------------------------------------------------------------------------
-@functools.cache
-def git_revision() -> str:
-    """``git rev-parse HEAD`` of the source tree this package was imported from, with
-    ``-dirty`` if tracked files differ from it; for an installed copy, the revision
-    recorded at build time (``utube._build_info``) if it was built from a clone;
-    ``unknown`` otherwise."""
-    pkg = os.path.dirname(os.path.realpath(__file__))
-
-    def git(*args):
-        out = subprocess.run(["git", "-C", pkg, *args], capture_output=True, text=True, timeout=10)
-        if out.returncode != 0:
-            raise OSError(out.stderr)
-        return out.stdout.strip()
-
-    try:
-        top = git("rev-parse", "--show-toplevel")
-        # A wheel installed into a virtual environment that sits inside some other
-        # checkout would otherwise report that checkout's revision.
-        if os.path.realpath(os.path.join(top, "python", "utube")) == pkg:
-            rev = git("rev-parse", "HEAD")
-            if git("status", "--porcelain", "--untracked-files=no"):
-                rev += "-dirty"
-            return rev
-    except (OSError, subprocess.SubprocessError):
-        pass
-    try:
-        from ._build_info import GIT_REVISION
-    except ImportError:
-        return "unknown"
-    return GIT_REVISION or "unknown"
-
-
 def author() -> str:
     try:
         return getpass.getuser()
@@ -138,53 +85,6 @@ def read_parameters(f: h5py.File, path: str) -> tuple[Scene, int]:
 
 
 # ---- reading -----------------------------------------------------------------------------
-def h5_reason(exc: BaseException) -> str:
-    """One line saying why HDF5 (or the OS) refused a file."""
-    if isinstance(exc, OSError) and exc.errno in (
-        errno.ENOSPC,
-        errno.EFBIG,
-        errno.EIO,
-        errno.EACCES,
-        errno.EPERM,
-        errno.EROFS,
-        errno.EDQUOT,
-    ):
-        detail = exc.strerror if exc.strerror and exc.strerror != os.strerror(exc.errno) else ""
-        return f"{detail or os.strerror(exc.errno)} ({errno.errorcode[exc.errno]})"
-    text = str(exc)
-    low = text.lower()
-    if "truncated file" in low:
-        return (
-            "the file is truncated (shorter than its HDF5 header says: cut off by a crash, "
-            "a full disk or an interrupted copy)"
-        )
-    if (
-        "unable to lock file" in low
-        or "file locking" in low
-        or "resource temporarily unavailable" in low
-    ):
-        return "it is open in another process (is a run still writing it?)"
-    if "file signature not found" in low:
-        return "not an HDF5 file"
-    if (
-        "bad object header" in low
-        or "bad local heap" in low
-        or "bad symbol table" in low
-        or "signature" in low
-        or "checksum" in low
-        or "corrupt" in low
-        or "addr overflow" in low
-        or "unable to load" in low
-        or "can't synchronously read" in low
-        or "bad value" in low
-        or "unable to decode" in low
-    ):
-        return "the file is corrupt (HDF5 cannot read its structure)"
-    if isinstance(exc, OSError) and exc.errno:
-        return os.strerror(exc.errno)  # h5py's own text is a paragraph of HDF5 internals
-    return text.splitlines()[0] if text else type(exc).__name__
-
-
 def open_read(path, live: bool = False) -> h5py.File:
     """Open a utube file to read. ``live``: a file that a running run holds locked is
     opened without the lock, to watch it; what it shows is the state of its last flush."""

@@ -16,7 +16,7 @@ import os
 import time
 import warnings
 
-from .cli import CLIError
+from . import CLIError
 
 
 def add_parser(sub) -> None:
@@ -60,7 +60,7 @@ def add_parser(sub) -> None:
 
 
 def run(args) -> int:
-    from . import io
+    from .. import io
 
     try:
         with warnings.catch_warnings(record=True) as caught:
@@ -90,7 +90,7 @@ def _print_warnings(caught) -> None:
 
 
 def _load_scene(path: str):
-    from .scene import Scene, SceneError
+    from ..scene import Scene, SceneError
 
     if not os.path.exists(path):
         raise CLIError(f"scene file {path} does not exist")
@@ -118,8 +118,8 @@ def _check_numbers(args) -> None:
 
 
 def _new(args) -> int:
-    from . import io
-    from .simulation import Simulation
+    from .. import io
+    from ..simulation import Simulation
 
     if args.scene is None:
         raise CLIError("give a scene file (utube run SCENE.toml -o RUN.h5), or --resume RUN.h5")
@@ -190,7 +190,7 @@ def _new(args) -> int:
 
 
 def _resume(args, caught) -> int:
-    from . import io
+    from .. import io
 
     path = args.resume
     if args.output is not None and os.path.abspath(args.output) != os.path.abspath(path):
@@ -227,7 +227,7 @@ def _resume(args, caught) -> int:
 def _announce_resume(path: str) -> None:
     import h5py
 
-    from . import io
+    from .. import io
 
     try:
         with h5py.File(io.checkpoint_path(path), "r") as f:
@@ -238,13 +238,13 @@ def _announce_resume(path: str) -> None:
 
 
 def _simulation_error():
-    from .simulation import SimulationError
+    from ..simulation import SimulationError
 
     return SimulationError
 
 
 def _failed(exc, path: str):
-    from . import io
+    from .. import io
 
     series = io.read_series(path)
     held = f"up to t = {series.t[-1]:.6g} t0" if len(series) else "no samples"
@@ -255,7 +255,7 @@ def _failed(exc, path: str):
 
 def _summary(sim, path: str, wall: float, steps: int | None) -> None:
     """``steps``: steps taken by this command (None: not counted, a resume)."""
-    from . import io
+    from .. import io
 
     wall = time.perf_counter() - wall
     series = io.read_series(path)

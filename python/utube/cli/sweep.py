@@ -61,10 +61,8 @@ def add_parser(sub) -> None:
 
 
 def run(args) -> int:
-    from .cli import CLIError
-    from .sweep import InvalidJob, load_spec
-    from .sweep_report import write_sweep
-    from .sweep_runner import run_sweep
+    from ..sweeps import InvalidJob, load_spec, run_sweep, write_sweep
+    from . import CLIError
 
     spec = load_spec(args.file)
     if args.output is not None:
@@ -122,8 +120,8 @@ def run(args) -> int:
 
 
 def _finished(jobs) -> int:
-    from . import io
-    from .sweep import Job
+    from .. import io
+    from ..sweeps import Job
 
     n = 0
     for j in jobs:
@@ -136,7 +134,7 @@ def _finished(jobs) -> int:
 
 
 def _print_table(spec, jobs, results) -> None:
-    from .sweep_report import summarise
+    from ..sweeps import summarise
 
     rows = summarise(spec, jobs, results)
     head = f"{'reading':<24}" + (f" {spec.parameter:>10}" if spec.parameter else "")

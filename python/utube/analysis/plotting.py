@@ -35,7 +35,7 @@ def _pyplot():
 def _scene_and_container(sim_or_scene):
     if hasattr(sim_or_scene, "positions"):
         return sim_or_scene.scene, sim_or_scene.container
-    from .fill import make_container
+    from ..fill import make_container
 
     return sim_or_scene, make_container(sim_or_scene)
 
@@ -43,7 +43,7 @@ def _scene_and_container(sim_or_scene):
 def arm_of(scene, positions) -> np.ndarray:
     """0 for grains in the left arm, 1 in the right arm, 0.5 in the bottom channel
     (and for every grain of a box)."""
-    from .fill import arm_ranges
+    from ..fill import arm_ranges
 
     pos = np.asarray(positions)
     arms = arm_ranges(scene)
@@ -282,7 +282,7 @@ def animate(
 def animate_run(run_path, path, color_by: str = "arm", fps: int = 10, dpi: int = 80) -> str:
     """Animate the snapshots of a run file (``utube run``'s HDF5, read through
     ``utube.io.read_scene`` and ``utube.io.read_snapshots``) into ``path``."""
-    from .io import read_scene, read_snapshots
+    from ..io import read_scene, read_snapshots
 
     scene, _seed = read_scene(run_path)
     t, pos, vel = read_snapshots(run_path)

@@ -20,12 +20,14 @@ from __future__ import annotations
 import csv
 import math
 import os
-import time
 
 import numpy as np
 
-from . import files
-from .sweep import Job, JobResult, SweepSpec, ensemble
+from .. import io
+from ..analysis.saturation import ensemble
+from .jobs import Job, JobResult
+from .results import write_series_file
+from .spec import SweepSpec
 
 __all__ = ["summarise", "write_sweep", "plot_readings", "SUMMARY_COLUMNS"]
 
@@ -106,7 +108,7 @@ def _mean_err(values, single_err=None) -> tuple[float, float]:
 
 
 def _fit_columns(results: list[JobResult], observable: str) -> dict:
-    from .fits import FitError, fit_relaxation
+    from ..analysis.fits import FitError, fit_relaxation
 
     ok = [r for r in results if r.ok and len(r.series)]
     if not ok:
@@ -219,8 +221,6 @@ def write_sweep(
     sweep into ``directory`` (default the spec's output), each name prefixed by the
     spec's ``prefix``. Returns the paths written."""
 
-    from . import __version__
-
     directory = os.fspath(directory or spec.output)
     os.makedirs(directory, exist_ok=True)
     paths = _paths(spec, directory)
@@ -230,33 +230,26 @@ def write_sweep(
         + ([spec.parameter] if spec.parameter else [])
         + list(SUMMARY_COLUMNS[2:])
     )
-    with files.replacing(paths["summary"]) as fh:
+    with io.files.replacing(paths["summary"]) as fh:
         w = csv.DictWriter(fh, fieldnames=cols)
         w.writeheader()
         w.writerows(rows)
     rcols = (
         list(RUN_COLUMNS[:2]) + ([spec.parameter] if spec.parameter else []) + list(RUN_COLUMNS[2:])
     )
-    with files.replacing(paths["runs"]) as fh:
+    with io.files.replacing(paths["runs"]) as fh:
         w = csv.DictWriter(fh, fieldnames=rcols)
         w.writeheader()
         for k, (j, r) in enumerate(zip(jobs, results)):
             w.writerow(_run_row(spec, k, j, r))
 
-    def write(f):
-        f.attrs["utube_version"] = __version__
-        f.attrs["parameter"] = spec.parameter or ""
-        f.attrs["created"] = time.strftime("%Y-%m-%dT%H:%M:%S%z")
-        f.attrs["sweep"] = spec.text
-        runs = f.create_group("runs")
-        width = max(3, len(str(len(results) - 1)))
-        for k, (j, r) in enumerate(zip(jobs, results)):
-            g = runs.create_group(f"{k:0{width}d}")
-            for name, arr in r.series.to_dict().items():
-                g.create_dataset(name, data=arr)
-            row = _run_row(spec, k, j, r)
-            tags = dict(j.tags)
-            g.attrs.update(
+    entries = []
+    for k, (j, r) in enumerate(zip(jobs, results)):
+        row = _run_row(spec, k, j, r)
+        tags = dict(j.tags)
+        entries.append(
+            (
+                r.series,
                 {
                     "reading": row["reading"],
                     "status": r.status,
@@ -280,10 +273,10 @@ def write_sweep(
                     "tags": repr(tuple(j.tags)),
                     "scene": j.scene.to_toml() if isinstance(j, Job) else "",
                     "path": getattr(j, "path", None) or "",
-                }
+                },
             )
-
-    files.atomic_h5(paths["series"], write)
+        )
+    write_series_file(paths["series"], entries, parameter=spec.parameter or "", spec_text=spec.text)
     if figure:
         try:
             plot_readings(spec, jobs, results, rows, paths["figure"])
@@ -332,7 +325,7 @@ def plot_readings(
     """The sweep on one page: (a) each point's seed-averaged Delta y(t) (dashed:
     dy_surface / 2, which a uniform column makes equal to Delta y), (b) each point's
     late means of Delta y and dy_surface with the standard error over seeds."""
-    from .plotting import _pyplot
+    from ..analysis.plotting import _pyplot
 
     plt = _pyplot()
     n = len(rows)

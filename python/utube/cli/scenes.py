@@ -28,8 +28,8 @@ def add_parser(sub) -> None:
 
 
 def run(args) -> int:
-    from . import scenes
-    from .cli import CLIError
+    from .. import scenes
+    from . import CLIError
 
     if args.write is not None:
         for path in scenes.write_catalogue(args.write, args.pictures):

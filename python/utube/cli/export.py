@@ -22,8 +22,8 @@ def add_parser(sub) -> None:
 def run(args) -> int:
     import os
 
-    from . import io
-    from .cli import CLIError
+    from .. import io
+    from . import CLIError
 
     if not os.path.exists(args.run):
         raise CLIError(f"run file {args.run} does not exist")

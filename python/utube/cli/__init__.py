@@ -5,9 +5,12 @@ stderr and a non-zero exit, never a traceback."""
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 
-from .scene import SceneError
+from ..errors import RunFileError
+from ..scene import SceneError
+from ..simulation import SimulationError
 
 _SUBCOMMANDS = ("demo", "run", "figure", "sweep", "scenes", "export")
 
@@ -17,7 +20,7 @@ class CLIError(Exception):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from . import __version__
+    from .. import __version__
 
     p = argparse.ArgumentParser(
         prog="utube",
@@ -32,14 +35,11 @@ def build_parser() -> argparse.ArgumentParser:
     import importlib
 
     for name in _SUBCOMMANDS:
-        importlib.import_module(f"utube.cmd_{name}").add_parser(sub)
+        importlib.import_module(f"utube.cli.{name}").add_parser(sub)
     return p
 
 
 def main(argv: list[str] | None = None) -> int:
-    from .files import RunFileError
-    from .simulation import SimulationError
-
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
@@ -60,11 +60,6 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"utube {args.command}: interrupted", file=sys.stderr)
         return 130
-
-
-if __name__ == "__main__":  # pragma: no cover
-    # As `python -m utube.cli` this file runs as __main__, a second copy of the module:
-    # the subcommands raise the package's CLIError, which only the package's main catches.
-    from utube.cli import main as _main
-
-    sys.exit(_main())
+    except BrokenPipeError:  # `utube scenes | head`: the reader has what it wanted
+        sys.stdout = open(os.devnull, "w")  # noqa: SIM115 - no flush error at exit
+        return 0
