@@ -1,5 +1,6 @@
 """Scene validation (every bad field names itself and its range), TOML, replace()."""
 
+import numpy as np
 import pytest
 
 import utube
@@ -36,7 +37,7 @@ from utube import Scene, SceneError
         ({"integrator": {"dt": 0.0}}, "integrator.dt", "> 0"),
         ({"integrator": {"dt": 0.05}}, "integrator.dt", "stability limit"),
         ({"integrator": {"dt": None, "dt_over_tcol": 2.0}}, "integrator.dt_over_tcol", "<= 1"),
-        ({"integrator": {"dt_over_tcol": 0.01}}, "integrator.dt", "not both"),
+        ({"integrator": {"dt": 1e-4, "dt_over_tcol": 0.01}}, "integrator.dt", "not both"),
         ({"integrator": {"skin": 0.0}}, "integrator.skin", "> 0"),
         ({"integrator": {"max_overlap": 1.0}}, "integrator.max_overlap", "< 1"),
         (
@@ -109,3 +110,65 @@ def test_replace_is_immutable_and_checks():
         scene.contact = None
     with pytest.raises(SceneError, match="not a section or field"):
         scene.replace(colour="red")
+
+
+def test_setting_one_time_step_form_clears_the_other():
+    """dt and dt_over_tcol are alternatives: a preset with dt, given dt_over_tcol, uses
+    the fraction (as a TOML table with only the fraction does), and back."""
+    fig2a = utube.scenes.paper("fig2a")
+    by_fraction = fig2a.replace(integrator={"dt_over_tcol": 0.02})
+    assert by_fraction.integrator.dt is None and by_fraction.integrator.dt_over_tcol == 0.02
+    back = by_fraction.replace(dt=1e-4)
+    assert back.integrator.dt == 1e-4 and back.integrator.dt_over_tcol is None
+    assert Scene.from_toml(by_fraction.to_toml()) == by_fraction
+
+
+def test_dt_from_a_fraction_of_t_col_is_a_whole_fraction_of_t0():
+    """Scene.dt from dt_over_tcol is the largest 1/k t0 not above dt_over_tcol x t_col,
+    k a multiple of 100 for steps of 1e-3 t0 or less: at the recommended 0.02 of the
+    paper's t_col = 0.015708 t0, 1/dt_max = 3183.1 and k = 3200 (dt = 3.125e-4 t0, the
+    campaigns' hand-picked dt); durations in whole t0 and in hundredths of t0 are whole
+    numbers of steps."""
+    from utube.timing import snap_dt, steps
+
+    scene = utube.scenes.paper("fig2a").replace(integrator={"dt_over_tcol": 0.02})
+    x = 1.0 / (0.02 * scene.t_col)
+    assert 3183 < x < 3184
+    assert scene.dt == 1.0 / 3200 == 3.125e-4
+    assert scene.dt <= 0.02 * scene.t_col
+    assert steps(2000.0, scene.dt, "duration") == 2000 * 3200
+    assert steps(0.01, scene.dt, "sample_interval") == 32
+    # already a whole fraction: kept; just above one by round-off: kept too
+    assert snap_dt(1.0 / 3100) == 1.0 / 3100
+    assert snap_dt(1.0 / 3100.0000000001) == 1.0 / 3100
+    # coarse steps (above 1e-3 t0): any whole k; a step above 1 t0 becomes 1 t0
+    assert snap_dt(0.03) == 1.0 / 34
+    assert snap_dt(2.5) == 1.0
+    for dt_max in np.geomspace(1e-5, 1.0, 97):  # never above dt_max, never 10 % below
+        dt = snap_dt(dt_max)
+        assert dt <= dt_max * (1 + 1e-12)
+        assert dt >= (0.9 if dt_max <= 1e-3 else 0.5) * dt_max
+        k = round(1.0 / dt)
+        assert dt == 1.0 / k and (k % 100 == 0 or dt_max > 1e-3)
+        assert steps(7.0, dt, "duration") == 7 * k
+    with pytest.raises(ValueError, match="dt_max"):
+        snap_dt(0.0)
+    # a dt given by hand is used as it is, with today's error for a duration off its grid
+    hand = scene.replace(dt=3.1415e-4)
+    assert hand.dt == 3.1415e-4
+    with pytest.raises(ValueError, match="not a whole number of time steps"):
+        steps(2000.0, hand.dt, "duration")
+
+
+def test_a_scene_at_the_recommended_accuracy_runs_for_2000_t0():
+    """dt_over_tcol = 0.02, then Simulation.run(2000.0): no 'not a whole number of time
+    steps' error (6.4 million steps, so on a bed of a few grains to stay cheap)."""
+    scene = utube.scenes.paper("fig2a").replace(
+        container={"L_x": 5.0, "d_t": 2.0, "h_b": 2.0, "L_y": 8.0},
+        grains={"fill_height": 3.5},
+        integrator={"dt_over_tcol": 0.02, "dashpot_velocity": "predicted"},
+    )
+    sim = utube.Simulation(scene, seed=0)
+    series = sim.run(2000.0, sample_interval=500.0, progress=False)
+    assert sim.t == pytest.approx(2000.0, abs=1e-9)
+    assert list(series.t) == pytest.approx([0.0, 500.0, 1000.0, 1500.0, 2000.0])

@@ -121,6 +121,11 @@ def test_sweep_command(tiny_scene, tmp_path, capsys):
         ('base = "fig2a"\nparameter = "e_w"\nvalues = [0.5]\nduration = -1', "duration = -1"),
         ('base = "fig2a"\nparameter = "e_w"\nvalues = [0.5]\nouter_width = "paper"', "outer_width"),
         ('parameter = "e_w"\nvalues = [0.5]', "base is missing"),
+        ('base = "fig2a"\nparameter = "e_w"\nvalues = [0.5]\nside = "up"', "side = 'up'"),
+        (
+            'base = "fig2a"\n[variants.a]\nside = "wide"',
+            "variants.a.side = 'wide' is invalid: must be 'left' or 'right'",
+        ),
     ],
 )
 def test_sweep_file_errors(tmp_path, body, match):
@@ -175,3 +180,72 @@ def test_progress_reads_how_far_a_run_file_has_got(tmp_path):
     progress = Progress([job], enabled=False, stream=_io.StringIO())
     progress.poll()
     assert progress.done_steps[0] == progress.total[0] // 2
+
+
+def test_side_columns_count_runs_and_give_the_exact_binomial_interval():
+    """Late Delta y signed towards the named arm (Delta y is left minus right), and the
+    Clopper-Pearson 95 % interval of the fraction of runs with that arm higher: for k of
+    n it is [B(0.025; k, n-k+1), B(0.975; k+1, n-k)], B the beta quantile."""
+    from scipy.stats import beta
+
+    from utube.sweeps.report import side_columns
+
+    late = [-1.0, -2.0, 0.5]  # right arm higher, higher, lower
+    row = side_columns(late, "right")
+    assert row["side"] == "right" and row["side_higher"] == "2"
+    toward = np.array([1.0, 2.0, -0.5])
+    assert float(row["dy_side_late_mean"]) == pytest.approx(toward.mean(), rel=1e-15)
+    assert float(row["dy_side_late_stderr"]) == pytest.approx(
+        toward.std(ddof=1) / np.sqrt(3), rel=1e-15
+    )
+    assert float(row["side_higher_ci_low"]) == pytest.approx(beta.ppf(0.025, 2, 2), rel=1e-9)
+    assert float(row["side_higher_ci_high"]) == pytest.approx(beta.ppf(0.975, 3, 1), rel=1e-9)
+    left = side_columns(late, "left")
+    assert left["side_higher"] == "1"
+    assert float(left["dy_side_late_mean"]) == pytest.approx(-toward.mean(), rel=1e-15)
+    # all six of six: the interval reaches 1 and its low end is 0.025 ** (1/6)
+    six = side_columns([1.0] * 6, "left")
+    assert float(six["side_higher_ci_high"]) == 1.0
+    assert float(six["side_higher_ci_low"]) == pytest.approx(0.025 ** (1 / 6), rel=1e-9)
+    assert side_columns(late, None) == dict.fromkeys(row, "")
+
+
+def test_a_sweep_that_names_sides_reports_them(tiny_scene, tmp_path):
+    """`side` in a sweep file (for all readings, or per reading) adds the side columns
+    to summary.csv; a sweep without one keeps its columns as before."""
+    tiny_scene.to_toml(tmp_path / "tiny.toml")
+    body = textwrap.dedent("""
+        base = "tiny.toml"
+        seeds = 2
+        duration = 1.0
+        sample_interval = 0.5
+        output = "out"
+        workers = 1
+        side = "left"
+
+        [variants.plain]
+
+        [variants.mirrored]
+        side = "right"
+        walls = { e_w = 0.8 }
+    """)
+    (tmp_path / "sides.toml").write_text(body)
+    spec = load_spec(tmp_path / "sides.toml")
+    assert [spec.side_of(v) for v in spec.variants] == ["left", "right"]
+    assert cli.main(["sweep", str(tmp_path / "sides.toml"), "--no-progress"]) == 0
+    with open(tmp_path / "out" / "summary.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    with open(tmp_path / "out" / "runs.csv") as fh:
+        runs = list(csv.DictReader(fh))
+    for row, sign in zip(rows, (1.0, -1.0)):
+        late = [float(r["dy_late"]) for r in runs if r["reading"] == row["reading"]]
+        assert row["side_higher"] == str(sum(sign * x > 0 for x in late))
+        assert float(row["dy_side_late_mean"]) == pytest.approx(sign * np.mean(late))
+    (tmp_path / "plain.toml").write_text(
+        body.replace('side = "left"', "")
+        .replace('side = "right"', "")
+        .replace('output = "out"', 'output = "out2"')
+    )
+    assert cli.main(["sweep", str(tmp_path / "plain.toml"), "--no-progress"]) == 0
+    with open(tmp_path / "out2" / "summary.csv") as fh:
+        assert "side" not in next(csv.reader(fh))

@@ -123,6 +123,98 @@ def test_killed_sweep_resumes_to_the_same_summary(tmp_path, tiny_scene):
     assert runs[0]["kept"] == "1" and all(r["status"] == "complete" for r in runs)
 
 
+def _children(pid: int) -> set[int]:
+    """The live processes whose parent is ``pid`` (Linux /proc)."""
+    out = set()
+    for entry in os.listdir("/proc"):
+        if entry.isdigit():
+            try:
+                with open(f"/proc/{entry}/stat") as fh:
+                    fields = fh.read().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            if int(fields[1]) == pid and fields[0] != "Z":
+                out.add(int(entry))
+    return out
+
+
+def _alive(pid: int) -> bool:
+    try:
+        with open(f"/proc/{pid}/stat") as fh:
+            return fh.read().rsplit(")", 1)[1].split()[0] != "Z"  # a zombie has stopped
+    except OSError:
+        return False
+
+
+@pytest.mark.skipif(not os.path.isdir("/proc/self"), reason="reads processes from /proc (Linux)")
+def test_workers_stop_with_a_killed_sweep_and_a_rerun_at_once_resumes(tmp_path, tiny_scene):
+    """kill -9 of the sweep process alone (not its process group): its two pool workers
+    stop by themselves within seconds (the parent watch of utube.sweeps.executor), a
+    rerun started at once resumes every unfinished run (none reported failed, 'open in
+    another process'), and its summary is byte for byte that of a sweep never stopped.
+    (Before: the workers computed on, parent 1, for 70-100 s, and the rerun's jobs
+    failed on their locked files.)"""
+    extra_two = lambda p: p.write_text(p.read_text().replace("workers = 1", "workers = 2"))  # noqa: E731
+    whole = _write(tmp_path, tiny_scene, "whole2")
+    extra_two(whole)
+    assert cli.main(["sweep", str(whole), "--no-progress"]) == 0
+
+    killed = _write(tmp_path, tiny_scene, "killed2")
+    extra_two(killed)
+    jobs = load_spec(killed).jobs(files=True)
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(sys.path))
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "utube.cli", "sweep", str(killed), "--no-progress"],
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    deadline = time.monotonic() + 240
+    workers: set[int] = set()
+    while time.monotonic() < deadline:  # until two runs are shaking, each in its worker
+        workers |= _children(proc.pid)
+        shaking = 0
+        for j in jobs:
+            try:
+                with h5py.File(io.checkpoint_path(j.path), "r", locking=False) as c:
+                    shaking += float(c["state"].attrs["time"]) > 0
+            except Exception:
+                pass
+        if shaking >= 2:
+            break
+        time.sleep(0.05)
+    else:
+        proc.kill()
+        raise AssertionError("the sweep did not start two runs in time")
+    workers |= _children(proc.pid)
+    os.kill(proc.pid, signal.SIGKILL)  # the sweep alone: its workers are not signalled
+    proc.wait()
+    killed_at = time.monotonic()
+    rerun = subprocess.Popen(
+        [sys.executable, "-m", "utube.cli", "sweep", str(killed), "--no-progress"],
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    while any(_alive(w) for w in workers) and time.monotonic() - killed_at < 10:
+        time.sleep(0.1)
+    left = [w for w in workers if _alive(w)]
+    try:
+        assert len(workers) >= 2  # the pool's workers (and multiprocessing's tracker)
+        assert not left, f"processes of the killed sweep alive after 10 s: {left}"
+        out, err = rerun.communicate(timeout=600)
+    finally:
+        rerun.kill()
+        for w in left:
+            os.kill(w, signal.SIGKILL)
+    assert rerun.returncode == 0, out + err
+    assert "failed" not in out.split("in ")[-1] or ", 0 failed)" in out
+    a = (tmp_path / "whole2" / "r_summary.csv").read_bytes()
+    b = (tmp_path / "killed2" / "r_summary.csv").read_bytes()
+    assert a == b
+
+
 def test_invalid_and_failing_variants_do_not_stop_the_others(tmp_path, tiny_scene, capsys):
     extra = """
     [variants.typo]

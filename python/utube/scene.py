@@ -26,7 +26,7 @@ else:  # pragma: no cover
     import tomli as tomllib
 import tomli_w
 
-from . import physics
+from . import physics, timing
 
 __all__ = [
     "SceneError",
@@ -491,7 +491,10 @@ class Gravity(_Section):
 @dataclass(frozen=True)
 class Integrator(_Section):
     """Velocity Verlet. Give ``dt`` (t0) or ``dt_over_tcol`` (a fraction of the true
-    binary collision time), not both. ``dashpot_velocity``: what the dashpot and
+    binary collision time; the dt it gives is snapped down to the nearest 1/k t0, k
+    whole, so that durations in whole t0 are whole numbers of steps: ``Scene.dt``),
+    not both. The recommended accuracy is ``dt_over_tcol = 0.02`` with
+    ``dashpot_velocity = "predicted"`` (docs/performance.md). ``dashpot_velocity``: what the dashpot and
     friction see, the half-step velocity (as LAMMPS) or the predicted full-step one.
     ``skin``: neighbour-list skin (d). ``max_overlap``: a pair overlapping more than
     this fraction of its contact distance stops the run as a blow-up (a healthy bed
@@ -745,11 +748,14 @@ class Scene:
 
     @property
     def dt(self) -> float:
+        """The time step (t0): ``integrator.dt`` as given, or from ``dt_over_tcol`` the
+        largest 1/k t0 (k whole) not above dt_over_tcol x t_col (``timing.snap_dt``), so
+        that durations in whole t0 are whole numbers of steps."""
         i = self.integrator
         if i.dt is not None:
             return i.dt
         try:
-            return i.dt_over_tcol * self.t_col
+            return timing.snap_dt(i.dt_over_tcol * self.t_col)
         except physics.OverdampedError as exc:
             raise SceneError(
                 f"integrator.dt_over_tcol cannot be used: {exc}; give integrator.dt"
@@ -828,7 +834,14 @@ class Scene:
                     raise SceneError(
                         f"{name}.{key}: unknown key; the keys of [{name}] are " + ", ".join(base)
                     )
-            base.update({_ALIASES.get((name, k), k): v for k, v in upd.items()})
+            upd = {_ALIASES.get((name, k), k): v for k, v in upd.items()}
+            if name == "integrator":
+                # dt and dt_over_tcol are alternatives: setting one clears the other
+                # (as a TOML table that gives only one of them does).
+                for given, other in (("dt", "dt_over_tcol"), ("dt_over_tcol", "dt")):
+                    if upd.get(given) is not None and other not in upd:
+                        upd[other] = None
+            base.update(upd)
             sections[name] = _SECTIONS[name](**base)
         return Scene(**sections)
 

@@ -3,7 +3,10 @@
 Every duration a user gives (a run's length, a sampling or snapshot interval, a
 checkpoint interval, a settling limit) goes through :func:`steps`, which refuses what
 is not a finite number, is negative (or zero, where a positive interval is needed),
-or is not a whole number of time steps dt, naming the argument and its value.
+or is not a whole number of time steps dt, naming the argument and its value. A dt
+derived from a fraction of the collision time is snapped to a whole fraction of t0
+(:func:`snap_dt`), so that every duration in whole t0 (or hundredths of t0) is a whole
+number of steps.
 """
 
 from __future__ import annotations
@@ -12,7 +15,7 @@ import math
 import numbers
 from dataclasses import dataclass
 
-__all__ = ["steps", "steps_near", "Grid", "plan"]
+__all__ = ["steps", "steps_near", "snap_dt", "SNAP_DIVISOR", "Grid", "plan"]
 
 
 def steps(value, dt: float, name: str, *, positive: bool = False) -> int:
@@ -36,6 +39,29 @@ def steps(value, dt: float, name: str, *, positive: bool = False) -> int:
     if positive and n < 1:
         raise ValueError(f"{name} = {value!r} is shorter than one time step dt = {dt!r}")
     return n
+
+
+SNAP_DIVISOR = 100  # a snapped dt of 1e-3 t0 or less divides 1/100 t0
+
+
+def snap_dt(dt_max: float) -> float:
+    """The largest time step 1/k t0 not above ``dt_max`` (t0): for dt_max <= 1e-3 t0
+    (every dt of the recommended accuracy for Table 1's contact laws) with k a whole
+    multiple of ``SNAP_DIVISOR`` = 100, which shortens the step by less than 10 %;
+    above, with k any whole number >= 1.
+
+    Then every duration or interval in whole t0 (and, for the finer steps, in
+    hundredths of t0) is a whole number of steps, so ``integrator.dt_over_tcol = 0.02``
+    runs for 2000 t0 and samples every 0.01 t0 without a hand-picked dt. For the paper's
+    law, dt_max = t_col/50 = 3.1416e-4 t0 gives k = 3200: dt = 3.125e-4 t0 =
+    t_col/50.26, the dt the campaigns chose by hand."""
+    if not (math.isfinite(dt_max) and dt_max > 0):
+        raise ValueError(f"dt_max = {dt_max!r} is invalid: must be a finite number > 0 (t0)")
+    x = 1.0 / dt_max
+    step = SNAP_DIVISOR if x >= 10 * SNAP_DIVISOR else 1
+    # the last bits of x may put a whole multiple just above it: 1e-9 of slack
+    k = step * math.ceil(x / step * (1.0 - 1e-12) - 1e-9)
+    return 1.0 / max(step, k)
 
 
 def steps_near(value: float, dt: float, minimum: int = 0) -> int:

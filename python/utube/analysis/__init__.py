@@ -4,7 +4,7 @@
     fit = fit_growth(series)          # or (t, dy) arrays, or a run file's path
 
 Modules: ``fits`` (growth, decay and relaxation fits with scipy, the statistical
-inefficiency of correlated samples), ``saturation`` (a run's late mean with its
+inefficiency of correlated samples), ``late`` (a run's late mean with its
 correlation-corrected error, the ensemble over runs), ``plotting`` (matplotlib). The
 observables themselves (Delta y, the free surfaces: ``utube.observables``) and the
 time series (``utube.series.TimeSeries``) belong to the engine facade, because the
@@ -26,7 +26,7 @@ from .fits import (
     fit_relaxation,
     statistical_inefficiency,
 )
-from .saturation import DEFAULT_WINDOW, Ensemble, Saturation, ensemble, saturation
+from .late import DEFAULT_WINDOW, Ensemble, Saturation, ensemble, saturation
 
 __all__ = [
     "FitError",

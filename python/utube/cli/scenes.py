@@ -11,7 +11,13 @@ def add_parser(sub) -> None:
         "a NAME, print that scene as TOML (to start a scene file "
         "from: utube scenes fig2a > my.toml).",
     )
-    p.add_argument("name", nargs="?", default=None, help="a preset to print as TOML")
+    p.add_argument(
+        "name",
+        nargs="?",
+        default=None,
+        help="a preset (or a scene .toml file) to print as TOML, with what follows from it "
+        "(the time step, t_col) as comments",
+    )
     p.add_argument(
         "--write",
         metavar="DIR",
@@ -38,12 +44,41 @@ def run(args) -> int:
     if args.pictures is not None:
         raise CLIError("--pictures goes with --write DIR")
     if args.name is not None:
-        try:
-            print(scenes.get(args.name).to_toml(), end="")
-        except ValueError as exc:
-            raise CLIError(str(exc)) from None
+        if args.name.endswith(".toml"):
+            from ..scene import Scene
+
+            scene = Scene.from_toml(args.name)
+        else:
+            try:
+                scene = scenes.get(args.name)
+            except ValueError as exc:
+                raise CLIError(str(exc)) from None
+        print(scene.to_toml(), end="")
+        for line in derived(scene):
+            print(f"# {line}")
         return 0
     width = max(len(n) for n in scenes.names())
     for name in scenes.names():
         print(f"{name:<{width}}  {scenes.describe(name)}")
     return 0
+
+
+def derived(scene) -> list[str]:
+    """What follows from a scene, in words: the time step it runs (and for
+    ``integrator.dt_over_tcol`` the whole fraction of t0 it is snapped to), the true
+    collision time and restitution of two nominal grains."""
+    from ..physics import OverdampedError, restitution
+
+    i, c = scene.integrator, scene.contact
+    try:
+        t_col = scene.t_col
+    except OverdampedError:
+        return [f"dt = {scene.dt:.6g} t0 (overdamped contact law: no t_col)"]
+    line = f"dt = {scene.dt:.6g} t0 = t_col/{t_col / scene.dt:.4g}"
+    if i.dt is None:
+        line += (
+            f" (1/{round(1 / scene.dt)} t0: integrator.dt_over_tcol = {i.dt_over_tcol:g} "
+            "snapped down to a whole fraction of t0)"
+        )
+    e_n = restitution(c.k_n, c.dashpot_factor * c.gamma_n, scene.reduced_mass)
+    return [line, f"t_col = {t_col:.6g} t0, normal restitution e_n = {e_n:.4g}"]

@@ -138,18 +138,27 @@ def _print_table(spec, jobs, results) -> None:
 
     rows = summarise(spec, jobs, results)
     head = f"{'reading':<24}" + (f" {spec.parameter:>10}" if spec.parameter else "")
+    sides = " towards side / d   side higher [95 %]" if spec.has_sides else ""
     print(
         head + f" {'runs':>4} {'late Delta y / d':>18} {'dy_surface / d':>18} "
-        f"{'|Delta y_sat| / d':>18}"
+        f"{'|Delta y_sat| / d':>18}" + sides
     )
     for r in rows:
         line = f"{r['reading']:<24}" + (
             f" {float(r[spec.parameter]):10.4g}" if spec.parameter else ""
         )
+        if spec.has_sides and r["side"]:
+            line_side = (
+                f" {r['side']:>5} {_pm(r['dy_side_late_mean'], r['dy_side_late_stderr']):>16}"
+                f"   {r['side_higher']}/{r['runs']} [{float(r['side_higher_ci_low']):.2f}, "
+                f"{float(r['side_higher_ci_high']):.2f}]"
+            )
+        else:
+            line_side = ""
         print(
             line + f" {r['runs']:>4} {_pm(r['dy_late_mean'], r['dy_late_stderr']):>18} "
             f"{_pm(r['dy_surface_late_mean'], r['dy_surface_late_stderr']):>18} "
-            f"{_pm(r['dy_sat_mean_abs'], r['dy_sat_stderr']):>18}"
+            f"{_pm(r['dy_sat_mean_abs'], r['dy_sat_stderr']):>18}" + line_side
         )
 
 

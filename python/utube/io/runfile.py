@@ -602,11 +602,22 @@ def _bytes_to_allocate(f: h5py.File, rows: tuple[int, int]) -> int:
     return total
 
 
+def _dt_over_tcol(scene) -> float:
+    """dt / t_col of the run (NaN for an overdamped contact law, which has no t_col)."""
+    from ..physics import OverdampedError
+
+    try:
+        return scene.dt / scene.t_col
+    except OverdampedError:
+        return math.nan
+
+
 def _layout(f: h5py.File, sim, info: RunInfo, checkpoint_name: str, rows: tuple[int, int]) -> None:
     scene = sim.scene
     grid = info.grid
     run = f["parameters"].create_group("run")
     run.attrs["dt"] = scene.dt
+    run.attrs["dt_over_tcol"] = _dt_over_tcol(scene)
     run.attrs["start_step"] = grid.start
     run.attrs["start_time"] = sim.t
     run.attrs["sample_steps"] = grid.sample

@@ -20,7 +20,7 @@ plotted line or point, in long form: ``line, x, y, yerr``); ``figN_summary.csv``
 Sampling: four samples per drive period (2 pi / omega, rounded to whole time steps),
 so that averages over whole periods weigh the phases of the drive equally; at most a
 tenth of the duration for very short runs. The saturation estimate is
-``utube.analysis.saturation`` (mean Delta y over the last fifth of each run).
+``utube.analysis.late`` (mean Delta y over the last fifth of each run).
 """
 
 from __future__ import annotations
@@ -34,7 +34,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..analysis.fits import FitError, fit_decay, fit_growth, fit_relaxation
-from ..analysis.saturation import DEFAULT_WINDOW, ensemble
+from ..analysis.late import DEFAULT_WINDOW, ensemble
 from ..sweeps import Job, group_by_value, load_results, run_sweep, write_results
 from ..timing import steps_near
 from . import presets as scenes

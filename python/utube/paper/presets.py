@@ -101,13 +101,13 @@ def demo() -> Scene:
     """A small U-tube for `utube demo`: a few hundred grains, the paper's contact law
     and drive, arms of width 8 and height 40, filled to 22 and started unbalanced
     (Delta y_0 = 6 d): whether and how fast Delta y relaxes shows in a short run. The
-    recommended accuracy setting (docs/performance.md: dt = t_col/50 with the predicted
-    dashpot velocity, dt rounded to 3.125e-4 t0 so that round durations are whole
-    numbers of steps), three times fewer steps than the paper's dt."""
+    recommended accuracy setting (docs/performance.md: dt_over_tcol = 0.02 with the
+    predicted dashpot velocity, which gives dt = 1/3200 t0 = t_col/50.26), three times
+    fewer steps than the paper's dt."""
     return _base().replace(
         container={"L_x": 8 * 2 + 13.7, "L_y": 40.0, "d_t": 8.0, "h_b": 8.0},
         grains={"fill_height": 22.0, "height_difference": 6.0},
-        integrator={"dt": 3.125e-4, "dashpot_velocity": "predicted"},
+        integrator={"dt_over_tcol": 0.02, "dashpot_velocity": "predicted"},
         output={"duration": 300.0, "sample_interval": 1.0},
     )
 

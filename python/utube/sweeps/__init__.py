@@ -7,7 +7,7 @@
     write_sweep(spec, jobs, run_sweep(jobs, workers=2))
 
 Modules: ``spec`` (the sweep file), ``jobs`` (one run each, and what it gave),
-``execute`` (where jobs run: one executor for a local pool, Dask and any
+``executor`` (where jobs run: one ``execute`` for a local pool, Dask and any
 ``concurrent.futures`` executor, behind ``run_jobs`` and ``run_sweep``), ``progress``
 (grain-steps read from the run files), ``results`` (``series.h5`` and the per-value
 tables), ``report`` (the summary, the per-run table and the figure of a sweep file).
@@ -19,8 +19,8 @@ It never imports ``utube.paper``: presets come from ``utube.catalogue``
 
 from __future__ import annotations
 
-from ..analysis.saturation import DEFAULT_WINDOW, Ensemble, Saturation, ensemble, saturation
-from .execute import default_workers, execute, median_wall, run_jobs, run_sweep
+from ..analysis.late import DEFAULT_WINDOW, Ensemble, Saturation, ensemble, saturation
+from .executor import default_workers, execute, median_wall, run_jobs, run_sweep
 from .jobs import InvalidJob, Job, JobResult, run_job
 from .progress import Progress, grains_of
 from .report import SUMMARY_COLUMNS, plot_readings, summarise, write_sweep

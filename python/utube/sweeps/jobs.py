@@ -7,7 +7,7 @@ A job depends only on its own fields, so a pool, a cluster or a plain loop give 
 same bits. With a ``path`` the run goes into its own run file with checkpoints
 (``utube.io``): a job whose file holds its finished run is read back, not run again,
 an interrupted one continues from its checkpoint, a failed one is reported again. The
-late-time estimate of each run is ``utube.analysis.saturation``.
+late-time estimate of each run is ``utube.analysis.late``.
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import io
-from ..analysis.saturation import DEFAULT_WINDOW, Saturation, saturation
+from ..analysis.late import DEFAULT_WINDOW, Saturation, saturation
 from ..scene import Scene
 from ..series import TimeSeries
 from ..simulation import Simulation, SimulationError
@@ -106,16 +106,15 @@ class JobResult:
         return int(self.n_grains) * steps(self.job.duration, self.job.scene.dt, "duration")
 
 
-def _estimates(job: Job, series: TimeSeries):
-    if len(series) == 0:
-        return None, None
-    sat = saturation(series, job.window, job.window_time)
-    surf = (
-        saturation(series, job.window, job.window_time, observable="dy_surface")
-        if np.all(np.isfinite(series.dy_surface))
-        else None
-    )
-    return sat, surf
+def _result(job: Job, series: TimeSeries, **fields) -> JobResult:
+    """A JobResult with the late-time estimates of ``series`` (none for an empty one;
+    no dy_surface estimate where it was not recorded)."""
+    sat = surf = None
+    if len(series):
+        sat = saturation(series, job.window, job.window_time)
+        if np.all(np.isfinite(series.dy_surface)):
+            surf = saturation(series, job.window, job.window_time, observable="dy_surface")
+    return JobResult(job=job, series=series, saturation=sat, surface=surf, **fields)
 
 
 def run_job(job: Job) -> JobResult:
@@ -126,12 +125,9 @@ def run_job(job: Job) -> JobResult:
     sim = Simulation(job.scene, seed=job.seed)
     settled = sim.settle()
     series = sim.run(job.duration, sample_interval=job.sample_interval, progress=False)
-    sat, surf = _estimates(job, series)
-    return JobResult(
-        job=job,
-        series=series,
-        saturation=sat,
-        surface=surf,
+    return _result(
+        job,
+        series,
         n_grains=sim.n_grains,
         settle_time=settled.time,
         settle_converged=settled.converged,
@@ -154,12 +150,9 @@ def _file_result(
         settle_time = float(f.attrs.get("settle_time", math.nan))
         converged = bool(f.attrs.get("settle_converged", False))
         n = int(f["particles/all/diameter"].shape[0]) if "particles/all/diameter" in f else 0
-    sat, surf = _estimates(job, series)
-    return JobResult(
-        job=job,
-        series=series,
-        saturation=sat,
-        surface=surf,
+    return _result(
+        job,
+        series,
         n_grains=n,
         settle_time=settle_time,
         settle_converged=converged,
@@ -228,11 +221,38 @@ def _check_same_run(job: Job, path: str) -> None:
         )
 
 
+LOCK_WAIT = 20.0  # s: how long a job waits for a run file that another process holds
+
+
+def _wait_until_free(path: str, seconds: float = LOCK_WAIT) -> None:
+    """Wait until no other process holds the run file open for writing (HDF5's lock):
+    a worker of a sweep killed a moment ago may still be dying (it stops within
+    ``executor.PARENT_POLL`` of its parent). After ``seconds`` the file is still held,
+    by a live process: a RunFileError says so (is another sweep running on it?)."""
+    import h5py
+
+    deadline = time.monotonic() + seconds
+    while os.path.exists(path):
+        try:
+            with h5py.File(path, "r"):  # a shared lock: refused while a writer holds it
+                return
+        except OSError as exc:
+            if "open in another process" not in io.files.h5_reason(exc):
+                return  # not a lock: what is wrong with the file is found below
+        if time.monotonic() > deadline:
+            raise io.RunFileError(
+                f"{path} is held open by another process for {seconds:g} s (another sweep "
+                "running on these files?)"
+            )
+        time.sleep(0.1)
+
+
 def _run_job_file(job: Job) -> JobResult:
     path = job.path
     os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
     start = time.perf_counter()
     try:
+        _wait_until_free(path)
         status = None
         if os.path.exists(path):
             try:

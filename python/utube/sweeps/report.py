@@ -24,12 +24,19 @@ import os
 import numpy as np
 
 from .. import io
-from ..analysis.saturation import ensemble
+from ..analysis.late import ensemble
 from .jobs import Job, JobResult
 from .results import write_series_file
 from .spec import SweepSpec
 
-__all__ = ["summarise", "write_sweep", "plot_readings", "SUMMARY_COLUMNS"]
+__all__ = [
+    "summarise",
+    "write_sweep",
+    "plot_readings",
+    "side_columns",
+    "SUMMARY_COLUMNS",
+    "SIDE_COLUMNS",
+]
 
 SUMMARY_COLUMNS = (
     "reading",
@@ -135,9 +142,46 @@ def _fit_columns(results: list[JobResult], observable: str) -> dict:
     }
 
 
+SIDE_COLUMNS = (
+    "side",
+    "dy_side_late_mean",
+    "dy_side_late_stderr",
+    "side_higher",
+    "side_higher_ci_low",
+    "side_higher_ci_high",
+)
+
+
+def side_columns(late_dy, side: str | None) -> dict:
+    """The side columns of a point: its late Delta y signed towards ``side`` (positive:
+    that arm higher; Delta y is left minus right), mean over the seeds +- the standard
+    error over them; how many runs ended with that arm higher, and the exact
+    (Clopper-Pearson) 95 % interval of that fraction (scipy.stats.binomtest)."""
+    if side is None:
+        return dict.fromkeys(SIDE_COLUMNS, "")
+    from scipy.stats import binomtest
+
+    toward = np.asarray(late_dy, dtype=float) * (1.0 if side == "left" else -1.0)
+    m, e = _mean_err(toward)
+    k, n = int(np.sum(toward > 0)), len(toward)
+    lo, hi = (math.nan, math.nan)
+    if n:
+        ci = binomtest(k, n).proportion_ci(confidence_level=0.95, method="exact")
+        lo, hi = ci.low, ci.high
+    return {
+        "side": side,
+        "dy_side_late_mean": _r(m),
+        "dy_side_late_stderr": _r(e),
+        "side_higher": str(k),
+        "side_higher_ci_low": _r(lo),
+        "side_higher_ci_high": _r(hi),
+    }
+
+
 def summarise(spec: SweepSpec, jobs: list, results: list[JobResult]) -> list[dict]:
     """One dict per point of the sweep (variant x value), in file order, with the
-    columns of SUMMARY_COLUMNS (plus the swept parameter's, if any)."""
+    columns of SUMMARY_COLUMNS (plus the swept parameter's, if any, and, when a reading
+    names a side, SIDE_COLUMNS)."""
     groups: dict[tuple, list[int]] = {}
     for k, j in enumerate(jobs):
         tags = dict(j.tags)
@@ -198,6 +242,8 @@ def summarise(spec: SweepSpec, jobs: list, results: list[JobResult]) -> list[dic
                 "error": " | ".join(errors),
             }
         )
+        if spec.has_sides:
+            row.update(side_columns(late, spec.side_of(variant)))
         rows.append(row)
     return rows
 
@@ -229,6 +275,7 @@ def write_sweep(
         list(SUMMARY_COLUMNS[:2])
         + ([spec.parameter] if spec.parameter else [])
         + list(SUMMARY_COLUMNS[2:])
+        + (list(SIDE_COLUMNS) if spec.has_sides else [])
     )
     with io.files.replacing(paths["summary"]) as fh:
         w = csv.DictWriter(fh, fieldnames=cols)
@@ -332,6 +379,21 @@ def plot_readings(
     fig, (ax1, ax2) = plt.subplots(
         1, 2, figsize=(13, max(4.5, 0.38 * n + 1.5)), gridspec_kw={"width_ratios": [1.4, 1]}
     )
+    labels = _panel_runs(ax1, spec, jobs, results)
+    _panel_late(ax2, spec, rows, labels)
+    title = spec.description or f"utube sweep on {spec.base_name}"
+    fig.suptitle(f"{title} — {len(spec.seeds)} seed(s) x {spec.duration:g} t0", fontsize=11)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def _panel_runs(ax1, spec: SweepSpec, jobs: list, results: list[JobResult]) -> list[str]:
+    """(a) each point's seed-averaged Delta y(t), dashed dy_surface / 2; the labels."""
+    from ..analysis.plotting import _pyplot
+
+    plt = _pyplot()
     cmap = plt.get_cmap("tab20")
     groups: dict[str, list[JobResult]] = {}
     for j, r in zip(jobs, results):
@@ -372,6 +434,12 @@ def plot_readings(
     ax1.set_ylabel(r"$\Delta y$ / $d$ (mean over seeds; dashed: $\Delta y_{surface}/2$)")
     ax1.legend(fontsize=7, loc="upper right", ncol=1)
     ax1.set_title("(a) relaxation, mean over seeds", fontsize=10)
+    return labels
+
+
+def _panel_late(ax2, spec: SweepSpec, rows: list[dict], labels: list[str]) -> None:
+    """(b) each point's late means of Delta y and dy_surface / 2, +- s.e. over seeds."""
+    n = len(rows)
     y = np.arange(n)[::-1]
 
     def col(name):
@@ -420,9 +488,3 @@ def plot_readings(
     ax2.set_xlabel(rf"late mean / $d$ ({late}; ± standard error over seeds)")
     ax2.legend(fontsize=8, loc="lower right")
     ax2.set_title("(b) plateau per reading", fontsize=10)
-    title = spec.description or f"utube sweep on {spec.base_name}"
-    fig.suptitle(f"{title} — {len(spec.seeds)} seed(s) x {spec.duration:g} t0", fontsize=11)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path

@@ -14,7 +14,7 @@ from collections.abc import Sequence
 
 from .. import io
 from .._core import __version__
-from ..analysis.saturation import ensemble, saturation
+from ..analysis.late import ensemble, saturation
 from ..scene import Scene
 from ..series import TimeSeries
 from .jobs import Job, JobResult
@@ -155,30 +155,7 @@ def write_results(
                 ]
             )
 
-    entries = []
-    for r in results:
-        s = r.saturation
-        entries.append(
-            (
-                r.series,
-                {
-                    "value": float(r.job.tag_dict[parameter]),
-                    "seed": r.job.seed,
-                    "duration": r.job.duration,
-                    "sample_interval": r.job.sample_interval,
-                    "window": r.job.window,
-                    "n_grains": r.n_grains,
-                    "dy_sat": s.value,
-                    "dy_sat_stderr": s.stderr,
-                    "window_from": s.t_from,
-                    "settle_time": r.settle_time,
-                    "settle_converged": r.settle_converged,
-                    "wall_time": r.wall_time,
-                    "scene": r.job.scene.to_toml(),
-                    "tags": repr(r.job.tags),
-                },
-            )
-        )
+    entries = [(r.series, _run_attrs(r, parameter)) for r in results]
     write_series_file(paths["series"], entries, parameter=parameter, spec_text=spec_text)
     return paths
 
@@ -232,3 +209,24 @@ def read_results(path: str | os.PathLike) -> list[dict]:
             )
             out.append(rec)
     return out
+
+
+def _run_attrs(r: JobResult, parameter: str) -> dict:
+    """The attributes of one run's group in a figure's ``series.h5``."""
+    s = r.saturation
+    return {
+        "value": float(r.job.tag_dict[parameter]),
+        "seed": r.job.seed,
+        "duration": r.job.duration,
+        "sample_interval": r.job.sample_interval,
+        "window": r.job.window,
+        "n_grains": r.n_grains,
+        "dy_sat": s.value,
+        "dy_sat_stderr": s.stderr,
+        "window_from": s.t_from,
+        "settle_time": r.settle_time,
+        "settle_converged": r.settle_converged,
+        "wall_time": r.wall_time,
+        "scene": r.job.scene.to_toml(),
+        "tags": repr(r.job.tags),
+    }

@@ -10,7 +10,7 @@ import sys
 from dataclasses import dataclass, field
 
 from .. import catalogue
-from ..analysis.saturation import DEFAULT_WINDOW
+from ..analysis.late import DEFAULT_WINDOW
 from ..scene import Scene, SceneError
 from .jobs import InvalidJob, Job
 
@@ -40,18 +40,23 @@ SPEC_KEYS = (
     "variants",
     "description",
     "checkpoint_wall",
+    "side",
 )
+SIDES = ("left", "right")
 _NAME_CHARS = set("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_-")
 
 
 @dataclass(frozen=True)
 class Variant:
     """A named reading: a set of scene changes ``{section: {field: value}}`` applied to
-    the base scene (after the sweep's common ``scene`` changes)."""
+    the base scene (after the sweep's common ``scene`` changes). ``side``: the arm
+    ("left" or "right") its report signs Delta y towards (e.g. the wider chamber), or
+    None (the sweep's ``side``, if any)."""
 
     name: str
     changes: dict
     description: str = ""
+    side: str | None = None
 
     @property
     def changes_text(self) -> str:
@@ -101,6 +106,16 @@ class SweepSpec:
     common: dict = field(default_factory=dict)
     runs_explicit: bool = False
     checkpoint_wall: float = 60.0
+    side: str | None = None
+
+    def side_of(self, variant: Variant) -> str | None:
+        """The arm a variant's report signs Delta y towards (its own, else the sweep's)."""
+        return variant.side or self.side
+
+    @property
+    def has_sides(self) -> bool:
+        """True when some reading names a side (the report then has the side columns)."""
+        return any(self.side_of(v) for v in self._variants())
 
     def with_output(self, output: str) -> SweepSpec:
         """The same sweep writing into ``output`` (its run files too, unless the file
@@ -248,6 +263,7 @@ def load_spec(path: str | os.PathLike) -> SweepSpec:
         variants=_variants(check, data.get("variants")),
         window_time=window_time,
         description=_string(check, data, "description"),
+        side=_side(check, "side", data.get("side")),
         common=common,
         **_where(check, data),
     )
@@ -345,8 +361,15 @@ def _variants(check: _Checker, table) -> tuple:
         desc = body.pop("description", "")
         if not isinstance(desc, str):
             check.fail(f"variants.{name}.description", desc, "must be a string")
-        out.append(Variant(name, _changes_table(check.path, f"variants.{name}", body), desc))
+        side = _side(check, f"variants.{name}.side", body.pop("side", None))
+        out.append(Variant(name, _changes_table(check.path, f"variants.{name}", body), desc, side))
     return tuple(out)
+
+
+def _side(check: _Checker, key: str, side) -> str | None:
+    if side is not None and side not in SIDES:
+        check.fail(key, side, "must be 'left' or 'right' (the arm Delta y is signed towards)")
+    return side
 
 
 def _seeds(check: _Checker, seeds) -> tuple:
