@@ -12,7 +12,7 @@ from ..errors import RunFileError
 from ..scene import SceneError
 from ..simulation import SimulationError
 
-_SUBCOMMANDS = ("demo", "run", "figure", "sweep", "scenes", "export")
+_SUBCOMMANDS = ("demo", "run", "figure", "sweep", "campaign", "scenes", "export")
 
 
 class CLIError(Exception):

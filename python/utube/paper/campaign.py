@@ -1,0 +1,475 @@
+"""The campaigns of docs/campaign/: the questions the paper leaves to its neighbours,
+each a set of sweep files whose summaries join into one table (docs/reproduction.md).
+
+* ``mechanisms``: what makes grains accumulate without air? a) unequal chambers
+  (Ohtsuki's container and its mirror image, the U-tube with arms of 8.5 d and 13.5 d):
+  how many runs end with the wider side higher; b) symmetric containers (Ohtsuki's with
+  equal chambers, Akiyama's box) beside Akiyama's ~20 d; c) a tilted drive and a tube
+  that is not plumb, beside the plumb tube.
+* ``figures``: the paper's figs. 3-5 screened, every point of their axes, beside the
+  value the paper's own curve reaches by the same time.
+
+``run_campaign(name, directory)`` runs (or resumes) each sweep file of a campaign and
+writes ``<name>_summary.csv`` (one row per setting, the columns of ``COLUMNS[name]``)
+and ``<name>_figure.png``; ``utube campaign NAME`` is its command. A setting whose sweep
+has not finished is a row with ``runs = 0`` and its estimated cost.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import os
+from dataclasses import dataclass, field
+
+import numpy as np
+
+__all__ = [
+    "Setting",
+    "CAMPAIGNS",
+    "COLUMNS",
+    "campaign_rows",
+    "figure_verdicts",
+    "paper_curve",
+    "run_campaign",
+    "write_campaign",
+]
+
+# The paper's growth from a leveled start (fig. 2a, its section 3): Delta y_sat = 11 d,
+# d/tau_1 ~ 1e-4, i.e. tau_1 ~ 1e4 t0.
+PAPER_DY_SAT = 11.0
+PAPER_TAU_1 = 1.0e4
+AKIYAMA_DRY = 20.0  # d: Akiyama's accumulation below 50 Torr, as the paper reports it
+
+
+def paper_curve(dy_sat: float, t_from: float, t_to: float, tau: float = PAPER_TAU_1) -> float:
+    """The mean of the paper's growth Delta y_sat (1 - exp(-t/tau_1)) over the late
+    window [t_from, t_to] (t0): what the paper's curve would read where ours is read."""
+    span = t_to - t_from
+    mean_exp = tau * (math.exp(-t_from / tau) - math.exp(-t_to / tau)) / span
+    return dy_sat * (1.0 - mean_exp)
+
+
+@dataclass(frozen=True)
+class Setting:
+    """One row of a campaign: the reading ``reading`` of the sweep file ``sweep`` (its
+    stem), under the name ``name``; ``extra`` holds the row's campaign-specific columns
+    (its part, tilt angles, figure, the paper's or a neighbour's value)."""
+
+    name: str
+    sweep: str
+    reading: str
+    extra: dict = field(default_factory=dict)
+
+
+def _mechanisms() -> tuple[Setting, ...]:
+    out = [
+        Setting("ohtsuki_wide_right", "mechanisms_ohtsuki", "wide_right", {"part": "a"}),
+        Setting("ohtsuki_wide_left", "mechanisms_ohtsuki", "wide_left", {"part": "a"}),
+        Setting("utube_arms_8p5_13p5", "mechanisms", "arms_8p5_13p5", {"part": "a"}),
+        Setting("ohtsuki_equal", "mechanisms_ohtsuki", "equal", {"part": "b"}),
+        Setting(
+            "akiyama2001",
+            "mechanisms_akiyama",
+            "akiyama2001",
+            {"part": "b", "reference": AKIYAMA_DRY, "reference_is": "Akiyama below 50 Torr"},
+        ),
+        Setting("utube_vertical", "mechanisms", "vertical", {"part": "c", "drive_tilt": 0.0}),
+    ]
+    for angle in (0.5, 1.0, 2.0, 3.0, 5.0, 10.0):
+        tag = f"{angle:g}".replace(".", "p")
+        out.append(
+            Setting(
+                f"drive_tilt_{tag}",
+                "mechanisms_tilt",
+                f"drive_tilt_{tag}",
+                {"part": "c", "drive_tilt": angle, "gravity_tilt": 0.0},
+            )
+        )
+    for angle in (1.0, 3.0):
+        tag = f"{angle:g}"
+        out.append(
+            Setting(
+                f"gravity_tilt_{tag}",
+                "mechanisms_tilt",
+                f"gravity_tilt_{tag}",
+                {"part": "c", "drive_tilt": 0.0, "gravity_tilt": angle},
+            )
+        )
+    return tuple(out)
+
+
+_FIG_SAYS = {
+    3: "peak near d_t = 11; practically no unbalance at 5.5 and 16.7",
+    4: "Delta y_sat decreases with increasing density",
+    5: "small for low e_w, almost constant above e_w ~ 0.6",
+}
+
+
+def _figures() -> tuple[Setting, ...]:
+    def row(name, reading, figure, parameter, value, paper_sat=math.nan):
+        return Setting(
+            name,
+            "figures",
+            reading,
+            {
+                "figure": figure,
+                "parameter": parameter,
+                "value": value,
+                "paper_sat": paper_sat,
+                "paper_says": _FIG_SAYS[figure],
+            },
+        )
+
+    out = []
+    for d_t in (5.5, 8.5, 11.0, 14.0, 16.67):
+        reading = "base" if d_t == 11.0 else f"d_t_{d_t:g}".replace(".", "p")
+        sat = PAPER_DY_SAT if d_t == 11.0 else 0.0 if d_t in (5.5, 16.67) else math.nan
+        out.append(row(f"fig3_d_t_{d_t:g}", reading, 3, "d_t", d_t, sat))
+    for rho in (0.32, 0.75, 1.27, 2.0, 3.16):
+        reading = "base" if rho == 1.27 else f"density_{rho:g}".replace(".", "p")
+        sat = PAPER_DY_SAT if rho == 1.27 else math.nan
+        out.append(row(f"fig4_density_{rho:g}", reading, 4, "density", rho, sat))
+    for e_w in (0.05, 0.25, 0.5, 0.75, 0.9, 1.0):
+        reading = "base" if e_w == 0.9 else f"e_w_{e_w:g}".replace(".", "p")
+        sat = PAPER_DY_SAT if e_w == 0.9 else math.nan
+        out.append(row(f"fig5_e_w_{e_w:g}", reading, 5, "e_w", e_w, sat))
+    return tuple(out)
+
+
+CAMPAIGNS = {"mechanisms": _mechanisms(), "figures": _figures()}
+
+_COMMON = (
+    "setting",
+    "changes",
+    "start",
+    "runs",
+    "duration",
+    "dy_late_mean",
+    "dy_late_stderr",
+    "abs_dy_late_mean",
+    "abs_dy_late_stderr",
+)
+COLUMNS = {
+    "mechanisms": _COMMON
+    + (
+        "part",
+        "side",
+        "dy_side_late_mean",
+        "dy_side_late_stderr",
+        "wider_higher",
+        "wider_higher_ci_low",
+        "wider_higher_ci_high",
+        "drive_tilt",
+        "gravity_tilt",
+        "fit_dy_sat",
+        "fit_dy_sat_err",
+        "fit_tau",
+        "fit_tau_err",
+        "fit_note",
+        "reference",
+        "reference_is",
+        "window_from",
+        "n_grains",
+        "particle_steps_per_run",
+        "wall_seconds",
+        "sweep",
+        "reading",
+    ),
+    "figures": _COMMON
+    + (
+        "figure",
+        "parameter",
+        "value",
+        "paper_value",
+        "paper_says",
+        "window_from",
+        "n_grains",
+        "particle_steps_per_run",
+        "wall_seconds",
+        "sweep",
+        "reading",
+    ),
+}
+
+
+def _read(path: str) -> list[dict]:
+    if not os.path.exists(path):
+        return []
+    with open(path, newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+def campaign_rows(name: str, directory: str) -> list[dict]:
+    """The rows of campaign ``name`` from the sweeps' files in ``directory`` (their
+    ``<stem>_summary.csv`` and ``<stem>_runs.csv``); a setting not yet run is a row
+    with runs = 0."""
+    if name not in CAMPAIGNS:
+        raise ValueError(f"unknown campaign {name!r}; the campaigns are " + ", ".join(CAMPAIGNS))
+    rows = []
+    for s in CAMPAIGNS[name]:
+        summary = {
+            r["reading"]: r for r in _read(os.path.join(directory, f"{s.sweep}_summary.csv"))
+        }
+        runs = [
+            r
+            for r in _read(os.path.join(directory, f"{s.sweep}_runs.csv"))
+            if r["reading"] == s.reading
+        ]
+        got = summary.get(s.reading)
+        row = dict.fromkeys(COLUMNS[name], "")
+        row.update(setting=s.name, start="leveled", sweep=f"{s.sweep}.toml", reading=s.reading)
+        row.update({k: _text(v) for k, v in s.extra.items() if k in row})
+        if got is None or got["runs"] == "0":
+            row.update(runs="0", changes=got["changes"] if got else "(not run)")
+            rows.append(row)
+            continue
+        row.update(
+            changes=got["changes"],
+            runs=got["runs"],
+            duration=got["duration"],
+            dy_late_mean=got["dy_late_mean"],
+            dy_late_stderr=got["dy_late_stderr"],
+            abs_dy_late_mean=got["dy_late_abs_mean"],
+            abs_dy_late_stderr=got["dy_late_abs_stderr"],
+            window_from=got["window_from"],
+            n_grains=got["n_grains"],
+            particle_steps_per_run=got["particle_steps_per_run"],
+            wall_seconds=_text(
+                sum(float(r["wall_time"]) for r in runs if r["status"] == "complete")
+            ),
+        )
+        if name == "mechanisms":
+            for key in ("side", "dy_side_late_mean", "dy_side_late_stderr"):
+                row[key] = got.get(key, "")
+            if s.extra["part"] == "a":
+                row["wider_higher"] = got.get("side_higher", "")
+                row["wider_higher_ci_low"] = got.get("side_higher_ci_low", "")
+                row["wider_higher_ci_high"] = got.get("side_higher_ci_high", "")
+            for key in ("fit_dy_sat", "fit_dy_sat_err", "fit_tau", "fit_tau_err", "fit_note"):
+                row[key] = got[key]
+        else:
+            t_to = float(got["duration"])
+            sat = s.extra["paper_sat"]
+            row["paper_value"] = _text(
+                paper_curve(sat, float(got["window_from"]), t_to)
+                if math.isfinite(sat)
+                else math.nan
+            )
+        rows.append(row)
+    return rows
+
+
+def _text(v) -> str:
+    if isinstance(v, float):
+        return repr(v)
+    return str(v)
+
+
+def figure_verdicts(rows: list[dict]) -> list[dict]:
+    """Per figure of the ``figures`` campaign: is the paper's trend there, beyond 2
+    standard errors of late |Delta y|?
+
+    * fig. 3: a peak: |Delta y| at d_t = 11 above both ends (5.5 and 16.67);
+    * fig. 4: a fall: the weighted least-squares slope of |Delta y| against density
+      below zero;
+    * fig. 5: frustration at small e_w: |Delta y| at e_w = 0.05 below the mean over
+      e_w >= 0.6.
+    Each verdict gives the tested difference (or slope) with its standard error, and
+    the base point beside the paper's curve at the same time."""
+    by_fig: dict[int, list[dict]] = {}
+    for r in rows:
+        if r["runs"] not in ("", "0"):
+            by_fig.setdefault(int(r["figure"]), []).append(r)
+    out = []
+    for fig in (3, 4, 5):
+        got = {float(r["value"]): r for r in by_fig.get(fig, [])}
+
+        def v(x, got=got):
+            return float(got[x]["abs_dy_late_mean"]), float(got[x]["abs_dy_late_stderr"])
+
+        test, diff, err = "", math.nan, math.nan
+        if fig == 3 and {5.5, 11.0, 16.67} <= set(got):
+            (m, e), (a, ea), (b, eb) = v(11.0), v(5.5), v(16.67)
+            worst = max((a, ea), (b, eb))
+            diff, err = m - worst[0], math.hypot(e, worst[1])
+            test = "|dy|(d_t=11) - max(|dy|(5.5), |dy|(16.67))"
+        elif fig == 4 and len(got) >= 3:
+            x = np.array(sorted(got))
+            y, e = np.array([v(k) for k in x]).T
+            w = 1.0 / np.maximum(e, 1e-12) ** 2
+            xm = np.sum(w * x) / np.sum(w)
+            diff = float(np.sum(w * (x - xm) * y) / np.sum(w * (x - xm) ** 2))
+            err = float(1.0 / math.sqrt(np.sum(w * (x - xm) ** 2)))
+            test = "weighted slope of |dy| against density (d per rho_0)"
+        elif fig == 5 and 0.05 in got and any(k >= 0.6 for k in got):
+            hi = [v(k) for k in got if k >= 0.6]
+            mh = float(np.mean([m for m, _ in hi]))
+            eh = math.sqrt(sum(e**2 for _, e in hi)) / len(hi)
+            m0, e0 = v(0.05)
+            diff, err = mh - m0, math.hypot(eh, e0)
+            test = "mean |dy|(e_w >= 0.6) - |dy|(e_w = 0.05)"
+        sign = -1.0 if fig == 4 else 1.0  # fig. 4's trend is a negative slope
+        if not test:
+            verdict = "not enough points run"
+        elif sign * diff > 2 * err:
+            verdict = "trend present (beyond 2 standard errors)"
+        else:
+            verdict = "absent within the errors"
+        out.append(
+            {
+                "figure": fig,
+                "paper_says": _FIG_SAYS[fig],
+                "test": test,
+                "value": diff,
+                "stderr": err,
+                "verdict": verdict,
+            }
+        )
+    return out
+
+
+def write_campaign(name: str, directory: str) -> dict[str, str]:
+    """Write ``<name>_summary.csv`` (and for figures ``figures_verdicts.csv``) and
+    ``<name>_figure.png`` into ``directory`` from its sweeps' results."""
+    from ..io import files
+
+    rows = campaign_rows(name, directory)
+    paths = {"summary": os.path.join(directory, f"{name}_summary.csv")}
+    with files.replacing(paths["summary"]) as fh:
+        w = csv.DictWriter(fh, fieldnames=COLUMNS[name])
+        w.writeheader()
+        w.writerows(rows)
+    if name == "figures":
+        paths["verdicts"] = os.path.join(directory, "figures_verdicts.csv")
+        verdicts = figure_verdicts(rows)
+        with files.replacing(paths["verdicts"]) as fh:
+            w = csv.DictWriter(fh, fieldnames=list(verdicts[0]))
+            w.writeheader()
+            w.writerows({k: _text(v) for k, v in r.items()} for r in verdicts)
+    try:
+        paths["figure"] = _plot(name, rows, os.path.join(directory, f"{name}_figure.png"))
+    except Exception as exc:  # a figure must not cost the numbers
+        print(f"utube campaign: warning: no figure: {exc}")
+    return paths
+
+
+def run_campaign(name: str, directory: str, *, workers=None, progress: bool = True) -> dict:
+    """Run (or resume: finished runs are kept) every sweep file of campaign ``name`` in
+    ``directory``, in order, then write its summary (``write_campaign``). A sweep file
+    that is not there is skipped with a warning (its settings stay rows with runs = 0)."""
+    from ..sweeps import load_spec, run_sweep, write_sweep
+
+    for stem in dict.fromkeys(s.sweep for s in CAMPAIGNS[name]):
+        path = os.path.join(directory, f"{stem}.toml")
+        if not os.path.exists(path):
+            print(f"utube campaign: warning: {path} is not there: its settings are not run")
+            continue
+        spec = load_spec(path)
+        jobs = spec.job_table(files=True)
+        print(f"utube campaign {name}: {stem}.toml, {len(jobs)} run(s)", flush=True)
+        write_sweep(spec, jobs, run_sweep(jobs, workers=workers, progress=progress))
+    return write_campaign(name, directory)
+
+
+def _plot(name: str, rows: list[dict], path: str) -> str:
+    from ..analysis.plotting import _pyplot
+
+    plt = _pyplot()
+    done = [r for r in rows if r["runs"] not in ("", "0")]
+    if name == "figures":
+        fig, axes = plt.subplots(1, 3, figsize=(13, 4))
+        for ax, (f, xlabel) in zip(axes, ((3, "d_t / d"), (4, "density / rho_0"), (5, "e_w"))):
+            rs = sorted((r for r in done if r["figure"] == str(f)), key=lambda r: float(r["value"]))
+            x = [float(r["value"]) for r in rs]
+            ax.errorbar(
+                x,
+                [float(r["abs_dy_late_mean"]) for r in rs],
+                yerr=[float(r["abs_dy_late_stderr"]) for r in rs],
+                fmt="o-",
+                capsize=3,
+                label="ours: late |Delta y|",
+            )
+            pv = [
+                (float(r["value"]), float(r["paper_value"]))
+                for r in rs
+                if r["paper_value"] not in ("", "nan")
+            ]
+            if pv:
+                ax.plot(*zip(*pv), "s", color="firebrick", label="the paper's curve, same time")
+            ax.set_xlabel(xlabel)
+            ax.set_title(f"fig. {f}: {_FIG_SAYS[f]}", fontsize=8)
+            ax.axhline(0, color="k", lw=0.5)
+        axes[0].set_ylabel("late |Delta y| / d")
+        axes[0].legend(fontsize=7)
+    else:
+        fig, (a1, a2) = plt.subplots(1, 2, figsize=(13, 4.5))
+        ab = [r for r in done if r["part"] in ("a", "b")]
+        y = np.arange(len(ab))[::-1]
+        col = [float(r["dy_side_late_mean"] or r["dy_late_mean"]) for r in ab]
+        err = [float(r["dy_side_late_stderr"] or r["dy_late_stderr"]) for r in ab]
+        a1.errorbar(
+            col,
+            y,
+            xerr=err,
+            fmt="o",
+            capsize=3,
+            label="late Delta y towards the wider side (b: left minus right)",
+        )
+        a1.errorbar(
+            [float(r["abs_dy_late_mean"]) for r in ab],
+            y - 0.2,
+            xerr=[float(r["abs_dy_late_stderr"]) for r in ab],
+            fmt="s",
+            ms=3,
+            capsize=3,
+            label="late |Delta y|",
+        )
+        a1.set_yticks(y)
+        a1.set_yticklabels([f"{r['part']}) {r['setting']}" for r in ab], fontsize=8)
+        a1.axvline(0, color="k", lw=0.5)
+        a1.axvline(AKIYAMA_DRY, color="0.5", ls=":", lw=0.8)
+        a1.set_xlabel("d (dotted: Akiyama's ~20 d)")
+        a1.legend(fontsize=7)
+        a1.set_title("a), b): unequal and symmetric containers", fontsize=9)
+        c = [r for r in done if r["part"] == "c"]
+        for key, marker in (("drive_tilt", "o"), ("gravity_tilt", "s")):
+            other = "gravity_tilt" if key == "drive_tilt" else "drive_tilt"
+            pts = [r for r in c if float(r[other] or 0.0) == 0.0]
+            if key == "gravity_tilt":  # the plumb control belongs to the drive's line
+                pts = [r for r in pts if float(r[key] or 0.0) != 0.0]
+            pts = sorted(pts, key=lambda r: float(r[key] or 0.0))
+            if not pts:
+                continue
+            x = [float(r[key] or 0.0) for r in pts]
+            # right arm minus left: positive when the arm the tilt points to is higher
+            a2.errorbar(
+                x,
+                [-float(r["dy_late_mean"]) for r in pts],
+                yerr=[float(r["dy_late_stderr"]) for r in pts],
+                fmt=marker + "-",
+                capsize=3,
+                label=f"{key.replace('_', ' ')}: late Delta y (right minus left)",
+            )
+            fits = [
+                (xi, -float(r["fit_dy_sat"]))
+                for xi, r in zip(x, pts)
+                if r["fit_dy_sat"] not in ("", "nan")
+            ]
+            if fits:
+                a2.plot(
+                    *zip(*fits),
+                    marker,
+                    mfc="none",
+                    color="0.4",
+                    label=f"{key.replace('_', ' ')}: fitted Delta y_sat",
+                )
+        a2.axhline(0, color="k", lw=0.5)
+        a2.set_xlabel("tilt angle / degrees (positive: towards the right arm)")
+        a2.set_ylabel("d")
+        a2.legend(fontsize=7)
+        a2.set_title("c) a tilted drive, a tube not plumb", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

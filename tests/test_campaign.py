@@ -1,0 +1,110 @@
+"""The campaigns' joined tables (utube.paper.campaign, `utube campaign`): each setting's
+row comes from its sweep's summary; the paper's curve and the figure verdicts are
+computed as documented."""
+
+import csv
+import math
+
+import pytest
+
+from utube import cli
+from utube.paper import campaign
+from utube.sweeps.report import SIDE_COLUMNS, SUMMARY_COLUMNS
+
+
+def test_paper_curve_is_the_window_mean_of_the_growth():
+    """Delta y_sat (1 - exp(-t/tau)) averaged over [a, b]: its closed form against a
+    fine trapezoid sum; at t >> tau it is Delta y_sat."""
+    a, b = 4500.0, 6000.0
+    n = 200001
+    h = (b - a) / (n - 1)
+    ys = [11.0 * (1 - math.exp(-(a + k * h) / 1e4)) for k in range(n)]
+    trapezoid = h * (sum(ys) - 0.5 * (ys[0] + ys[-1])) / (b - a)
+    assert campaign.paper_curve(11.0, a, b) == pytest.approx(trapezoid, rel=1e-10)
+    assert campaign.paper_curve(11.0, 1e6, 1e6 + 10) == pytest.approx(11.0, rel=1e-12)
+
+
+def _summary(path, readings):
+    cols = list(SUMMARY_COLUMNS) + list(SIDE_COLUMNS)
+    with open(path, "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=cols)
+        w.writeheader()
+        for name, values in readings.items():
+            row = dict.fromkeys(cols, "nan")
+            row.update(reading=name, changes="(none)", runs="3", duration="6000.0")
+            row.update(window_from="4500.0", n_grains="1610", particle_steps_per_run="1")
+            row.update(side="", fit_note="")
+            row.update(values)
+            w.writerow(row)
+
+
+def _runs(path, readings):
+    with open(path, "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=["reading", "status", "wall_time"])
+        w.writeheader()
+        for name in readings:
+            for _ in range(3):
+                w.writerow({"reading": name, "status": "complete", "wall_time": "100.0"})
+
+
+def test_figure_rows_and_verdicts(tmp_path):
+    """A screen with a clear peak at d_t = 11 and no fall with density: fig. 3 'present',
+    fig. 4 'absent', fig. 5 'not enough points'; the base point's paper value is the
+    paper's curve over the same window; unrun settings are rows with runs = 0."""
+    values = {
+        "base": {"dy_late_abs_mean": "5.0", "dy_late_abs_stderr": "0.5"},
+        "d_t_5p5": {"dy_late_abs_mean": "0.5", "dy_late_abs_stderr": "0.3"},
+        "d_t_16p67": {"dy_late_abs_mean": "1.0", "dy_late_abs_stderr": "0.4"},
+        "density_0p32": {"dy_late_abs_mean": "4.0", "dy_late_abs_stderr": "1.0"},
+        "density_3p16": {"dy_late_abs_mean": "5.0", "dy_late_abs_stderr": "1.0"},
+    }
+    for v in values.values():
+        v["dy_late_mean"], v["dy_late_stderr"] = v["dy_late_abs_mean"], v["dy_late_abs_stderr"]
+    _summary(tmp_path / "figures_summary.csv", values)
+    _runs(tmp_path / "figures_runs.csv", values)
+    paths = campaign.write_campaign("figures", str(tmp_path))
+    with open(paths["summary"]) as fh:
+        rows = {r["setting"]: r for r in csv.DictReader(fh)}
+    assert set(rows) == {s.name for s in campaign.CAMPAIGNS["figures"]}
+    base = rows["fig3_d_t_11"]
+    assert base["abs_dy_late_mean"] == "5.0" and base["runs"] == "3"
+    assert float(base["paper_value"]) == pytest.approx(campaign.paper_curve(11.0, 4500.0, 6000.0))
+    assert float(rows["fig3_d_t_5.5"]["paper_value"]) == 0.0
+    assert rows["fig3_d_t_8.5"]["runs"] == "0"  # not run
+    assert rows["fig4_density_1.27"]["abs_dy_late_mean"] == "5.0"  # the shared point
+    assert base["wall_seconds"] == "300.0"
+    verdicts = {v["figure"]: v for v in campaign.figure_verdicts(list(rows.values()))}
+    assert verdicts[3]["verdict"].startswith("trend present")
+    assert verdicts[3]["value"] == pytest.approx(5.0 - 1.0)
+    assert verdicts[3]["stderr"] == pytest.approx(math.hypot(0.5, 0.4))
+    assert verdicts[4]["verdict"] == "absent within the errors"  # rising, not falling
+    assert verdicts[5]["verdict"] == "not enough points run"
+
+
+def test_mechanism_rows_take_the_wider_side(tmp_path):
+    values = {
+        "wide_right": {
+            "side": "right",
+            "side_higher": "5",
+            "side_higher_ci_low": "0.36",
+            "side_higher_ci_high": "0.996",
+            "dy_side_late_mean": "1.5",
+            "dy_side_late_stderr": "0.5",
+        },
+        "equal": {},
+    }
+    _summary(tmp_path / "mechanisms_ohtsuki_summary.csv", values)
+    _runs(tmp_path / "mechanisms_ohtsuki_runs.csv", values)
+    rows = {r["setting"]: r for r in campaign.campaign_rows("mechanisms", str(tmp_path))}
+    a = rows["ohtsuki_wide_right"]
+    assert (a["part"], a["wider_higher"], a["wider_higher_ci_low"]) == ("a", "5", "0.36")
+    assert a["dy_side_late_mean"] == "1.5"
+    assert rows["ohtsuki_equal"]["part"] == "b" and rows["ohtsuki_equal"]["wider_higher"] == ""
+    assert rows["akiyama2001"]["runs"] == "0" and rows["akiyama2001"]["reference"] == "20.0"
+    assert rows["drive_tilt_0p5"]["drive_tilt"] == "0.5"
+
+
+def test_unknown_campaign_is_a_one_line_error(tmp_path, capsys):
+    assert cli.main(["campaign", "weather", "--dir", str(tmp_path), "--report-only"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "unknown campaign 'weather'" in err and "mechanisms" in err
