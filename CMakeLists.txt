@@ -88,7 +88,7 @@ target_compile_definitions(_core PRIVATE UTUBE_VERSION="${SKBUILD_PROJECT_VERSIO
 install(TARGETS _core DESTINATION utube)
 
 # The git revision of the source tree, when built from a clone, for the provenance
-# every output file records (utube.files.git_revision reads it in an installed copy).
+# every output file records (utube.buildinfo.git_revision reads it in an installed copy).
 set(UTUBE_GIT_REVISION "")
 find_package(Git QUIET)
 if(GIT_FOUND AND EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/.git")

@@ -14,7 +14,7 @@ Each takes ``(t, dy)`` arrays, a ``TimeSeries``, or the path of a run file (read
 
 Sign. Delta y is signed (left arm minus right arm) and the fits work on the signed
 data: Delta y_sat comes out with the sign of the arm that gained grains, so a run that
-accumulates on the right has Delta y_sat < 0. Ensemble averages (``utube.sweep``, the
+accumulates on the right has Delta y_sat < 0. Ensemble averages (``utube.sweeps``, the
 figures) use abs(Delta y_sat) of each run (docs/model.md). Pass ``t`` as time since the start
 of shaking: the models have their start at t = 0.
 

@@ -1,0 +1,83 @@
+"""The speed/accuracy trade on the accumulation observable: late Delta y and |Delta y|
+of a setting at dt = t_col/25, t_col/50 and t_col/100 (the sweeps
+docs/campaign/dt_trade_*.toml, 3 seeds each), each against the finest, as a markdown
+table for docs/performance.md.
+
+    python benchmarks/dy_trade.py [docs/campaign]
+
+A coarser dt "holds" when both its late Delta y and its late |Delta y| lie within 2
+combined standard errors (over seeds) of the finest's.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import os
+import sys
+
+SWEEPS = (
+    ("dt_trade_ohtsuki", "ohtsuki1998 (mechanisms a), 4000 t0"),
+    ("dt_trade_dt5", "fig. 3 at d_t = 5.5 (figures d), 6000 t0"),
+)
+READINGS = (("dt25", "t_col/25"), ("dt50", "t_col/50"), ("dt100", "t_col/100"))
+
+
+def _rows(path):
+    with open(path, newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+def table(directory: str) -> tuple[str, dict]:
+    lines = [
+        "| setting | dt | runs | late Delta y / d | late abs(Delta y) / d | "
+        "Delta y - finest | abs(Delta y) - finest | particle-steps per run | holds |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    verdicts = {}
+    for stem, label in SWEEPS:
+        path = os.path.join(directory, f"{stem}_summary.csv")
+        if not os.path.exists(path):
+            lines.append(f"| {label} | (not run yet) | | | | | | | |")
+            continue
+        summary = {r["reading"]: r for r in _rows(path)}
+        fine = summary.get("dt100")
+        for reading, dt in READINGS:
+            r = summary.get(reading)
+            if r is None or r["runs"] == "0":
+                continue
+            m, e = float(r["dy_late_mean"]), float(r["dy_late_stderr"])
+            am, ae = float(r["dy_late_abs_mean"]), float(r["dy_late_abs_stderr"])
+            cost = float(r["particle_steps_per_run"])
+            if fine is not None and reading != "dt100":
+                fm, fe = float(fine["dy_late_mean"]), float(fine["dy_late_stderr"])
+                fam, fae = float(fine["dy_late_abs_mean"]), float(fine["dy_late_abs_stderr"])
+                d, de = m - fm, math.hypot(e, fe)
+                ad, ade = am - fam, math.hypot(ae, fae)
+                holds = abs(d) <= 2 * de and abs(ad) <= 2 * ade
+                verdicts[(stem, reading)] = holds
+                diff = f"{d:+.2f} ± {de:.2f}"
+                adiff = f"{ad:+.2f} ± {ade:.2f}"
+                ok = "yes" if holds else f"no ({abs(d) / de:.1f}, {abs(ad) / ade:.1f} s.e.)"
+            else:
+                diff = adiff = "reference"
+                ok = ""
+            lines.append(
+                f"| {label} | {dt} | {r['runs']} | {m:+.2f} ± {e:.2f} | {am:.2f} ± {ae:.2f} | "
+                f"{diff} | {adiff} | {cost:.3g} | {ok} |"
+            )
+    return "\n".join(lines), verdicts
+
+
+if __name__ == "__main__":
+    where = sys.argv[1] if len(sys.argv) > 1 else os.path.join("docs", "campaign")
+    text, verdicts = table(where)
+    print(text)
+    if verdicts:
+        coarse = [v for (s, r), v in verdicts.items() if r == "dt25"]
+        print()
+        print(
+            "t_col/25 holds in every setting"
+            if coarse and all(coarse)
+            else "t_col/25 does not hold"
+        )
