@@ -73,11 +73,8 @@ if __name__ == "__main__":
     where = sys.argv[1] if len(sys.argv) > 1 else os.path.join("docs", "campaign")
     text, verdicts = table(where)
     print(text)
-    if verdicts:
-        coarse = [v for (s, r), v in verdicts.items() if r == "dt25"]
-        print()
-        print(
-            "t_col/25 holds in every setting"
-            if coarse and all(coarse)
-            else "t_col/25 does not hold"
-        )
+    coarse = {s: v for (s, r), v in verdicts.items() if r == "dt25"}
+    print()
+    for stem, label in SWEEPS:
+        said = ("holds" if coarse[stem] else "does not hold") if stem in coarse else "not run yet"
+        print(f"{label}: t_col/25 {said}")
