@@ -122,6 +122,7 @@ def test_sweep_command(tiny_scene, tmp_path, capsys):
         ('base = "fig2a"\nparameter = "e_w"\nvalues = [0.5]\nouter_width = "paper"', "outer_width"),
         ('parameter = "e_w"\nvalues = [0.5]', "base is missing"),
         ('base = "fig2a"\nparameter = "e_w"\nvalues = [0.5]\nside = "up"', "side = 'up'"),
+        ('base = "fig2a"\nparameter = "e_w"\nvalues = [0.5]\nreference = 11', "reference = 11"),
         (
             'base = "fig2a"\n[variants.a]\nside = "wide"',
             "variants.a.side = 'wide' is invalid: must be 'left' or 'right'",

@@ -420,16 +420,18 @@ def _panel_runs(ax1, spec: SweepSpec, jobs: list, results: list[JobResult]) -> l
         if np.all(np.isfinite(surf)):
             ax1.plot(t, surf / 2, color=color, lw=0.7, ls="--")
     ax1.axhline(0, color="k", lw=0.5)
-    ax1.axhline(11, color="0.5", lw=0.8, ls=":")
-    ax1.text(
-        t[-1] if len(results) and len(results[0].series) else 1,
-        11.2,
-        "paper: 11 d",
-        ha="right",
-        va="bottom",
-        color="0.4",
-        fontsize=8,
-    )
+    if spec.reference is not None:
+        value, label = spec.reference
+        ax1.axhline(value, color="0.5", lw=0.8, ls=":")
+        ax1.text(
+            t[-1] if len(results) and len(results[0].series) else 1,
+            value + 0.2,
+            label,
+            ha="right",
+            va="bottom",
+            color="0.4",
+            fontsize=8,
+        )
     ax1.set_xlabel(r"$t$ / $t_0$")
     ax1.set_ylabel(r"$\Delta y$ / $d$ (mean over seeds; dashed: $\Delta y_{surface}/2$)")
     ax1.legend(fontsize=7, loc="upper right", ncol=1)
@@ -479,7 +481,8 @@ def _panel_late(ax2, spec: SweepSpec, rows: list[dict], labels: list[str]) -> No
                 color="firebrick",
             )
     ax2.axvline(0, color="k", lw=0.5)
-    ax2.axvline(11, color="0.5", lw=0.8, ls=":")
+    if spec.reference is not None:
+        ax2.axvline(spec.reference[0], color="0.5", lw=0.8, ls=":")
     ax2.set_yticks(y)
     ax2.set_yticklabels(labels, fontsize=8)
     late = (

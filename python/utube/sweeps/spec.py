@@ -41,6 +41,7 @@ SPEC_KEYS = (
     "description",
     "checkpoint_wall",
     "side",
+    "reference",
 )
 SIDES = ("left", "right")
 _NAME_CHARS = set("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_-")
@@ -107,6 +108,7 @@ class SweepSpec:
     runs_explicit: bool = False
     checkpoint_wall: float = 60.0
     side: str | None = None
+    reference: tuple | None = None  # (value in d, label): a line the figure draws
 
     def side_of(self, variant: Variant) -> str | None:
         """The arm a variant's report signs Delta y towards (its own, else the sweep's)."""
@@ -264,6 +266,7 @@ def load_spec(path: str | os.PathLike) -> SweepSpec:
         window_time=window_time,
         description=_string(check, data, "description"),
         side=_side(check, "side", data.get("side")),
+        reference=_reference(check, data.get("reference")),
         common=common,
         **_where(check, data),
     )
@@ -370,6 +373,21 @@ def _side(check: _Checker, key: str, side) -> str | None:
     if side is not None and side not in SIDES:
         check.fail(key, side, "must be 'left' or 'right' (the arm Delta y is signed towards)")
     return side
+
+
+def _reference(check: _Checker, ref) -> tuple | None:
+    """``reference = { value = 11.0, label = "paper: 11 d" }``: a value to draw."""
+    if ref is None:
+        return None
+    if (
+        not isinstance(ref, dict)
+        or set(ref) != {"value", "label"}
+        or isinstance(ref["value"], bool)
+        or not isinstance(ref["value"], (int, float))
+        or not isinstance(ref["label"], str)
+    ):
+        check.fail("reference", ref, "must be a table { value = NUMBER (d), label = TEXT }")
+    return (float(ref["value"]), ref["label"])
 
 
 def _seeds(check: _Checker, seeds) -> tuple:
