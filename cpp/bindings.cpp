@@ -365,18 +365,22 @@ PYBIND11_MODULE(_core, m) {
       .value("sine", Waveform::Sine)
       .value("triangular", Waveform::Triangle);
   py::class_<Drive>(m, "Drive")
-      .def(py::init([](double g, double amplitude, double omega, bool enabled, Waveform waveform) {
-             return Drive{g, amplitude, omega, enabled, waveform};
+      .def(py::init([](double g, double amplitude, double omega, bool enabled, Waveform waveform,
+                       double tilt, double gravity_tilt) {
+             return Drive{g, amplitude, omega, enabled, waveform, tilt, gravity_tilt};
            }),
            py::kw_only(), py::arg("g"), py::arg("amplitude"), py::arg("omega"), py::arg("enabled"),
-           py::arg("waveform"))
+           py::arg("waveform"), py::arg("tilt") = 0.0, py::arg("gravity_tilt") = 0.0)
       .def_readonly("g", &Drive::g)
       .def_readonly("amplitude", &Drive::amplitude)
       .def_readonly("omega", &Drive::omega)
       .def_readonly("enabled", &Drive::enabled)
       .def_readonly("waveform", &Drive::waveform)
+      .def_readonly("tilt", &Drive::tilt)
+      .def_readonly("gravity_tilt", &Drive::gravity_tilt)
       .def("peak_acceleration", &Drive::peak_acceleration)
       .def("g_eff", &Drive::g_eff, py::arg("t"))
+      .def("g_eff_x", &Drive::g_eff_x, py::arg("t"))
       .def("tube_velocity", &Drive::tube_velocity, py::arg("t"));
   py::class_<Arms>(m, "Arms")
       .def(py::init([](double left_x0, double left_x1, double right_x0, double right_x1,

@@ -76,6 +76,10 @@ struct PairCoeffs {
 struct StepCoeffs {
   double dt, h, g, lim2;  // time step, dt/2, g_eff (y), (skin/2)^2
   double inv_m;           // Mono: 1/m of every grain
+  // drive.tilt or gravity.tilt set: g_x, the field's x component, is added to the x
+  // kicks. Untilted, the x kick is the contact force's alone, as before the tilts.
+  bool tilted;
+  double g_x;
 };
 
 enum class Phase {
@@ -272,9 +276,10 @@ inline void finish_pack(const Arrays& a, const NeighbourList& nl, const StepCoef
   const VD im = K::Mono ? broadcast(s.inv_m) : load(a.inv_mass + i0, mi);
   const VD cx = ax * im, cy = ay * im;  // contact accelerations
   const VD acc_y = cy + broadcast(s.g);
+  const VD acc_x = s.tilted ? cx + broadcast(s.g_x) : cx;
   VD vx = load(a.vx + i0, mi), vy = load(a.vy + i0, mi);
   if constexpr (Ph == Phase::Drift || Ph == Phase::Final) {
-    vx = vx + h * cx;
+    vx = vx + h * acc_x;
     vy = vy + h * acc_y;
   }
   if constexpr (Ph == Phase::Final) {
@@ -282,7 +287,7 @@ inline void finish_pack(const Arrays& a, const NeighbourList& nl, const StepCoef
     store(a.vy + i0, vy, mi);
     return;
   }
-  vx = vx + h * cx;
+  vx = vx + h * acc_x;
   vy = vy + h * acc_y;
   const VD dt = broadcast(s.dt);
   const VD x = load(a.x + i0, mi) + dt * vx, y = load(a.y + i0, mi) + dt * vy;

@@ -315,11 +315,20 @@ class Simulation {
       for (std::size_t i = 0; i < n_; ++i) e += w[i] * w[i] / inv_inertia(m[i], r[i]);
     return 0.5 * e;
   }
-  double potential_energy() const {  // plain gravity, tube frame, zero at y = 0
+  // Plain gravity, tube frame, zero at the origin: m g y, or tilted (gravity.tilt =
+  // beta) m g (y cos beta - x sin beta).
+  double potential_energy() const {
     const double *p = pos(), *m = mass();
+    const Drive& d = cfg_.drive;
     double e = 0.0;
-    for (std::size_t i = 0; i < n_; ++i) e += m[i] * p[n_ + i];
-    return cfg_.drive.g * e;
+    if (d.gravity_tilt == 0.0) {
+      for (std::size_t i = 0; i < n_; ++i) e += m[i] * p[n_ + i];
+    } else {
+      const double c = std::cos(Drive::rad(d.gravity_tilt)),
+                   s = std::sin(Drive::rad(d.gravity_tilt));
+      for (std::size_t i = 0; i < n_; ++i) e += m[i] * (p[n_ + i] * c - p[i] * s);
+    }
+    return d.g * e;
   }
   // Elastic energy stored in contacts (k_n/2 overlap^2 summed over pairs, and over
   // the soft walls' contacts).
@@ -605,8 +614,15 @@ class Simulation {
   }
 
   StepCoeffs step_coeffs() const {
-    return {cfg_.dt, 0.5 * cfg_.dt, cfg_.drive.g_eff(time()), 0.25 * cfg_.skin * cfg_.skin,
-            n_ > 0 ? inv_mass_[0] : 0.0};
+    const Drive& d = cfg_.drive;
+    const bool tilted = d.tilted();
+    return {cfg_.dt,
+            0.5 * cfg_.dt,
+            d.g_eff(time()),
+            0.25 * cfg_.skin * cfg_.skin,
+            n_ > 0 ? inv_mass_[0] : 0.0,
+            tilted,
+            tilted ? d.g_eff_x(time()) : 0.0};
   }
 
   // The dashpot's velocity arrays in the time loop.
@@ -909,9 +925,13 @@ class Simulation {
     // The velocities here are those of the half step before `step` (after its drift).
     const double v_tube =
         cfg_.drive.tube_velocity((double(std::int64_t(step - step0_)) - 0.5) * cfg_.dt);
+    // The tube's lab velocity along u; untilted (u = y) exactly what it was before.
+    const TubeVelocity v_c = cfg_.drive.tilt != 0.0 ? TubeVelocity{true, v_tube * cfg_.drive.u_x(),
+                                                                   v_tube * cfg_.drive.u_y()}
+                                                    : TubeVelocity{false, 0.0, v_tube};
     with_wall_rule(cfg_.walls, [&](auto rule) {
       wall_pass<decltype(rule)>(c_, cfg_.walls, wall_cand_, e0, e1, cfg_.seed, step, x, y, vx, vy,
-                                radius_.data(), v_tube, sort_ ? id_.data() : nullptr, part.stats,
+                                radius_.data(), v_c, sort_ ? id_.data() : nullptr, part.stats,
                                 part.scratch, on_moved);
     });
     return moved_far;

@@ -408,6 +408,14 @@ inline void rough_directions(std::uint64_t seed, std::uint64_t step, const std::
   }
 }
 
+// The tube's velocity in the lab (d/t0), for Rule::Lab: (x, y) components; x is
+// used only when the drive is tilted (`tilted`), so an untilted drive adds nothing
+// to v_x, not even a zero.
+struct TubeVelocity {
+  bool tilted;
+  double x, y;
+};
+
 // Apply the collision rule to one (grain, wall) pair. Returns true if the grain moved.
 // (ct, st) = (cos theta, sin theta) of the rough wall's random angle for this pair
 // and step (unused by the specular model). v_tube: the tube's velocity in the lab
@@ -415,7 +423,7 @@ inline void rough_directions(std::uint64_t seed, std::uint64_t step, const std::
 template <class Rule>
 inline bool collide_wall(const Container& c, const WallParams& wp, std::uint32_t w, double& x,
                          double& y, double& vx, double& vy, double radius, double ct, double st,
-                         double v_tube, WallStats& stats) {
+                         const TubeVelocity& v_tube, WallStats& stats) {
   Vec2 n, t;
   double gap;
   if (w < c.segments.size()) {
@@ -440,7 +448,10 @@ inline bool collide_wall(const Container& c, const WallParams& wp, std::uint32_t
   x -= gap * n.x();
   y -= gap * n.y();
   ++stats.put_backs;
-  if constexpr (Rule::Lab) vy += v_tube;  // the rule sees, and returns, lab velocities
+  if constexpr (Rule::Lab) {  // the rule sees, and returns, lab velocities
+    if (v_tube.tilted) vx += v_tube.x;
+    vy += v_tube.y;
+  }
   const double v_n = vx * n.x() + vy * n.y();
   if (Rule::EveryStep || v_n < 0.0) {
     ++stats.collisions;
@@ -454,7 +465,10 @@ inline bool collide_wall(const Container& c, const WallParams& wp, std::uint32_t
       vy -= dv * n.y();
     }
   }
-  if constexpr (Rule::Lab) vy -= v_tube;
+  if constexpr (Rule::Lab) {
+    if (v_tube.tilted) vx -= v_tube.x;
+    vy -= v_tube.y;
+  }
   return true;
 }
 
@@ -528,7 +542,7 @@ template <class Rule, class OnMoved>
 inline void wall_pass(const Container& c, const WallParams& wp, const WallCandidates& cand,
                       std::size_t e0, std::size_t e1, std::uint64_t seed, std::uint64_t step,
                       double* x, double* y, double* vx, double* vy, const double* radius,
-                      double v_tube, const std::uint32_t* ids, WallStats& stats,
+                      const TubeVelocity& v_tube, const std::uint32_t* ids, WallStats& stats,
                       WallScratch& scratch, OnMoved&& on_moved) {
   constexpr WallModel Model = Rule::Model;
   scratch.hits.resize(e1 - e0);

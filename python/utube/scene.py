@@ -88,6 +88,16 @@ def _number(
         object.__setattr__(obj, name, int(value))
 
 
+def _tilt(section: str, obj: Any, name: str) -> None:
+    """An angle from the tube's axis (degrees), in (-90, 90); stored as a float."""
+    value = getattr(obj, name)
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        _fail(f"{section}.{name}", value, "must be a number in (-90, 90) degrees")
+    if not (math.isfinite(value) and -90.0 < value < 90.0):
+        _fail(f"{section}.{name}", value, "must be in (-90, 90) degrees")
+    object.__setattr__(obj, name, float(value))
+
+
 def _choice(section: str, obj: Any, name: str, choices: tuple[str, ...]) -> None:
     value = getattr(obj, name)
     if value not in choices:
@@ -411,17 +421,26 @@ class Drive(_Section):
     acceleration of the same phase, peak 12 A w^2 / pi^2; docs/model.md) or ``"none"``.
     In TOML and ``Scene.replace`` the drive may be set by ``Gamma`` (the peak
     acceleration in units of g) instead of ``amplitude``: A = Gamma / w^2 (sine) or
-    Gamma pi^2 / (12 w^2) (triangular)."""
+    Gamma pi^2 / (12 w^2) (triangular).
+
+    ``tilt`` (degrees, in (-90, 90), default 0): the tube moves along the unit vector
+    (sin tilt, cos tilt), measured from its vertical axis, positive towards the right
+    arm (+x); amplitude and Gamma are measured along that direction, and in the tube's
+    frame every grain feels the opposite of the tube's acceleration along it; the
+    lab-frame wall rule adds the tube's velocity along it (docs/model.md). 0 is the
+    paper's purely vertical shaking."""
 
     waveform: str = "sine"
     amplitude: float = 6.83
     omega: float = 0.49
+    tilt: float = 0.0
     _name = "drive"
 
     def __post_init__(self):
         _choice(self._name, self, "waveform", ("sine", "triangular", "none"))
         _number(self._name, self, "amplitude", lo=0)
         _number(self._name, self, "omega", lo=0)
+        _tilt(self._name, self, "tilt")
         if self.waveform != "none":
             for name in ("amplitude", "omega"):
                 if getattr(self, name) == 0:
@@ -479,13 +498,18 @@ def _drive_from_gamma(section: str, fields_: dict, base: dict | None = None) -> 
 
 @dataclass(frozen=True)
 class Gravity(_Section):
-    """Gravity along -y, in units of g (1 = the unit; 0 switches it off)."""
+    """Gravity of magnitude ``g``, in units of g (1 = the unit; 0 switches it off),
+    along -y, or with ``tilt`` (degrees, in (-90, 90), default 0; a tube that is not
+    plumb) along g (sin tilt, -cos tilt): positive tilt pulls towards the right arm
+    (+x), the same side a positive ``drive.tilt`` points to (docs/model.md)."""
 
     g: float = 1.0
+    tilt: float = 0.0
     _name = "gravity"
 
     def __post_init__(self):
         _number(self._name, self, "g", lo=0)
+        _tilt(self._name, self, "tilt")
 
 
 @dataclass(frozen=True)

@@ -106,6 +106,8 @@ def engine_config(scene: Scene, seed: int, specialise: bool = True) -> _core.Con
             waveform=_core.Waveform.__members__[
                 "triangular" if scene.drive.waveform == "triangular" else "sine"
             ],
+            tilt=scene.drive.tilt,
+            gravity_tilt=scene.gravity.tilt,
         ),
         arms=_core.Arms.none()
         if arms is None
@@ -694,7 +696,8 @@ class Simulation:
         return self._engine.kinetic_energy()
 
     def potential_energy(self) -> float:
-        """Gravitational energy m g y summed (m0 g d; zero at y = 0, plain gravity)."""
+        """Gravitational energy m g y summed (m0 g d; zero at y = 0, plain gravity);
+        with ``gravity.tilt`` = beta, m g (y cos beta - x sin beta), zero at the origin."""
         return self._engine.potential_energy()
 
     def contact_energy(self) -> float:
