@@ -101,29 +101,39 @@ def test_mixed_precision_paths_agree_to_float_precision(simd):
     )
 
 
-def run_state(simd, threads=1, steps=1500):
-    scene = small_utube(integrator={"dashpot_velocity": "predicted"})
+# The time loop's scenes: the paper's law, and the same with a tilted drive and tube
+# (x terms in every kick, the lab-frame wall rule with the tube's velocity along u).
+RUNS = {
+    "untilted": {},
+    "tilted": {"drive": {"tilt": 3.0}, "gravity": {"tilt": -2.0}, "walls": {"frame": "lab"}},
+}
+
+
+def run_state(simd, threads=1, steps=1500, run="untilted"):
+    scene = small_utube(integrator={"dashpot_velocity": "predicted"}, **RUNS[run])
     sim = utube.Simulation(scene, seed=5, threads=threads, simd=simd)
     sim.step(steps)
     return sim
 
 
+@pytest.mark.parametrize("run", list(RUNS))
 @pytest.mark.parametrize("simd", PATHS)
-def test_every_path_repeats_its_bits(simd):
+def test_every_path_repeats_its_bits(simd, run):
     """Run to run and at one or two threads, a path gives the same bits."""
-    a = run_state(simd)
-    b = run_state(simd, threads=2 if _core.openmp else 1)
+    a = run_state(simd, run=run)
+    b = run_state(simd, threads=2 if _core.openmp else 1, run=run)
     np.testing.assert_array_equal(a.positions, b.positions)
     np.testing.assert_array_equal(a.velocities, b.velocities)
     assert a.diagnostics().wall_collisions == b.diagnostics().wall_collisions > 0
 
 
+@pytest.mark.parametrize("run", list(RUNS))
 @pytest.mark.parametrize("simd", VECTOR_PATHS)
-def test_paths_follow_the_same_trajectory(simd):
+def test_paths_follow_the_same_trajectory(simd, run):
     """Settling grains with rough-wall collisions, 1500 steps: the paths' positions
     agree to 1e-9 d (measured ~1e-13: round-off grows slowly in a settling bed), and
     the wall collisions, drawn from the same random stream, are the same."""
-    a, b = run_state("scalar"), run_state(simd)
+    a, b = run_state("scalar", run=run), run_state(simd, run=run)
     assert np.abs(a.positions - b.positions).max() < 1e-9
     assert a.diagnostics().wall_collisions == b.diagnostics().wall_collisions
 
@@ -186,7 +196,7 @@ def test_a_run_file_records_the_path(tmp_path):
 
 
 @pytest.mark.parametrize("simd", VECTOR_PATHS)
-@pytest.mark.parametrize("case", ["paper law", "polydisperse", "soft walls", "mixed"])
+@pytest.mark.parametrize("case", ["paper law", "polydisperse", "soft walls", "mixed", "tilted"])
 def test_records_give_the_bits_of_gathers(simd, case):
     """Partners from grain records (the layout for CPUs with slow gathers) hold the
     very numbers the gathers read, kept up to date through drifts and wall collisions,
@@ -196,6 +206,7 @@ def test_records_give_the_bits_of_gathers(simd, case):
         "polydisperse": {"grains": {"polydispersity": 0.1}},
         "soft walls": {"walls": {"model": "soft"}},
         "mixed": {"integrator": {"precision": "mixed"}},
+        "tilted": RUNS["tilted"],
     }[case]
     scene = small_utube(**changes)
     sims = {}

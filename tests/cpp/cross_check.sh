@@ -6,7 +6,8 @@
 # scalar build's to 1e-12 of the largest force, its positions after 400 steps to
 # 1e-9 d and its velocities to 1e-7 d/t0, with the same number of wall collisions;
 # the x86 vector builds run a second time with partners from grain records, which must
-# give their gather runs' bits.
+# give their gather runs' bits. Every build runs again with a tilted drive and tube
+# (kernel_check's "tilted"), compared with the scalar build's tilted run alike.
 # Then the installed extension itself under qemu-x86_64 posing as CPUs without
 # AVX-512 (Haswell) and without AVX2 (Nehalem): an engine made with no path asked for
 # must run the best path that CPU has, and forcing a missing one must be a clear error.
@@ -24,21 +25,27 @@ src="$here/kernel_check.cpp"
 
 g++ "${flags[@]}" "$src" -o "$out/scalar"
 "$out/scalar" > "$out/scalar.txt"
+"$out/scalar" tilted > "$out/scalar-tilted.txt"
 runs=()
 if grep -qw avx2 /proc/cpuinfo && grep -qw fma /proc/cpuinfo; then
   g++ "${flags[@]}" -mavx2 -mfma "$src" -o "$out/avx2"
   "$out/avx2" > "$out/avx2.txt" && "$out/avx2" records > "$out/avx2-records.txt"
-  runs+=(avx2 avx2-records)
+  "$out/avx2" tilted > "$out/avx2-tilted.txt"
+  "$out/avx2" tilted records > "$out/avx2-tilted-records.txt"
+  runs+=(avx2 avx2-records avx2-tilted avx2-tilted-records)
 fi
 if grep -qw avx512f /proc/cpuinfo && grep -qw avx512vl /proc/cpuinfo && grep -qw avx512dq /proc/cpuinfo; then
   g++ "${flags[@]}" -mavx2 -mfma -mavx512f -mavx512vl -mavx512dq "$src" -o "$out/avx512"
   "$out/avx512" > "$out/avx512.txt" && "$out/avx512" records > "$out/avx512-records.txt"
-  runs+=(avx512 avx512-records)
+  "$out/avx512" tilted > "$out/avx512-tilted.txt"
+  "$out/avx512" tilted records > "$out/avx512-tilted-records.txt"
+  runs+=(avx512 avx512-records avx512-tilted avx512-tilted-records)
 fi
 if command -v aarch64-linux-gnu-g++ > /dev/null && command -v qemu-aarch64 > /dev/null; then
   aarch64-linux-gnu-g++ "${flags[@]}" -static "$src" -o "$out/aarch64"
   qemu-aarch64 "$out/aarch64" > "$out/aarch64.txt"
-  runs+=(aarch64)
+  qemu-aarch64 "$out/aarch64" tilted > "$out/aarch64-tilted.txt"
+  runs+=(aarch64 aarch64-tilted)
 elif [ "${UTUBE_CROSS:-}" != skip ]; then
   echo "cross_check: no aarch64-linux-gnu-g++ / qemu-aarch64 (apt install g++-aarch64-linux-gnu qemu-user)" >&2
   exit 1
@@ -60,17 +67,18 @@ def read(name):
             d.setdefault(f[0], []).append(float.fromhex(f[2]))
     return d
 
-ref = read("scalar")
-fmax = max(abs(v) for v in ref["force"])
+refs = {"": read("scalar"), "tilted": read("scalar-tilted")}
 bad = False
 for name in runs:
+    ref = refs["tilted" if "-tilted" in name else ""]
+    fmax = max(abs(v) for v in ref["force"])
     got = read(name)
     err = {k: max(abs(a - b) for a, b in zip(ref[k], got[k])) for k in ("force", "pos", "vel")}
     same = all(ref[k] == got[k] for k in ("force", "pos", "vel"))
     ok = (err["force"] <= 1e-12 * fmax and err["pos"] <= 1e-9 and err["vel"] <= 1e-7
           and got["wall_collisions"] == ref["wall_collisions"])
     bad |= not ok
-    print(f"{name:8s} (path {got['path']}): force {err['force'] / fmax:.1e} of the largest, "
+    print(f"{name:20s} (path {got['path']}): force {err['force'] / fmax:.1e} of the largest, "
           f"positions {err['pos']:.1e} d, velocities {err['vel']:.1e} d/t0 after 400 steps, "
           f"wall collisions {got['wall_collisions']} (scalar {ref['wall_collisions']})"
           f"{', bit-identical' if same else ''}: {'ok' if ok else 'MISMATCH'}")

@@ -1,8 +1,9 @@
 // The pair kernel and the rough-wall rule of whatever vector path this file is
 // compiled for (cpp/arch.hpp picks it from the flags), on a fixed dense packing in a
 // shaken box (partners by gathers, or from grain records with the argument
-// "records"): prints the path, the forces at the start, then positions, velocities
-// and the wall collision count after 400 steps, as hex floats (exact). cross_check.sh
+// "records"; with "tilted", a tilted drive and tube and the lab-frame wall rule, so
+// the kicks' x terms run): prints the path, the forces at the start, then positions,
+// velocities and the wall collision count after 400 steps, as hex floats (exact). cross_check.sh
 // compiles it for each x86 path and for aarch64 (run under qemu-user) and compares
 // every build's numbers with the x86 scalar build's.
 #include <cstdint>
@@ -16,7 +17,11 @@ using namespace utube;
 
 int main(int argc, char** argv) {
   // "records": partners from grain records (vector paths), else by gathers.
-  const bool records = argc > 1 && std::string(argv[1]) == "records";
+  bool records = false, tilted = false;
+  for (int k = 1; k < argc; ++k) {
+    records = records || std::string(argv[k]) == "records";
+    tilted = tilted || std::string(argv[k]) == "tilted";
+  }
   // A jittered triangular lattice at 3 % overlap with random velocities (a fixed
   // 64-bit LCG, so every build sees the same numbers), next to the floor and walls.
   const int side = 12;
@@ -47,6 +52,11 @@ int main(int argc, char** argv) {
   cfg.walls =
       WallParams{WallModel::Rough, 0.9, WallFrame::Tube, WallTrigger::Approach, 20000.0, 20.0, 0.5};
   cfg.drive = Drive{1.0, 0.1, 4.0, true, Waveform::Sine};
+  if (tilted) {
+    cfg.drive.tilt = 10.0;
+    cfg.drive.gravity_tilt = -5.0;
+    cfg.walls.frame = WallFrame::Lab;
+  }
   cfg.arms = Arms{false, 0, 0, 0, 0, 0};
   cfg.dt = 1e-4;
   cfg.skin = 0.2;
