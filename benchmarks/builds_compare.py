@@ -2,6 +2,7 @@
 
     python benchmarks/builds_compare.py --python OLD_VENV/bin/python --python NEW_VENV/bin/python
     python benchmarks/builds_compare.py ... --readings     # also the new build's readings
+    python benchmarks/builds_compare.py ... --reading "tilted drive and tube"  # one of them
     python benchmarks/builds_compare.py --python PY@avx2 --python PY@scalar  # vector paths
 
 ``PY@PATH`` runs that build with UTUBE_SIMD=PATH (one of its vector paths),
@@ -18,8 +19,8 @@ falls on both alike; medians over the rounds, the ratio of the medians, and the 
 
 ``--readings``: with the last build given, the same windows of the same states with
 the scene's readings changed (soft walls at mu = 0.5 and at mu = 0, the rough rule in
-the lab frame, at every contact step, grain-mass dashpots): what each reading costs
-when a scene uses it.
+the lab frame, at every contact step, grain-mass dashpots, a tilted drive and tube,
+...): what each reading costs when a scene uses it; ``--reading NAME`` picks some.
 
 Results: printed, and written to benchmarks/results/builds_compare.json.
 """
@@ -90,6 +91,7 @@ READINGS = {
     "frictionless (mu = 0)": {"contact": {"mu": 0.0}},
     "rotating grains": {"grains": {"rotation": True}},
     "triangular drive (same Gamma)": {"drive": {"waveform": "triangular", "Gamma": 1.64}},
+    "tilted drive and tube": {"drive": {"tilt": 3.0}, "gravity": {"tilt": 1.0}},
 }
 
 
@@ -134,6 +136,13 @@ def main() -> None:
     p.add_argument("--rounds", type=int, default=5)
     p.add_argument("--readings", action="store_true")
     p.add_argument(
+        "--reading",
+        action="append",
+        default=[],
+        choices=list(READINGS),
+        help="one reading of the last build (repeatable; --readings: all)",
+    )
+    p.add_argument(
         "--out", default=None, help="results JSON (default benchmarks/results/builds_compare.json)"
     )
     args = p.parse_args()
@@ -141,8 +150,8 @@ def main() -> None:
     paper_snapshots()  # makes the cache if needed
     snaps = os.path.join(common.CACHE, "fig2a_snapshots.npz")
     cases = [(lab, py, {}) for lab, py in zip(labels, args.python)]
-    if args.readings:
-        cases += [(f"{labels[-1]}: {name}", args.python[-1], ch) for name, ch in READINGS.items()]
+    chosen = list(READINGS) if args.readings else args.reading
+    cases += [(f"{labels[-1]}: {name}", args.python[-1], READINGS[name]) for name in chosen]
     windows = ("compressed", "period", "run")
     rates: dict = {c[0]: {w: [] for w in windows} for c in cases}
     for r in range(args.rounds):
