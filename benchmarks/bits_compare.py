@@ -19,7 +19,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import subprocess
 import sys
 
 WORKER = r"""
@@ -62,25 +61,18 @@ print(json.dumps(out))
 """
 
 
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, HERE)
+import common  # noqa: E402
+
+
 def _run(python: str, simd: str, changes: dict) -> dict:
-    env = dict(os.environ)
-    env.pop("PYTHONPATH", None)  # each build's own installed utube
-    env["UTUBE_SIMD"] = simd
-    out = subprocess.run(
-        [python, "-c", WORKER, json.dumps(changes)],
-        capture_output=True,
-        text=True,
-        env=env,
-        cwd="/",
-        check=True,
-    )
-    return json.loads(out.stdout.strip().splitlines()[-1])
+    return common.run_in_build(python, WORKER, [json.dumps(changes)], {"UTUBE_SIMD": simd})
 
 
 def _paths(python: str) -> list[str]:
-    code = "from utube import _core; print(' '.join(_core.simd_available()))"
-    out = subprocess.run([python, "-c", code], capture_output=True, text=True, cwd="/", check=True)
-    return out.stdout.split()
+    code = "import json; from utube import _core; print(json.dumps(_core.simd_available()))"
+    return common.run_in_build(python, code, [], {"UTUBE_SIMD": None})
 
 
 def _value(text: str):

@@ -30,7 +30,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import subprocess
 import sys
 import time
 
@@ -96,25 +95,12 @@ READINGS = {
 
 
 def _run(python: str, snaps: str, changes: dict) -> dict:
-    env = dict(os.environ)
-    env.pop("PYTHONPATH", None)  # each build's own installed utube
-    env.pop("UTUBE_SIMD", None)
-    env.pop("UTUBE_LOADS", None)
+    import common  # main() put benchmarks/ on the path
+
     python, _, choice = python.partition("@")
     simd, _, loads = choice.partition(":")
-    if simd:
-        env["UTUBE_SIMD"] = simd
-    if loads:
-        env["UTUBE_LOADS"] = loads
-    out = subprocess.run(
-        [python, "-c", WORKER, snaps, json.dumps(changes)],
-        capture_output=True,
-        text=True,
-        env=env,
-        cwd="/",
-        check=True,
-    )
-    return json.loads(out.stdout.strip().splitlines()[-1])
+    env = {"UTUBE_SIMD": simd or None, "UTUBE_LOADS": loads or None}
+    return common.run_in_build(python, WORKER, [snaps, json.dumps(changes)], env)
 
 
 def main() -> None:

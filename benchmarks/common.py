@@ -25,6 +25,29 @@ CACHE = os.path.join(HERE, ".cache")
 PERIOD = 2 * math.pi / 0.49  # the paper's drive period, t0
 
 
+# ---- other builds -----------------------------------------------------------------------
+def run_in_build(python: str, code: str, args: list[str], env: dict | None = None) -> dict:
+    """Run ``code`` with another build's Python (its own installed utube: no PYTHONPATH,
+    from /), with the variables of ``env`` set (None: unset), and return the JSON its
+    last line of output holds."""
+    run_env = dict(os.environ)
+    run_env.pop("PYTHONPATH", None)
+    for key, value in (env or {}).items():
+        if value is None:
+            run_env.pop(key, None)
+        else:
+            run_env[key] = value
+    out = subprocess.run(
+        [python, "-c", code, *args],
+        capture_output=True,
+        text=True,
+        env=run_env,
+        cwd="/",
+        check=True,
+    )
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
 # ---- scenes ----------------------------------------------------------------------------
 def paper_scene(**integrator) -> utube.Scene:
     scene = utube.scenes.paper("fig2a")

@@ -58,8 +58,9 @@ struct Drive {
   double g_eff_x(double t) const {
     return g * std::sin(rad(gravity_tilt)) - tube_acceleration(t) * std::sin(rad(tilt));
   }
-  // The tube's own velocity in the lab, dy_tube/dt (zero mean): what turns a velocity
-  // in the tube's frame into one in the lab (walls.frame = "lab"). Sine: -A w cos(w t).
+  // The tube's own velocity in the lab along u, dy_tube/dt untilted (zero mean): what
+  // turns a velocity in the tube's frame into one in the lab (walls.frame = "lab"), as
+  // tube_velocity(t) u. Sine: -A w cos(w t).
   // Triangular: (a0/w) F(x), x = w t, F' = tri, F = x^2/pi - pi/4 on [-pi/2, pi/2] and
   // pi/4 - (x - pi)^2/pi on [pi/2, 3pi/2], periodic.
   double tube_velocity(double t) const {
