@@ -7,12 +7,13 @@ For a machine shared with other work, where builds_compare.py's rounds (half a m
 per build) see the load change under them: each build runs in its own process, kept
 alive, from the same cached state of the fig2a preset (benchmarks/.cache, made by
 throughput.py's paper_snapshots), and the driver hands out short windows in turn
-(old, new, old, new, ...): ``--steps`` steps each, first over whole drive periods from
+(old, new, then new, old, ...): ``--steps`` steps each, first over whole drive periods from
 the period's start (every build steps the same state through the same windows: the same
 bits, so window k is the same work in each), then the compressed window (restored each
 time). The ratio of each window's two times is what is reported, as the median and
 quartiles over the windows: the load changes little within a pair of windows a fraction
-of a second long. ``--change`` (JSON scene changes) adds a case: the last build with
+of a second long. Both the wall time and the process's CPU time are reported (the CPU
+time leaves out the time other processes hold the core). ``--change`` (JSON scene changes) adds a case: the last build with
 that change, its windows paired with the first build's (not the same work, but the same
 state and drive). Results: printed, and written to ``--out`` (JSON) if given.
 """
@@ -61,9 +62,9 @@ for line in sys.stdin:
     sim = period if what == "period" else compressed
     if what == "compressed":
         sim.set_state(state("compressed"))
-    w = time.perf_counter()
+    w, c = time.perf_counter(), time.process_time()
     sim.step(int(n))
-    print(time.perf_counter() - w, flush=True)
+    print(time.perf_counter() - w, time.process_time() - c, flush=True)
 """
 
 
@@ -81,10 +82,12 @@ class Worker:
         )
         assert self.proc.stdout.readline().strip() == "ready"
 
-    def time(self, what: str, steps: int) -> float:
+    def time(self, what: str, steps: int) -> tuple[float, float]:
+        """(wall, CPU) seconds of one window."""
         self.proc.stdin.write(f"{what} {steps}\n")
         self.proc.stdin.flush()
-        return float(self.proc.stdout.readline())
+        wall, cpu = self.proc.stdout.readline().split()
+        return float(wall), float(cpu)
 
     def state_hash(self) -> str:
         self.proc.stdin.write("hash 0\n")
@@ -120,9 +123,14 @@ def main() -> None:
     n_period = int(round(args.periods * common.PERIOD / common.paper_scene().dt / args.steps))
     times = {w: [[] for _ in cases] for w in ("period", "compressed")}
     for what, count in (("period", n_period), ("compressed", args.compressed)):
-        for _ in range(count):
-            for k, worker in enumerate(workers):
-                times[what][k].append(worker.time(what, args.steps))
+        for i in range(count):
+            got = [(0.0, 0.0)] * len(workers)
+            # Turns alternate (old, new, new, old, ...): a load that grows or falls
+            # within a window pair favours neither build.
+            for k in range(len(workers)) if i % 2 == 0 else reversed(range(len(workers))):
+                got[k] = workers[k].time(what, args.steps)
+            for k, t in enumerate(got):
+                times[what][k].append(t)
     hashes = [worker.state_hash() for worker in workers]
     for worker in workers:
         worker.close()
@@ -135,22 +143,21 @@ def main() -> None:
         base = np.array(times[what][0])
         for k, (label, _, changes) in enumerate(cases):
             t = np.array(times[what][k])
-            q = base / t  # > 1: faster than the first build
             row = result["cases"].setdefault(label, {"changes": changes})
-            row[what] = {
-                "windows": len(t),
-                "median_seconds": float(np.median(t)),
-                "speed_vs_first_median": float(np.median(q)),
-                "speed_vs_first_quartiles": [
-                    float(np.quantile(q, 0.25)),
-                    float(np.quantile(q, 0.75)),
-                ],
-            }
-            print(
-                f"{label:44s} {what:10s} {len(t):3d} windows of {args.steps} steps: median "
-                f"{np.median(t):.3f} s, speed against {cases[0][0]}: median {np.median(q):.3f}x "
-                f"[quartiles {np.quantile(q, 0.25):.3f}-{np.quantile(q, 0.75):.3f}]"
-            )
+            line = f"{label:44s} {what:10s} {len(t):3d} windows of {args.steps} steps:"
+            for j, clock in enumerate(("wall", "cpu")):
+                q = base[:, j] / t[:, j]  # > 1: faster than the first build
+                quart = [float(np.quantile(q, 0.25)), float(np.quantile(q, 0.75))]
+                row.setdefault(what, {"windows": len(t)})[clock] = {
+                    "median_seconds": float(np.median(t[:, j])),
+                    "speed_vs_first_median": float(np.median(q)),
+                    "speed_vs_first_quartiles": quart,
+                }
+                line += (
+                    f" {clock} {np.median(t[:, j]):.3f} s, {np.median(q):.3f}x "
+                    f"[{quart[0]:.3f}-{quart[1]:.3f}];"
+                )
+            print(line + f" (speed against {cases[0][0]}: median [quartiles])")
     m = result["machine"]
     print(
         f"date {m['date']} cpu {m['cpu']} family {m['cpu_family']} model {m['cpu_model']} "
