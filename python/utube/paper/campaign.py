@@ -150,6 +150,7 @@ _COMMON = (
     "abs_dy_late_mean",
     "abs_dy_late_stderr",
 )
+_TAIL = ("window_from", "n_grains", "particle_steps_per_run", "wall_seconds", "sweep", "reading")
 COLUMNS = {
     "mechanisms": _COMMON
     + (
@@ -169,13 +170,8 @@ COLUMNS = {
         "fit_note",
         "reference",
         "reference_is",
-        "window_from",
-        "n_grains",
-        "particle_steps_per_run",
-        "wall_seconds",
-        "sweep",
-        "reading",
-    ),
+    )
+    + _TAIL,
     "figures": _COMMON
     + (
         "figure",
@@ -183,13 +179,8 @@ COLUMNS = {
         "value",
         "paper_value",
         "paper_says",
-        "window_from",
-        "n_grains",
-        "particle_steps_per_run",
-        "wall_seconds",
-        "sweep",
-        "reading",
-    ),
+    )
+    + _TAIL,
 }
 
 
