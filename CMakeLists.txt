@@ -42,20 +42,21 @@ option(UTUBE_OPENMP "Threads in the time loop (Simulation(..., threads=))" ON)
 # function compiled with AVX-512 must never be picked for the portable code). For the
 # same reason bindings.cpp, with the baseline flags, comes first on the link line: of
 # the copies of a shared inline function (std::vector's, Eigen's) the linker keeps the
-# first, the portable one.
+# first, the portable one. The gas (cpp/air.cpp) has one copy, with the baseline flags,
+# shared by every path.
 set(CMAKE_INTERPROCEDURAL_OPTIMIZATION OFF)
 set(UTUBE_DISPATCH OFF)
 if(NOT UTUBE_NATIVE AND CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$")
   set(UTUBE_DISPATCH ON)
 endif()
 if(UTUBE_DISPATCH)
-  pybind11_add_module(_core cpp/bindings.cpp cpp/engine_avx2.cpp cpp/engine_avx512.cpp)
+  pybind11_add_module(_core cpp/bindings.cpp cpp/air.cpp cpp/engine_avx2.cpp cpp/engine_avx512.cpp)
   set_source_files_properties(cpp/engine_avx2.cpp PROPERTIES COMPILE_OPTIONS "-mavx2;-mfma")
   set_source_files_properties(cpp/engine_avx512.cpp PROPERTIES COMPILE_OPTIONS
                               "-mavx2;-mfma;-mavx512f;-mavx512vl;-mavx512dq")
   target_compile_definitions(_core PRIVATE UTUBE_HAVE_AVX2=1 UTUBE_HAVE_AVX512=1)
 else()
-  pybind11_add_module(_core cpp/bindings.cpp)
+  pybind11_add_module(_core cpp/bindings.cpp cpp/air.cpp)
 endif()
 message(STATUS "utube vector paths: dispatch ${UTUBE_DISPATCH}, native ${UTUBE_NATIVE}")
 target_include_directories(_core PRIVATE cpp)

@@ -60,6 +60,25 @@ py::array xy_view(double* data, std::size_t n, py::handle owner, bool writeable)
   return a;
 }
 
+// (ny, nx) read-only view of a row-major grid field owned by the engine.
+py::array grid_view(const double* data, std::size_t nx, std::size_t ny, py::handle owner) {
+  py::array a(py::dtype::of<double>(), {py::ssize_t(ny), py::ssize_t(nx)},
+              {py::ssize_t(nx * sizeof(double)), py::ssize_t(sizeof(double))}, data, owner);
+  py::detail::array_proxy(a.ptr())->flags &= ~py::detail::npy_api::NPY_ARRAY_WRITEABLE_;
+  return a;
+}
+
+py::array grid_copy(const std::vector<double>& v, std::size_t nx, std::size_t ny) {
+  py::array_t<double> out({py::ssize_t(ny), py::ssize_t(nx)});
+  std::copy(v.begin(), v.end(), out.mutable_data());
+  return std::move(out);
+}
+
+const Gas& need_gas(const EngineApi& s) {
+  if (!s.gas()) throw std::invalid_argument("this scene has no air (air.model = 'none')");
+  return *s.gas();
+}
+
 py::array vec_view(const double* data, std::size_t n, py::handle owner) {
   py::array a(py::dtype::of<double>(), {py::ssize_t(n)}, {py::ssize_t(sizeof(double))}, data,
               owner);
@@ -283,7 +302,8 @@ PYBIND11_MODULE(_core, m) {
   py::register_exception<SimulationError>(m, "SimulationError", PyExc_RuntimeError);
 
   py::class_<Container>(m, "Container")
-      .def_static("box", &Container::box, py::arg("L_x"), py::arg("L_y"))
+      .def_static("box", &Container::box, py::arg("L_x"), py::arg("L_y"), py::arg("lid") = true,
+                  "the rectangle [0, L_x] x [0, L_y], open at the top without `lid`")
       .def_static("utube", &Container::utube, py::arg("L_x"), py::arg("L_y"), py::arg("d_t"),
                   py::arg("h_b"), py::arg("lid"))
       .def_static("partitioned", &Container::partitioned, py::arg("L_x"), py::arg("L_y"),
@@ -391,16 +411,38 @@ PYBIND11_MODULE(_core, m) {
       .def_readonly("right_x0", &Arms::right_x0)
       .def_readonly("right_x1", &Arms::right_x1)
       .def_readonly("y0", &Arms::y0);
-  py::class_<Config>(m, "Config")
-      .def(py::init([](ContactParams contact, WallParams walls, Drive drive, Arms arms, double dt,
-                       double skin, double max_overlap, DashpotVelocity dashpot,
-                       Precision precision, bool specialise, std::uint64_t seed, bool rotation) {
-             return Config{contact,     walls,   drive,     arms,       dt,   skin,
-                           max_overlap, dashpot, precision, specialise, seed, rotation};
+  py::enum_<AirModel>(m, "AirModel").value("none", AirModel::None).value("darcy", AirModel::Darcy);
+  py::enum_<AirCoupling>(m, "AirCoupling")
+      .value("two_way", AirCoupling::TwoWay)
+      .value("one_way", AirCoupling::OneWay);
+  py::class_<AirParams>(m, "AirParams")
+      .def(py::init([](AirModel model, AirCoupling coupling, double pressure_number,
+                       double diffusion_number, double cell_size, std::uint32_t every) {
+             return AirParams{model, coupling, pressure_number, diffusion_number, cell_size, every};
            }),
-           py::kw_only(), py::arg("contact"), py::arg("walls"), py::arg("drive"), py::arg("arms"),
-           py::arg("dt"), py::arg("skin"), py::arg("max_overlap"), py::arg("dashpot"),
-           py::arg("precision"), py::arg("specialise"), py::arg("seed"), py::arg("rotation"))
+           py::kw_only(), py::arg("model"), py::arg("coupling"), py::arg("pressure_number"),
+           py::arg("diffusion_number"), py::arg("cell_size"), py::arg("every"))
+      .def_static(
+          "none", [] { return AirParams{AirModel::None, AirCoupling::TwoWay, 0.0, 0.0, 0.0, 1}; },
+          "no gas")
+      .def_readonly("model", &AirParams::model)
+      .def_readonly("coupling", &AirParams::coupling)
+      .def_readonly("pressure_number", &AirParams::pressure_number)
+      .def_readonly("diffusion_number", &AirParams::diffusion_number)
+      .def_readonly("cell_size", &AirParams::cell_size)
+      .def_readonly("every", &AirParams::every);
+  py::class_<Config>(m, "Config")
+      .def(
+          py::init([](ContactParams contact, WallParams walls, Drive drive, Arms arms, double dt,
+                      double skin, double max_overlap, DashpotVelocity dashpot, Precision precision,
+                      bool specialise, std::uint64_t seed, bool rotation, AirParams air) {
+            return Config{contact, walls,     drive,      arms, dt,       skin, max_overlap,
+                          dashpot, precision, specialise, seed, rotation, air};
+          }),
+          py::kw_only(), py::arg("contact"), py::arg("walls"), py::arg("drive"), py::arg("arms"),
+          py::arg("dt"), py::arg("skin"), py::arg("max_overlap"), py::arg("dashpot"),
+          py::arg("precision"), py::arg("specialise"), py::arg("seed"), py::arg("rotation"),
+          py::arg("air"))
       .def_readonly("contact", &Config::contact)
       .def_readonly("walls", &Config::walls)
       .def_readonly("drive", &Config::drive)
@@ -412,7 +454,8 @@ PYBIND11_MODULE(_core, m) {
       .def_readonly("precision", &Config::precision)
       .def_readonly("specialise", &Config::specialise)
       .def_readonly("seed", &Config::seed)
-      .def_readonly("rotation", &Config::rotation);
+      .def_readonly("rotation", &Config::rotation)
+      .def_readonly("air", &Config::air);
 
   py::class_<EngineApi>(m, "Engine")
       .def(py::init([](const Container& c, const Config& cfg,
@@ -539,20 +582,115 @@ PYBIND11_MODULE(_core, m) {
              py::array_t<double, py::array::forcecast> vel,
              py::array_t<double, py::array::forcecast> force,
              py::array_t<double, py::array::forcecast> ref, std::uint64_t step, std::uint64_t step0,
-             py::object omega, py::object torque) {
+             py::object omega, py::object torque, py::object gas_force) {
             const std::size_t n = s.n();
-            std::vector<double> w, t;
+            std::vector<double> w, t, g;
             if (!omega.is_none())
               w = to_vector(omega.cast<py::array_t<double, py::array::forcecast>>());
             if (!torque.is_none())
               t = to_vector(torque.cast<py::array_t<double, py::array::forcecast>>());
+            if (!gas_force.is_none())
+              g = flatten_xy(gas_force.cast<py::array_t<double, py::array::forcecast>>(), n,
+                             "gas_force");
             s.restore(flatten_xy(pos, n, "positions"), flatten_xy(vel, n, "velocities"),
                       flatten_xy(force, n, "forces"), flatten_xy(ref, n, "reference_positions"),
-                      step, step0, w, t);
+                      step, step0, w, t, g);
           },
           py::arg("positions"), py::arg("velocities"), py::arg("forces"),
           py::arg("reference_positions"), py::arg("step"), py::arg("step_origin"),
-          py::arg("omega") = py::none(), py::arg("torque") = py::none())
+          py::arg("omega") = py::none(), py::arg("torque") = py::none(),
+          py::arg("gas_force") = py::none())
+      .def_property_readonly(
+          "air", [](const EngineApi& s) { return s.gas() != nullptr; },
+          "whether the scene has a gas (air.model = 'darcy')")
+      .def_property_readonly(
+          "air_edges",
+          [](const EngineApi& s) {
+            const Gas& g = need_gas(s);
+            return py::make_tuple(py::array(py::cast(g.edges_x())),
+                                  py::array(py::cast(g.edges_y())));
+          },
+          "the gas grid's lines (x: nx + 1, y: ny + 1; d)")
+      .def_property_readonly(
+          "air_open_fraction",
+          [](const EngineApi& s) {
+            const Gas& g = need_gas(s);
+            return grid_copy(g.open_fraction(), g.nx(), g.ny());
+          },
+          "(ny, nx) part of each cell inside the container (0: no gas there)")
+      .def_property_readonly(
+          "air_pressure",
+          [](py::object self) {
+            const Gas& g = need_gas(self.cast<const EngineApi&>());
+            return grid_view(g.pressure(), g.nx(), g.ny(), self);
+          },
+          "(ny, nx) read-only view of p = P / P0 (NaN outside the gas)")
+      .def(
+          "air_set_pressure",
+          [](EngineApi& s, py::array_t<double, py::array::forcecast> p) {
+            Gas* g = s.gas();
+            if (!g) throw std::invalid_argument("this scene has no air (air.model = 'none')");
+            if (p.ndim() != 2 || std::size_t(p.shape(0)) != g->ny() ||
+                std::size_t(p.shape(1)) != g->nx())
+              throw std::invalid_argument("the pressure must have the grid's shape (ny, nx)");
+            auto r = p.unchecked<2>();
+            std::vector<double> v(g->nx() * g->ny());
+            for (std::size_t j = 0; j < g->ny(); ++j)
+              for (std::size_t i = 0; i < g->nx(); ++i) v[j * g->nx() + i] = r(j, i);
+            g->set_pressure(v);
+          },
+          py::arg("p"),
+          "set p = P / P0 in the gas cells (finite, > 0); it acts from the next gas step")
+      .def_property_readonly(
+          "air_porosity",
+          [](const EngineApi& s) -> py::object {
+            const Gas& g = need_gas(s);
+            if (g.porosity().empty()) return py::none();
+            return grid_copy(g.porosity(), g.nx(), g.ny());
+          },
+          "(ny, nx) gas fraction of the last deposition (NaN outside the gas), None before it")
+      .def_property_readonly(
+          "air_force",
+          [](py::object self) {
+            auto& s = self.cast<EngineApi&>();
+            need_gas(s);
+            return xy_view(const_cast<double*>(s.gas_force()), s.n(), self, false);
+          },
+          "(N, 2) the gas's force on each grain (m0 g), held from the last gas step")
+      .def_property_readonly(
+          "air_step",
+          [](const EngineApi& s) {
+            need_gas(s);
+            return s.gas_step();
+          },
+          "the step of the last gas step (or of the deposition a new state began with)")
+      .def_property_readonly(
+          "air_cells", [](const EngineApi& s) { return need_gas(s).n_fluid(); },
+          "the gas cells (the unknowns of the pressure solve)")
+      .def(
+          "air_mass", [](const EngineApi& s) { return need_gas(s).mass(); },
+          "the gas mass, sum eps p V over the cells (P0 d^3 / (R T))")
+      .def(
+          "air_restore",
+          [](EngineApi& s, py::array_t<double, py::array::forcecast> p, py::object eps,
+             std::uint64_t step) {
+            const Gas& g = need_gas(s);
+            const auto flat = [&](const py::array_t<double, py::array::forcecast>& a) {
+              if (a.ndim() != 2 || std::size_t(a.shape(0)) != g.ny() ||
+                  std::size_t(a.shape(1)) != g.nx())
+                throw std::invalid_argument("air state arrays must have the grid's shape (ny, nx)");
+              auto r = a.unchecked<2>();
+              std::vector<double> v(g.nx() * g.ny());
+              for (std::size_t j = 0; j < g.ny(); ++j)
+                for (std::size_t i = 0; i < g.nx(); ++i) v[j * g.nx() + i] = r(j, i);
+              return v;
+            };
+            std::vector<double> e;
+            if (!eps.is_none()) e = flat(eps.cast<py::array_t<double, py::array::forcecast>>());
+            s.restore_gas(flat(p), e, step);
+          },
+          py::arg("pressure"), py::arg("porosity"), py::arg("step"),
+          "the gas's state from a checkpoint (with restore's gas_force)")
       .def("kinetic_energy", &EngineApi::kinetic_energy)
       .def("potential_energy", &EngineApi::potential_energy)
       .def("contact_energy", &EngineApi::contact_energy)
@@ -590,6 +728,9 @@ PYBIND11_MODULE(_core, m) {
       .def_property_readonly("wall_collisions", &EngineApi::wall_collisions)
       .def_property_readonly("wall_put_backs", &EngineApi::wall_put_backs);
 
+  m.def("air_permeability", &air_permeability, py::arg("s"),
+        "the gas's permeability (d^2) at solid fraction s: Carman-Kozeny, capped at the "
+        "Stokes limit d^2 / (18 s) (docs/model.md)");
   m.attr("openmp") = openmp_available();
   m.def("slow_gathers", &slow_gathers,
         "whether this CPU is one whose gathers are slow (partner_loads='auto' then picks "

@@ -50,7 +50,15 @@ class EngineApi {
   virtual void restore(const std::vector<double>& pos, const std::vector<double>& vel,
                        const std::vector<double>& force, const std::vector<double>& ref,
                        std::uint64_t step, std::uint64_t step0, const std::vector<double>& omega,
-                       const std::vector<double>& torque) = 0;
+                       const std::vector<double>& torque, const std::vector<double>& gas_force) = 0;
+  // [air] (air.hpp): the gas or null, its force on each grain [x..., y...] by id, the
+  // step of its last gas step, and its state put back from a checkpoint.
+  virtual const Gas* gas() const = 0;
+  virtual Gas* gas() = 0;
+  virtual const double* gas_force() const = 0;
+  virtual std::uint64_t gas_step() const = 0;
+  virtual void restore_gas(const std::vector<double>& p, const std::vector<double>& eps,
+                           std::uint64_t step) = 0;
 
   virtual double kinetic_energy() const = 0;
   virtual double potential_energy() const = 0;
@@ -119,8 +127,16 @@ class EngineImpl final : public EngineApi {
   void restore(const std::vector<double>& pos, const std::vector<double>& vel,
                const std::vector<double>& force, const std::vector<double>& ref, std::uint64_t step,
                std::uint64_t step0, const std::vector<double>& omega,
-               const std::vector<double>& torque) override {
-    s_.restore(pos, vel, force, ref, step, step0, omega, torque);
+               const std::vector<double>& torque, const std::vector<double>& gas_force) override {
+    s_.restore(pos, vel, force, ref, step, step0, omega, torque, gas_force);
+  }
+  const Gas* gas() const override { return s_.gas(); }
+  Gas* gas() override { return s_.gas(); }
+  const double* gas_force() const override { return s_.gas_force(); }
+  std::uint64_t gas_step() const override { return s_.gas_step(); }
+  void restore_gas(const std::vector<double>& p, const std::vector<double>& eps,
+                   std::uint64_t step) override {
+    s_.restore_gas(p, eps, step);
   }
   double kinetic_energy() const override { return s_.kinetic_energy(); }
   double potential_energy() const override { return s_.potential_energy(); }

@@ -59,6 +59,9 @@ struct Arrays {
   // simd::kRecords: per-grain records (x, y, and the velocity the dashpot sees), 4
   // doubles each, n + 1 of them (the last: far away, at rest, for empty list slots).
   double* rec;
+  // [air], two-way: the gas's force on each grain, held between gas steps (air.hpp);
+  // null otherwise, and then nothing of it runs.
+  const double *gx, *gy;
 };
 
 // Records are used where the path has them, the engine asked for them, and the kernel
@@ -249,6 +252,10 @@ inline void finish_pack(const Arrays& a, const NeighbourList& nl, const StepCoef
         ay = ay - gather(a.pfy, ev);
         if constexpr (K::Rotation) at = at + gather(a.ptq, ev);  // torques add
       }
+    }
+    if (a.gx != nullptr) {  // the gas, added to the contacts' sum (no torque: at the centre)
+      ax = ax + load(a.gx + i0, mi);
+      ay = ay + load(a.gy + i0, mi);
     }
     // Mid-run the total force is used here and now; it is stored where someone reads
     // it: at the end of a call (the next call's first kick, Python, checkpoints), and

@@ -28,6 +28,7 @@
 #include <cstdint>
 #include <cstring>
 #include <exception>
+#include <memory>
 #include <sstream>
 #include <stdexcept>
 #include <string>
@@ -38,6 +39,7 @@
 #include <omp.h>
 #endif
 
+#include "air.hpp"
 #include "barrier.hpp"
 #include "contact.hpp"
 #include "drive.hpp"
@@ -82,6 +84,8 @@ struct Config {
   std::uint64_t seed;
   // grains.rotation: spins and torques, moment of inertia m d^2/8 (a uniform disc).
   bool rotation;
+  // [air]: the interstitial gas (air.hpp); model None: nothing of it runs or allocates.
+  AirParams air;
 };
 
 UTUBE_ARCH_BEGIN
@@ -176,6 +180,12 @@ class Simulation {
       radius_id_ = radius_;
       mass_id_ = mass_;
     }
+    if (cfg_.air.model == AirModel::Darcy) {
+      gas_ = std::make_unique<Gas>(c_, cfg_.air, n_);
+      gas_f_.assign(2 * n_, 0.0);
+      if (sort_) pub_gas_f_ = gas_f_;
+      gas_push_ = cfg_.air.coupling == AirCoupling::TwoWay;
+    }
   }
 
   // ---- state -------------------------------------------------------------------
@@ -209,6 +219,21 @@ class Simulation {
   bool friction() const { return friction_; }
   bool soft_walls() const { return soft_; }
   bool records() const { return records_; }
+  // The gas (air.model = "darcy"), or null; its force on each grain [x..., y...] in id
+  // order (held from the last gas step; also computed, not applied, when one-way); the
+  // step of the last gas step.
+  const Gas* gas() const { return gas_.get(); }
+  Gas* gas() { return gas_.get(); }
+  const double* gas_force() const { return sort_ ? pub_gas_f_.data() : gas_f_.data(); }
+  std::uint64_t gas_step() const { return gas_step_; }
+  // Checkpoints: the gas's pressure and porosity and the step of its last gas step (the
+  // held forces come with restore).
+  void restore_gas(const std::vector<double>& p, const std::vector<double>& eps,
+                   std::uint64_t step) {
+    if (!gas_) throw std::invalid_argument("a gas state given for a scene without air");
+    gas_->restore(p, eps);
+    gas_step_ = step;
+  }
 
   int threads() const { return threads_; }
   void set_threads(int t) {
@@ -231,10 +256,13 @@ class Simulation {
   void restore(const std::vector<double>& pos, const std::vector<double>& vel,
                const std::vector<double>& force, const std::vector<double>& ref, std::uint64_t step,
                std::uint64_t step0, const std::vector<double>& omega = {},
-               const std::vector<double>& torque = {}) {
+               const std::vector<double>& torque = {}, const std::vector<double>& gas_force = {}) {
     if (pos.size() != 2 * n_ || vel.size() != 2 * n_ || force.size() != 2 * n_ ||
         ref.size() != 2 * n_)
       throw std::invalid_argument("checkpoint arrays do not match the number of grains");
+    if (gas_ ? gas_force.size() != 2 * n_ : !gas_force.empty())
+      throw std::invalid_argument(gas_ ? "a state with air needs the gas's force on each grain"
+                                       : "gas forces given for a scene without air");
     if (rotation_ ? (omega.size() != n_ || torque.size() != n_)
                   : !(omega.empty() && torque.empty()))
       throw std::invalid_argument(rotation_ ? "a rotating state needs N spins and N torques"
@@ -250,6 +278,7 @@ class Simulation {
         omega_ = omega;
         torque_ = torque;
       }
+      if (gas_) gas_f_ = gas_force;
       rebuild_from(ref.data(), ref.data() + n_);
     } else {
       // Into the current slots, then into the order the saved list was built in,
@@ -263,6 +292,7 @@ class Simulation {
         take(omega_, omega);
         take(torque_, torque);
       }
+      if (gas_) take(gas_f_, gas_force, 2);
       sort_cells(r.data(), r.data() + n_, &r);
       rebuild_from(r.data(), r.data() + n_);
       publish();
@@ -285,6 +315,7 @@ class Simulation {
       if (dirty_) {
         check_finite();
         rebuild();
+        if (gas_) anchor_gas();
         // The dashpot sees the current (full-step) velocities here.
         with_kernel([&](auto k) {
           soft_ ? forces_only<decltype(k), true>() : forces_only<decltype(k), false>();
@@ -425,8 +456,10 @@ class Simulation {
                           last_vel_.capacity();
     doubles += pub_pos_.capacity() + pub_vel_.capacity() + pub_force_.capacity() +
                radius_id_.capacity() + mass_id_.capacity();
+    doubles += gas_f_.capacity() + pub_gas_f_.capacity();
     return 8 * (doubles + rec_.capacity()) + 4 * (id_.capacity() + slot_.capacity()) +
-           nl_.memory_bytes() + wall_cand_.memory_bytes() + order_.memory_bytes();
+           nl_.memory_bytes() + wall_cand_.memory_bytes() + order_.memory_bytes() +
+           (gas_ ? gas_->memory_bytes() : 0);
   }
 
  private:
@@ -486,6 +519,7 @@ class Simulation {
       give(pub_omega_, omega_);
       give(pub_torque_, torque_);
     }
+    if (gas_) give(pub_gas_f_, gas_f_, 2);
   }
 
   // Stores the grains in cell order of the positions kx, ky (by slot); `also` is one
@@ -511,7 +545,7 @@ class Simulation {
             scratch_[h + stride * s + k] = a[h + stride * perm_[s] + k];
       std::copy(scratch_.begin(), scratch_.end(), a.begin());
     };
-    for (std::vector<double>* a : {&pos_, &vel_, &force_, &pred_}) move(*a, 2, 1);
+    for (std::vector<double>* a : {&pos_, &vel_, &force_, &pred_, &gas_f_}) move(*a, 2, 1);
     if (also) move(*also, 2, 1);
     for (std::vector<double>* a : {&radius_, &mass_, &inv_mass_, &wall_gn_m_, &wall_gs_m_, &omega_,
                                    &torque_, &pred_w_, &inv_inertia_})
@@ -584,7 +618,34 @@ class Simulation {
             pred_w_.data(),
             inv_inertia_.data(),
             pair_tq_.data(),
-            rec_.data()};
+            rec_.data(),
+            gas_push_ ? gas_f_.data() : nullptr,
+            gas_push_ ? gas_f_.data() + n_ : nullptr};
+  }
+
+  // ---- the gas (air.hpp) -------------------------------------------------------------
+  GrainView grain_view() const {
+    return {n_,          pos_.data(),      pos_.data() + n_,
+            vel_.data(), vel_.data() + n_, radius_.data(),
+            mass_.data()};
+  }
+  // The gas takes the grains' porosity where they are (a new state or one written to)
+  // and their forces from its pressure as it is.
+  void anchor_gas() {
+    gas_->anchor(grain_view(), gas_f_.data(), gas_f_.data() + n_);
+    gas_step_ = step_;
+  }
+  // A gas step from the last one to now. Serial.
+  void advance_gas() {
+    try {
+      gas_->advance(grain_view(), double(step_ - gas_step_) * cfg_.dt, gas_f_.data(),
+                    gas_f_.data() + n_);
+    } catch (const GasFailure& e) {
+      std::ostringstream msg;
+      msg << e.what() << ", at step " << step_ << " (t = " << time() << ")";
+      throw SimulationError(msg.str());
+    }
+    gas_step_ = step_;
   }
 
   PairCoeffs pair_coeffs() const {
@@ -791,6 +852,8 @@ class Simulation {
             ++step_;
             need_rebuild = bad != 0;
             if (need_rebuild) guarded([&] { check_finite(); });
+            // The gas steps at the positions of this step, before any re-sort.
+            if (gas_ && !error && step_ % cfg_.air.every == 0) guarded([&] { advance_gas(); });
             sc = step_coeffs();
             min_ratio = 1.0;
           }
@@ -1051,6 +1114,12 @@ class Simulation {
   bool soft_ = false;           // walls.model = "soft"
   bool soft_friction_ = false;  // soft walls with walls.mu > 0 and walls.gamma_s > 0
   bool dirty_ = true;
+  // [air]: the gas, its force on each grain by slot ([x..., y...]; with sort_ also in id
+  // order), whether the time loop adds it (two-way coupling), the last gas step.
+  std::unique_ptr<Gas> gas_;
+  std::vector<double> gas_f_, pub_gas_f_;
+  bool gas_push_ = false;
+  std::uint64_t gas_step_ = 0;
 };
 
 UTUBE_ARCH_END

@@ -115,9 +115,9 @@ struct Container {
     return c;
   }
 
-  // Closed rectangle [0, L_x] x [0, L_y].
-  static Container box(double L_x, double L_y) {
-    return from_outline({{0, 0}, {L_x, 0}, {L_x, L_y}, {0, L_y}}, {true, true, true, true});
+  // Rectangle [0, L_x] x [0, L_y], closed at the top by a lid at L_y if `lid`.
+  static Container box(double L_x, double L_y, bool lid = true) {
+    return from_outline({{0, 0}, {L_x, 0}, {L_x, L_y}, {0, L_y}}, {true, true, lid, true});
   }
 
   // U-tube (docs/model.md): arms [0, d_t] and [L_x - d_t, L_x], bottom channel y in [0, h_b],

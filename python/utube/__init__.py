@@ -17,7 +17,7 @@ import os as _os
 # unless the user chose otherwise (docs/performance.md). Read when _core loads.
 _os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
-from . import io, physics, scenes, writers
+from . import air, io, physics, scenes, writers
 from ._core import __version__  # noqa: E402
 from .buildinfo import build_info
 from .fits import FitError, FitResult, fit_decay, fit_growth, fit_relaxation
@@ -30,6 +30,7 @@ from .physics import (
     stability_limit,
 )
 from .scene import (
+    Air,
     Contact,
     Container,
     Drive,
@@ -59,6 +60,8 @@ __all__ = [
     "Integrator",
     "Settle",
     "Output",
+    "Air",
+    "air",
     "Simulation",
     "SimulationError",
     "SettleResult",

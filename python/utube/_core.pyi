@@ -6,13 +6,15 @@ import collections.abc
 import numpy
 import numpy.typing
 import typing
-__all__: list[str] = ['Arms', 'Config', 'ContactParams', 'Container', 'DashpotMass', 'DashpotVelocity', 'Drive', 'Engine', 'Precision', 'SimulationError', 'WallFrame', 'WallModel', 'WallParams', 'WallTrigger', 'Waveform', 'clock_ghz', 'cos_sin_pi', 'openmp', 'philox_uniform', 'rough_directions', 'simd_available', 'simd_compiled', 'simd_default', 'slow_gathers']
+__all__: list[str] = ['AirCoupling', 'AirModel', 'AirParams', 'Arms', 'Config', 'ContactParams', 'Container', 'DashpotMass', 'DashpotVelocity', 'Drive', 'Engine', 'Precision', 'SimulationError', 'WallFrame', 'WallModel', 'WallParams', 'WallTrigger', 'Waveform', 'air_permeability', 'clock_ghz', 'cos_sin_pi', 'openmp', 'philox_uniform', 'rough_directions', 'simd_available', 'simd_compiled', 'simd_default', 'slow_gathers']
 class SimulationError(RuntimeError):
     pass
 class Container:
     @staticmethod
-    def box(L_x: typing.SupportsFloat | typing.SupportsIndex, L_y: typing.SupportsFloat | typing.SupportsIndex) -> Container:
-        ...
+    def box(L_x: typing.SupportsFloat | typing.SupportsIndex, L_y: typing.SupportsFloat | typing.SupportsIndex, lid: bool = True) -> Container:
+        """
+        the rectangle [0, L_x] x [0, L_y], open at the top without `lid`
+        """
     @staticmethod
     def partitioned(L_x: typing.SupportsFloat | typing.SupportsIndex, L_y: typing.SupportsFloat | typing.SupportsIndex, d_left: typing.SupportsFloat | typing.SupportsIndex, d_right: typing.SupportsFloat | typing.SupportsIndex, h_b: typing.SupportsFloat | typing.SupportsIndex, lid: bool) -> Container:
         """
@@ -453,8 +455,127 @@ class Arms:
     @property
     def y0(self) -> float:
         ...
+class AirModel:
+    """
+    Members:
+    
+      none
+    
+      darcy
+    """
+    __members__: typing.ClassVar[dict[str, AirModel]]
+    darcy: typing.ClassVar[AirModel]
+    none: typing.ClassVar[AirModel]
+    @typing.overload
+    def __eq__(self, other: AirModel) -> bool:
+        ...
+    @typing.overload
+    def __eq__(self, other: typing.Any) -> bool:
+        ...
+    def __getstate__(self) -> int:
+        ...
+    def __hash__(self) -> int:
+        ...
+    def __index__(self) -> int:
+        ...
+    def __init__(self, value: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def __int__(self) -> int:
+        ...
+    @typing.overload
+    def __ne__(self, other: AirModel) -> bool:
+        ...
+    @typing.overload
+    def __ne__(self, other: typing.Any) -> bool:
+        ...
+    def __repr__(self) -> str:
+        ...
+    def __setstate__(self, state: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def __str__(self) -> str:
+        ...
+    @property
+    def name(self) -> str:
+        ...
+    @property
+    def value(self) -> int:
+        ...
+class AirCoupling:
+    """
+    Members:
+    
+      two_way
+    
+      one_way
+    """
+    __members__: typing.ClassVar[dict[str, AirCoupling]]
+    one_way: typing.ClassVar[AirCoupling]
+    two_way: typing.ClassVar[AirCoupling]
+    @typing.overload
+    def __eq__(self, other: AirCoupling) -> bool:
+        ...
+    @typing.overload
+    def __eq__(self, other: typing.Any) -> bool:
+        ...
+    def __getstate__(self) -> int:
+        ...
+    def __hash__(self) -> int:
+        ...
+    def __index__(self) -> int:
+        ...
+    def __init__(self, value: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def __int__(self) -> int:
+        ...
+    @typing.overload
+    def __ne__(self, other: AirCoupling) -> bool:
+        ...
+    @typing.overload
+    def __ne__(self, other: typing.Any) -> bool:
+        ...
+    def __repr__(self) -> str:
+        ...
+    def __setstate__(self, state: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    def __str__(self) -> str:
+        ...
+    @property
+    def name(self) -> str:
+        ...
+    @property
+    def value(self) -> int:
+        ...
+class AirParams:
+    @staticmethod
+    def none() -> AirParams:
+        """
+        no gas
+        """
+    def __init__(self, *, model: AirModel, coupling: AirCoupling, pressure_number: typing.SupportsFloat | typing.SupportsIndex, diffusion_number: typing.SupportsFloat | typing.SupportsIndex, cell_size: typing.SupportsFloat | typing.SupportsIndex, every: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def cell_size(self) -> float:
+        ...
+    @property
+    def coupling(self) -> AirCoupling:
+        ...
+    @property
+    def diffusion_number(self) -> float:
+        ...
+    @property
+    def every(self) -> int:
+        ...
+    @property
+    def model(self) -> AirModel:
+        ...
+    @property
+    def pressure_number(self) -> float:
+        ...
 class Config:
-    def __init__(self, *, contact: ContactParams, walls: WallParams, drive: Drive, arms: Arms, dt: typing.SupportsFloat | typing.SupportsIndex, skin: typing.SupportsFloat | typing.SupportsIndex, max_overlap: typing.SupportsFloat | typing.SupportsIndex, dashpot: DashpotVelocity, precision: Precision, specialise: bool, seed: typing.SupportsInt | typing.SupportsIndex, rotation: bool) -> None:
+    def __init__(self, *, contact: ContactParams, walls: WallParams, drive: Drive, arms: Arms, dt: typing.SupportsFloat | typing.SupportsIndex, skin: typing.SupportsFloat | typing.SupportsIndex, max_overlap: typing.SupportsFloat | typing.SupportsIndex, dashpot: DashpotVelocity, precision: Precision, specialise: bool, seed: typing.SupportsInt | typing.SupportsIndex, rotation: bool, air: AirParams) -> None:
+        ...
+    @property
+    def air(self) -> AirParams:
         ...
     @property
     def arms(self) -> Arms:
@@ -498,6 +619,18 @@ class Engine:
         """
         simd: the vector path (simd_available()); empty: $UTUBE_SIMD, else the best. partner_loads: 'gather', 'records' or 'auto'; empty: $UTUBE_LOADS, else 'auto'. sort: 'cells' (grains stored in cell order, re-sorted at each neighbour-list build) or 'off'; empty: $UTUBE_SORT, else 'cells'
         """
+    def air_mass(self) -> float:
+        """
+        the gas mass, sum eps p V over the cells (P0 d^3 / (R T))
+        """
+    def air_restore(self, pressure: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], porosity: typing.Any, step: typing.SupportsInt | typing.SupportsIndex) -> None:
+        """
+        the gas's state from a checkpoint (with restore's gas_force)
+        """
+    def air_set_pressure(self, p: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> None:
+        """
+        set p = P / P0 in the gas cells (finite, > 0); it acts from the next gas step
+        """
     def contact_energy(self) -> float:
         ...
     def contacts(self) -> numpy.typing.NDArray[numpy.uint32]:
@@ -524,7 +657,7 @@ class Engine:
         """
     def reset_peak_overlap(self) -> None:
         ...
-    def restore(self, positions: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], velocities: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], forces: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], reference_positions: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], step: typing.SupportsInt | typing.SupportsIndex, step_origin: typing.SupportsInt | typing.SupportsIndex, omega: typing.Any = None, torque: typing.Any = None) -> None:
+    def restore(self, positions: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], velocities: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], forces: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], reference_positions: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], step: typing.SupportsInt | typing.SupportsIndex, step_origin: typing.SupportsInt | typing.SupportsIndex, omega: typing.Any = None, torque: typing.Any = None, gas_force: typing.Any = None) -> None:
         ...
     def set_time_origin_here(self) -> None:
         ...
@@ -532,6 +665,46 @@ class Engine:
         ...
     def wall_candidates(self) -> numpy.typing.NDArray[numpy.uint32]:
         ...
+    @property
+    def air(self) -> bool:
+        """
+        whether the scene has a gas (air.model = 'darcy')
+        """
+    @property
+    def air_cells(self) -> int:
+        """
+        the gas cells (the unknowns of the pressure solve)
+        """
+    @property
+    def air_edges(self) -> tuple[numpy.ndarray, numpy.ndarray]:
+        """
+        the gas grid's lines (x: nx + 1, y: ny + 1; d)
+        """
+    @property
+    def air_force(self) -> numpy.ndarray:
+        """
+        (N, 2) the gas's force on each grain (m0 g), held from the last gas step
+        """
+    @property
+    def air_open_fraction(self) -> numpy.ndarray:
+        """
+        (ny, nx) part of each cell inside the container (0: no gas there)
+        """
+    @property
+    def air_porosity(self) -> typing.Any:
+        """
+        (ny, nx) gas fraction of the last deposition (NaN outside the gas), None before it
+        """
+    @property
+    def air_pressure(self) -> numpy.ndarray:
+        """
+        (ny, nx) read-only view of p = P / P0 (NaN outside the gas)
+        """
+    @property
+    def air_step(self) -> int:
+        """
+        the step of the last gas step (or of the deposition a new state began with)
+        """
     @property
     def angular_velocities(self) -> typing.Any:
         """
@@ -632,6 +805,10 @@ class Engine:
     @property
     def wall_put_backs(self) -> int:
         ...
+def air_permeability(s: typing.SupportsFloat | typing.SupportsIndex) -> float:
+    """
+    the gas's permeability (d^2) at solid fraction s: Carman-Kozeny, capped at the Stokes limit d^2 / (18 s) (docs/model.md)
+    """
 def clock_ghz() -> float:
     """
     the core's clock now (GHz), from a chain of dependent adds (for benchmarks)

@@ -46,6 +46,11 @@ def write_checkpoint(
     if state.angular_velocities is not None:
         arrays["angular_velocity"] = state.angular_velocities
         arrays["torque"] = state.torques
+    if state.air_pressure is not None:  # the gas: its state and the forces it holds
+        arrays["air_pressure"] = state.air_pressure
+        arrays["air_force"] = state.air_force
+        if state.air_porosity is not None:
+            arrays["air_porosity"] = state.air_porosity
 
     def write(f):
         f.attrs["utube_format"] = CHECKPOINT_FORMAT
@@ -56,6 +61,8 @@ def write_checkpoint(
         st.attrs["step_origin"] = np.uint64(state.step_origin)
         st.attrs["time"] = float(state.time_step_count * scene.dt)
         st.attrs["drive_enabled"] = bool(state.drive_enabled)
+        if state.air_step is not None:
+            st.attrs["air_step"] = np.uint64(state.air_step)
         for name, a in arrays.items():
             st.create_dataset(name, data=a, chunks=a.shape, fletcher32=True)
         for key, value in (attrs or {}).items():
@@ -88,6 +95,10 @@ def read_checkpoint(path) -> tuple[Scene, int, SimState, np.ndarray, np.ndarray,
             drive_enabled=bool(st.attrs["drive_enabled"]),
             angular_velocities=a.get("angular_velocity"),
             torques=a.get("torque"),
+            air_pressure=a.get("air_pressure"),
+            air_porosity=a.get("air_porosity"),
+            air_force=a.get("air_force"),
+            air_step=int(st.attrs["air_step"]) if "air_step" in st.attrs else None,
         )
         attrs = {k: (v.item() if hasattr(v, "item") else v) for k, v in f.attrs.items()}
     return scene, seed, state, a["diameter"], a["mass"], attrs, path

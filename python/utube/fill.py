@@ -40,7 +40,7 @@ def make_container(scene: Scene):
     if c.kind in ("utube", "partitioned_box"):
         left, right = c.arm_widths
         return _core.Container.partitioned(c.L_x, c.L_y, left, right, c.bottom_height, c.lid)
-    return _core.Container.box(c.L_x, c.L_y)
+    return _core.Container.box(c.L_x, c.L_y, c.lid)
 
 
 def arm_ranges(scene: Scene):

@@ -39,6 +39,7 @@ __all__ = [
     "Integrator",
     "Settle",
     "Output",
+    "Air",
     "Scene",
 ]
 
@@ -570,6 +571,54 @@ class Output(_Section):
         _number(s, self, "snapshot_interval", lo=0, lo_open=True, optional=True)
 
 
+@dataclass(frozen=True)
+class Air(_Section):
+    """Interstitial gas (docs/model.md, "Interstitial air"). ``model``: ``"none"``
+    (default: dry grains, as the paper; nothing of the gas runs) or ``"darcy"``: an
+    isothermal ideal gas in the container's frame flowing through the grains by
+    Darcy's law, with the Carman-Kozeny permeability of the local solid fraction
+    (McNamara, Flekkoy and Maloy 2000), pushing each grain by the pressure gradient
+    over its volume share.
+
+    The physical scales the dimensionless model needs: ``grain_diameter`` (m, the unit
+    d), ``grain_density`` (kg/m^3; default glass), ``viscosity`` (Pa s; default air at
+    20 C) and ``pressure`` (the ambient pressure P0, Pa: at open edges of the container
+    and at the start). Numerics: ``cell_size`` (the gas grid's spacing, d) and
+    ``gas_every`` (a gas step every so many grain steps), set by the error study of
+    docs/performance.md. ``coupling``: ``"two_way"`` (default) or ``"one_way"`` (the
+    gas follows the grains, its force is computed but not applied: for diagnostics and
+    error studies)."""
+
+    model: str = "none"
+    grain_diameter: float = 200e-6
+    grain_density: float = 2500.0
+    viscosity: float = 1.8e-5
+    pressure: float = 101325.0
+    cell_size: float = 2.0
+    gas_every: int = 20
+    coupling: str = "two_way"
+    _name = "air"
+
+    def __post_init__(self):
+        s = self._name
+        _choice(s, self, "model", ("none", "darcy"))
+        # A continuum gas needs pores far wider than the mean free path (68 nm at 1 atm):
+        # grains of at least a micrometre.
+        _number(s, self, "grain_diameter", lo=1e-6, hi=0.1)
+        _number(s, self, "grain_density", lo=0, hi=25000.0, lo_open=True)
+        _number(s, self, "viscosity", lo=0, hi=1e-3, lo_open=True)
+        _number(s, self, "pressure", lo=0, hi=1e7, lo_open=True)
+        # Cells of at least a grain: finer ones resolve single grains, where a
+        # permeability of the local solid fraction means nothing.
+        _number(s, self, "cell_size", lo=1.0, hi=10.0)
+        _number(s, self, "gas_every", lo=1, hi=100000, integer=True)
+        _choice(s, self, "coupling", ("two_way", "one_way"))
+
+    @property
+    def enabled(self) -> bool:
+        return self.model != "none"
+
+
 _SECTIONS: dict[str, type] = {
     "container": Container,
     "grains": Grains,
@@ -580,6 +629,7 @@ _SECTIONS: dict[str, type] = {
     "integrator": Integrator,
     "settle": Settle,
     "output": Output,
+    "air": Air,
 }
 _ALIASES = {("walls", "restitution"): "e_w"}
 
@@ -615,7 +665,7 @@ def _section_from_mapping(name: str, data: Any):
 @dataclass(frozen=True)
 class Scene:
     """One simulation's full description. Sections: container, grains, contact,
-    walls, drive, gravity, integrator, settle, output."""
+    walls, drive, gravity, integrator, settle, output, air."""
 
     container: Container = field(default_factory=Container)
     grains: Grains = field(default_factory=Grains)
@@ -626,6 +676,7 @@ class Scene:
     integrator: Integrator = field(default_factory=Integrator)
     settle: Settle = field(default_factory=Settle)
     output: Output = field(default_factory=Output)
+    air: Air = field(default_factory=Air)
 
     def __post_init__(self):
         for name, cls in _SECTIONS.items():

@@ -120,6 +120,25 @@ def engine_config(scene: Scene, seed: int, specialise: bool = True) -> _core.Con
         specialise=bool(specialise),
         seed=int(seed),
         rotation=bool(scene.grains.rotation),
+        air=_air_params(scene),
+    )
+
+
+def _air_params(scene: Scene) -> _core.AirParams:
+    """[air] as the engine takes it: the dimensionless numbers (utube.air)."""
+    a = scene.air
+    if not a.enabled:
+        return _core.AirParams.none()
+    from .air import numbers
+
+    n = numbers(scene)
+    return _core.AirParams(
+        model=_core.AirModel.__members__[a.model],
+        coupling=_core.AirCoupling.__members__[a.coupling],
+        pressure_number=n.pressure_number,
+        diffusion_number=n.diffusion_number,
+        cell_size=a.cell_size,
+        every=a.gas_every,
     )
 
 
@@ -238,6 +257,7 @@ class Simulation:
             partner_loads=partner_loads or "",
             sort=sort or "",
         )
+        self._air = None
 
     def _check_placement(self, pos) -> None:
         inside = self._container.inside(pos)
@@ -269,8 +289,21 @@ class Simulation:
 
     @property
     def forces(self) -> np.ndarray:
-        """Contact forces of the last step (read-only view)."""
+        """Forces of the last step (read-only view): the contacts', plus the gas's with
+        two-way air (``air.forces`` alone)."""
         return self._engine.forces
+
+    @property
+    def air(self):
+        """The gas (a ``utube.air.AirField``: its grid, pressure, porosity and forces)
+        with ``air.model = "darcy"``; None without air."""
+        if not self._engine.air:
+            return None
+        if self._air is None:
+            from .air import AirField
+
+            self._air = AirField(self._engine, self.scene)
+        return self._air
 
     @property
     def diameters(self) -> np.ndarray:
@@ -388,6 +421,10 @@ class Simulation:
             drive_enabled=e.drive_enabled,
             angular_velocities=np.array(e.angular_velocities) if rot else None,
             torques=np.array(e.torques) if rot else None,
+            air_pressure=np.array(e.air_pressure) if e.air else None,
+            air_porosity=e.air_porosity if e.air else None,
+            air_force=np.array(e.air_force) if e.air else None,
+            air_step=e.air_step if e.air else None,
         )
 
     def set_state(self, state: SimState) -> None:
@@ -401,6 +438,8 @@ class Simulation:
         if (state.angular_velocities is not None) != bool(self._engine.rotation):
             raise ValueError("the state's spins do not match grains.rotation of this scene")
         e = self._engine
+        if (state.air_pressure is not None) != bool(e.air):
+            raise ValueError("the state's gas does not match air.model of this scene")
         e.restore(
             state.positions,
             state.velocities,
@@ -410,7 +449,10 @@ class Simulation:
             state.step_origin,
             state.angular_velocities,
             state.torques,
+            state.air_force,
         )
+        if e.air:
+            e.air_restore(state.air_pressure, state.air_porosity, state.air_step)
         e.drive_enabled = state.drive_enabled
 
     # ---- stepping --------------------------------------------------------------------

@@ -26,6 +26,13 @@ class SimState:
     drive_enabled: bool
     angular_velocities: np.ndarray | None = None  # (N,) 1/t0, with grains.rotation
     torques: np.ndarray | None = None  # (N,) m0 g d, with grains.rotation
+    # With air: p = P / P0 and the porosity of the last gas step ((ny, nx); the porosity
+    # None before the first), the gas's force held on each grain ((N, 2), m0 g) and the
+    # step of the last gas step.
+    air_pressure: np.ndarray | None = None
+    air_porosity: np.ndarray | None = None
+    air_force: np.ndarray | None = None
+    air_step: int | None = None
 
     def __post_init__(self):
         for name in ("positions", "velocities", "forces", "reference_positions"):
@@ -54,6 +61,21 @@ class SimState:
                     raise ValueError(f"SimState.{name} must have shape (N,), got {a.shape}")
                 a.setflags(write=False)
                 object.__setattr__(self, name, a)
+
+        air = (self.air_pressure, self.air_force, self.air_step)
+        if any(a is None for a in air) != all(a is None for a in air):
+            raise ValueError("SimState: give air_pressure, air_force and air_step, or none")
+        if self.air_pressure is not None:
+            for name in ("air_pressure", "air_porosity", "air_force"):
+                if getattr(self, name) is not None:
+                    a = np.array(getattr(self, name), dtype=np.float64)
+                    a.setflags(write=False)
+                    object.__setattr__(self, name, a)
+            if self.air_force.shape != self.positions.shape:
+                raise ValueError(
+                    f"SimState.air_force must have shape (N, 2), got {self.air_force.shape}"
+                )
+            object.__setattr__(self, "air_step", int(self.air_step))
 
     @property
     def n_grains(self) -> int:
