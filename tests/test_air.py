@@ -15,6 +15,11 @@ from utube import _core
 S_SQUARE = math.pi / 6  # solid fraction of a square lattice of touching discs (spheres)
 
 
+def carman_kozeny(s):
+    """kappa / d^2 = eps^3 / (180 s^2), by hand (the tests do not take the engine's)."""
+    return (1 - s) ** 3 / (180 * s**2)
+
+
 def lattice(width, rows, y0=0.0):
     """Touching discs of diameter 1 on a square lattice filling [0, width] in x, from
     y0 up: every coordinate a multiple of 1/2, so no pair or wall overlaps."""
@@ -71,14 +76,14 @@ def test_dimensionless_numbers_of_the_paper_scene():
     assert n.pressure_number == pytest.approx(101325 / (2500 * g * d), rel=1e-12)
     assert n.diffusion_number == pytest.approx(101325 * t0 / 1.8e-5, rel=1e-12)
     s = 2 / 3 * utube.air.BED_AREA_FRACTION
-    kappa = (1 - s) ** 3 / (180 * s**2)  # Carman-Kozeny, below the Stokes cap
+    kappa = carman_kozeny(s)  # below the Stokes cap
     assert n.permeability == pytest.approx(kappa, rel=1e-12)
     assert n.kroll_number == pytest.approx(n.stokes_number / (kappa * s), rel=1e-12)
 
 
 def test_permeability_is_carman_kozeny_capped_at_stokes():
     for s in (0.2, 0.4, 0.55, 0.6):
-        assert _core.air_permeability(s) == pytest.approx((1 - s) ** 3 / (180 * s**2), rel=1e-14)
+        assert _core.air_permeability(s) == pytest.approx(carman_kozeny(s), rel=1e-14)
     # Dilute: each grain feels Stokes drag, kappa = d^2 / (18 s).
     for s in (1e-3, 0.01, 0.05):
         assert _core.air_permeability(s) == pytest.approx(1 / (18 * s), rel=1e-14)
@@ -100,7 +105,7 @@ def test_steady_darcy_flow_through_a_bed_gives_the_carman_kozeny_flux():
     sim = utube.Simulation(scene, positions=pos, velocities=np.tile([0.0, U], (len(pos), 1)))
     sim.step(3000)  # many times the bed's diffusion time, 0.004 t0
     lam = utube.air.numbers(scene).diffusion_number
-    expected = U / (lam * _core.air_permeability(S_SQUARE))
+    expected = U / (lam * carman_kozeny(S_SQUARE))
     air = sim.air
     xc, yc = air.centres
     por = air.porosity
@@ -135,7 +140,7 @@ def test_a_pressure_step_diffuses_into_a_static_bed_as_linear_diffusion():
     sim = utube.Simulation(scene, positions=lattice(4, H))
     sim.step(0)
     n = utube.air.numbers(scene)
-    D = n.diffusion_number * _core.air_permeability(S_SQUARE) / (1 - S_SQUARE)
+    D = n.diffusion_number * carman_kozeny(S_SQUARE) / (1 - S_SQUARE)
     rate = math.pi**2 * D / (4 * H**2)
     assert rate * scene.dt < 2e-3
     air = sim.air
@@ -257,7 +262,7 @@ def plug_scene(beta, cell_size=1.0, pressure=101325.0):
     """A plug of touching discs (square lattice, 6 x 20: s = pi/6, height 20 d) on the
     floor of a tall open box, stiff (k_n = 1e5) and well damped so that it flies as a
     rigid body; the grain size set so that its Kroll number is beta."""
-    kappa = _core.air_permeability(S_SQUARE)
+    kappa = carman_kozeny(S_SQUARE)
     st = beta * kappa * S_SQUARE  # beta = St / (kappa s)
     d = (1.8e-5 / (2500 * st * math.sqrt(utube.air.G0))) ** (2 / 3)
     return utube.Scene(
