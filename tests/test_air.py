@@ -471,3 +471,37 @@ def test_the_pressure_is_a_view_with_its_grid():
     assert {11.0, 24.7}.issubset(set(np.round(air.edges_x, 12)))
     assert 11.0 in set(np.round(air.edges_y, 12))
     assert utube.Simulation(small_utube().replace(air={"model": "none"})).air is None
+
+
+def test_run_files_record_the_pressure_at_each_snapshot(tmp_path):
+    """With air, every snapshot of a run file also holds the gas's pressure, with its
+    grid (docs/output.md, /fields/air_pressure)."""
+    scene = small_utube()
+    sim = utube.Simulation(scene, seed=2)
+    path = tmp_path / "air.h5"
+    sim.run(0.5, sample_interval=0.1, progress=False, out=path, snapshot_interval=0.1)
+    t, p, ex, ey = utube.io.read_air_pressure(path)
+    ts, pos, _ = utube.io.read_snapshots(path)
+    assert np.array_equal(t, ts) and len(t) == 6
+    assert p.shape == (6,) + sim.air.shape
+    assert np.array_equal(p[-1], sim.air.pressure, equal_nan=True)
+    assert np.array_equal(ex, sim.air.edges_x) and np.array_equal(ey, sim.air.edges_y)
+    assert not np.array_equal(p[0], p[-1], equal_nan=True)
+    dry = tmp_path / "dry.h5"
+    utube.Simulation(scene.replace(air={"model": "none"})).run(
+        0.1, progress=False, out=dry, sample_interval=0.1
+    )
+    with pytest.raises(utube.io.RunFileError, match="no air pressure"):
+        utube.io.read_air_pressure(dry)
+
+
+def test_utube_scenes_prints_the_air_numbers(capsys):
+    """`utube scenes NAME` ends its TOML with a comment of the numbers [air] gives."""
+    from utube import cli
+
+    assert cli.main(["scenes", "fig2a"]) == 0
+    out = capsys.readouterr().out
+    last = out.strip().splitlines()[-1]
+    assert last.startswith("# air (200 um grains, 101325 Pa): Pi = 2.066e+04")
+    assert "Kroll beta t0 = 0.962" in last
+    assert utube.Scene.from_toml(out) == utube.scenes.paper("fig2a")

@@ -17,6 +17,7 @@ def test_notebooks_are_found_and_stripped():
         "figure4.ipynb",
         "figure5.ipynb",
         "analysis_freud.ipynb",
+        "air.ipynb",
     }
     for path in NOTEBOOKS:
         nb = nbformat.read(path, as_version=4)
@@ -44,6 +45,8 @@ def test_notebook_runs(path, tmp_path, monkeypatch):
     if path.stem.startswith("figure"):
         n = path.stem[-1]
         assert (tmp_path / f"fig{n}.png").exists() and (tmp_path / f"fig{n}_data.csv").exists()
+    elif path.stem == "air":
+        assert (tmp_path / "air_pressure.png").exists()
     elif path.stem == "analysis_freud":
         assert (tmp_path / "freud_run.gsd").exists() and (tmp_path / "freud_hexatic.png").exists()
     else:

@@ -9,7 +9,8 @@ def add_parser(sub) -> None:
         help="list the preset scenes, or print one as TOML",
         description="List every preset scene with a line on what it is; with "
         "a NAME, print that scene as TOML (to start a scene file "
-        "from: utube scenes fig2a > my.toml).",
+        "from: utube scenes fig2a > my.toml), ending with a comment line of the "
+        "dimensionless numbers its [air] scales give (docs/model.md).",
     )
     p.add_argument("name", nargs="?", default=None, help="a preset to print as TOML")
     p.add_argument(
@@ -28,7 +29,7 @@ def add_parser(sub) -> None:
 
 
 def run(args) -> int:
-    from . import scenes
+    from . import air, scenes
     from .cli import CLIError
 
     if args.write is not None:
@@ -39,9 +40,12 @@ def run(args) -> int:
         raise CLIError("--pictures goes with --write DIR")
     if args.name is not None:
         try:
-            print(scenes.get(args.name).to_toml(), end="")
+            scene = scenes.get(args.name)
         except ValueError as exc:
             raise CLIError(str(exc)) from None
+        print(scene.to_toml(), end="")
+        # What [air]'s scales make of the model, used or not (docs/model.md).
+        print(f"# {air.describe(scene)}")
         return 0
     width = max(len(n) for n in scenes.names())
     for name in scenes.names():

@@ -26,7 +26,14 @@ from ..files import (
 )
 from ..signals import RunInterrupted
 from ..timing import Grid
-from .readers import read_error, read_scene, read_series, read_snapshots, read_status
+from .readers import (
+    read_air_pressure,
+    read_error,
+    read_scene,
+    read_series,
+    read_snapshots,
+    read_status,
+)
 from .runfile import CHECKPOINT_WALL, FLUSH_INTERVAL, RunFile
 from .runs import new_run, plan, resume, run_to_file, scene_difference, whole_steps
 
@@ -57,6 +64,7 @@ __all__ = [
     "read_series",
     "read_scene",
     "read_snapshots",
+    "read_air_pressure",
     "read_status",
     "read_error",
     "git_revision",

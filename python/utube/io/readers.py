@@ -16,9 +16,17 @@ import numpy as np
 from .. import files
 from ..files import RUN_FORMAT, RunFileError
 from ..series import TimeSeries
-from .runfile import ROWS_ATTR, SERIES
+from .runfile import AIR_PRESSURE, ROWS_ATTR, SERIES
 
-__all__ = ["read_series", "read_snapshots", "read_scene", "read_status", "read_error", "rows_held"]
+__all__ = [
+    "read_series",
+    "read_snapshots",
+    "read_air_pressure",
+    "read_scene",
+    "read_status",
+    "read_error",
+    "rows_held",
+]
 
 
 def rows_held(datasets, committed=None) -> int:
@@ -78,6 +86,22 @@ def read_snapshots(path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         ]
         n = rows_held(ds, part.attrs.get(ROWS_ATTR))
         return ds[1][:n], ds[2][:n], ds[3][:n]
+
+    return _reading(path, read)
+
+
+def read_air_pressure(path) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(t (S,), p (S, ny, nx) = P / P0 (NaN outside the gas), edges_x (nx + 1,),
+    edges_y (ny + 1,)) at the snapshots of a run with air; a RunFileError for a run
+    without."""
+
+    def read(f):
+        if AIR_PRESSURE not in f:
+            raise RunFileError(f"{path} holds no air pressure (a run without air.model = 'darcy')")
+        part, g = f["particles/all"], f[AIR_PRESSURE]
+        ds = [g["step"], g["time"], part["position/value"], g["value"]]
+        n = rows_held(ds, part.attrs.get(ROWS_ATTR))
+        return ds[1][:n], ds[3][:n], g["edges_x"][()], g["edges_y"][()]
 
     return _reading(path, read)
 

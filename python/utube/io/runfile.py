@@ -2,7 +2,8 @@
 
 Layout (H5MD 1.1 where it fits; docs/output.md): ``/h5md`` metadata, the grains under
 ``/particles/all`` (position and velocity snapshots as ``{step, time, value}``), the
-time series under ``/observables``, the scene and provenance under ``/parameters``.
+time series under ``/observables``, the scene and provenance under ``/parameters``, and
+with air the gas's pressure at each snapshot under ``/fields/air_pressure``.
 Rows are buffered for at most ``flush_interval`` seconds, then written and flushed,
 so a killed run leaves a file that opens and holds everything up to its last flush.
 
@@ -125,17 +126,20 @@ def rows_after(grid, every: int, step: int) -> int:
     return (grid.end - 1 - grid.start) // every - (step - grid.start) // every + 1
 
 
+AIR_PRESSURE = "fields/air_pressure"  # with air: p = P / P0 at each snapshot
+
+
 def _groups(f: h5py.File) -> list[tuple[h5py.Group, list[h5py.Dataset]]]:
-    """The two groups of rows and every dataset of each (step and time first)."""
+    """The two groups of rows and every dataset of each (step and time first); the
+    gas's pressure, when the run has air, is a snapshot column counted with the grains'."""
     obs, part = f["observables"], f["particles/all"]
     series = [n for n, *_ in SERIES if n in obs]  # a file from before dy_surface lacks it
+    snapshots = [part[n]["value"] for n in ("position", "velocity")]
+    if AIR_PRESSURE in f:
+        snapshots.append(f[AIR_PRESSURE]["value"])
     return [
         (obs, [obs["delta_y/step"], obs["delta_y/time"]] + [obs[n]["value"] for n in series]),
-        (
-            part,
-            [part["position/step"], part["position/time"]]
-            + [part[n]["value"] for n in ("position", "velocity")],
-        ),
+        (part, [part["position/step"], part["position/time"]] + snapshots),
     ]
 
 
@@ -429,15 +433,15 @@ class RunFile(Writer):
 
     def snapshot(self, sim) -> None:
         with self._writing():
-            self._put_rows(
-                1,
-                [
-                    np.array([sim.step_count]),
-                    np.array([sim.t]),
-                    np.ascontiguousarray(sim.positions)[None],
-                    np.ascontiguousarray(sim.velocities)[None],
-                ],
-            )
+            columns = [
+                np.array([sim.step_count]),
+                np.array([sim.t]),
+                np.ascontiguousarray(sim.positions)[None],
+                np.ascontiguousarray(sim.velocities)[None],
+            ]
+            if AIR_PRESSURE in self.h5:
+                columns.append(np.array(sim.air.pressure)[None])
+            self._put_rows(1, columns)
         self._last_snapshot_step = sim.step_count
         self.flush()
 
@@ -631,6 +635,13 @@ def _layout(f: h5py.File, sim, info: RunInfo, checkpoint_name: str, rows: tuple[
     part.create_dataset("mass", data=np.array(sim.masses)).attrs["unit"] = "m0"
     pos = _time_dependent(part, "position", (n, 2), np.float64, "d", 1, rows[1])
     _time_dependent(part, "velocity", (n, 2), np.float64, "d/t0", 1, rows[1], share=pos)
+    if sim.air is not None:
+        air = sim.air
+        g = _time_dependent(f, AIR_PRESSURE, air.shape, np.float64, "P0", 1, rows[1], share=pos)
+        g.attrs["ambient_pressure"] = scene.air.pressure
+        g.attrs["ambient_pressure_unit"] = "Pa"
+        for name, edges in (("edges_x", air.edges_x), ("edges_y", air.edges_y)):
+            g.create_dataset(name, data=np.array(edges)).attrs["unit"] = "d"
 
     obs = f.create_group("observables")
     obs.attrs[ROWS_ATTR] = np.int64(0)
