@@ -123,7 +123,7 @@ class Container(_Section):
     central wall ``partition_thickness`` thick (default 1 d) that stops ``h_b`` above
     the floor (the gap grains pass through, default 5 d); the chambers' widths
     ``d_left`` and ``d_right`` default to half of what the partition leaves.
-    ``kind = "box"``: the closed rectangle.
+    ``kind = "box"``: the rectangle, closed by a lid at L_y unless ``lid = false``.
 
     ``bottom`` (U-tube): ``"flat"``, the rectangular channel, or ``"round"``, a bend of
     constant width: the outer wall a half circle of radius L_x/2 and the partition's
@@ -594,8 +594,8 @@ class Air(_Section):
     grain_density: float = 2500.0
     viscosity: float = 1.8e-5
     pressure: float = 101325.0
-    cell_size: float = 2.0
-    gas_every: int = 20
+    cell_size: float = 1.0
+    gas_every: int = 100
     coupling: str = "two_way"
     _name = "air"
 
