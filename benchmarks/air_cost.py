@@ -16,8 +16,8 @@ Run: python benchmarks/air_cost.py [--rounds 7] [--out benchmarks/results/air_co
 from __future__ import annotations
 
 import argparse
-import json
 import os
+import sys
 import time
 
 import numpy as np
@@ -25,8 +25,11 @@ import numpy as np
 import utube
 
 HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, HERE)
+import common  # noqa: E402
+
 DT = 3.125e-4
-SETTINGS = [(1.0, 1), (1.0, 32), (1.0, 64), (1.0, 100), (1.5, 32), (2.0, 1), (2.0, 20), (2.0, 50)]
+SETTINGS = [(1.0, 1), (1.0, 64), (1.0, 100), (1.5, 32), (2.0, 1), (2.0, 20), (2.0, 50)]
 
 
 def scene(air: dict | None) -> utube.Scene:
@@ -111,12 +114,9 @@ def main() -> None:
         "gas_step_us": gas_step,
         "run_per_100_t0": runs,
         "defaults": {"cell_size": utube.Air().cell_size, "gas_every": utube.Air().gas_every},
-        "cpu": utube.build_info()["cpu"],
-        "date": time.strftime("%Y-%m-%d"),
+        "machine": common.machine(),
     }
-    os.makedirs(os.path.dirname(args.out), exist_ok=True)
-    with open(args.out, "w") as fh:
-        json.dump(out, fh, indent=1)
+    common.write_json(args.out, out)
     print(f"wrote {args.out}")
 
 

@@ -22,8 +22,8 @@ Run: python benchmarks/air_error.py [--pressure 101325] [--out benchmarks/result
 from __future__ import annotations
 
 import argparse
-import json
 import os
+import sys
 import time
 
 import numpy as np
@@ -33,10 +33,13 @@ from scipy.interpolate import RegularGridInterpolator
 import utube
 
 HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, HERE)
+import common  # noqa: E402
+
 DT = 3.125e-4
 T0, T1, EVERY = 6.0, 13.0, 163
 CELLS = (1.0, 1.5, 2.0, 3.0)
-KS = (1, 4, 16, 32, 64, 128)
+KS = (1, 4, 16, 32, 64, 100, 128)
 
 
 def scene(pressure: float, cell: float = 2.0, k: int = 1, model: str = "darcy") -> utube.Scene:
@@ -128,13 +131,10 @@ def main() -> None:
         "reference": {"cell_size": 1.0, "gas_every": 1},
         "rms_reference_force": rms(ref_f),
         "rms_reference_pressure": rms(ref_p),
-        "cpu": utube.build_info()["cpu"],
-        "date": time.strftime("%Y-%m-%d"),
+        "machine": common.machine(),
         "rows": rows,
     }
-    os.makedirs(os.path.dirname(args.out), exist_ok=True)
-    with open(args.out, "w") as fh:
-        json.dump(out, fh, indent=1)
+    common.write_json(args.out, out)
     print(f"wrote {args.out}")
 
 

@@ -79,6 +79,17 @@ const Gas& need_gas(const EngineApi& s) {
   return *s.gas();
 }
 
+// A (ny, nx) array of the gas grid as the engine's row-major cells.
+std::vector<double> grid_values(const py::array_t<double, py::array::forcecast>& a, const Gas& g) {
+  if (a.ndim() != 2 || std::size_t(a.shape(0)) != g.ny() || std::size_t(a.shape(1)) != g.nx())
+    throw std::invalid_argument("air fields must have the gas grid's shape (ny, nx)");
+  auto r = a.unchecked<2>();
+  std::vector<double> v(g.nx() * g.ny());
+  for (std::size_t j = 0; j < g.ny(); ++j)
+    for (std::size_t i = 0; i < g.nx(); ++i) v[j * g.nx() + i] = r(j, i);
+  return v;
+}
+
 py::array vec_view(const double* data, std::size_t n, py::handle owner) {
   py::array a(py::dtype::of<double>(), {py::ssize_t(n)}, {py::ssize_t(sizeof(double))}, data,
               owner);
@@ -628,16 +639,8 @@ PYBIND11_MODULE(_core, m) {
       .def(
           "air_set_pressure",
           [](EngineApi& s, py::array_t<double, py::array::forcecast> p) {
-            Gas* g = s.gas();
-            if (!g) throw std::invalid_argument("this scene has no air (air.model = 'none')");
-            if (p.ndim() != 2 || std::size_t(p.shape(0)) != g->ny() ||
-                std::size_t(p.shape(1)) != g->nx())
-              throw std::invalid_argument("the pressure must have the grid's shape (ny, nx)");
-            auto r = p.unchecked<2>();
-            std::vector<double> v(g->nx() * g->ny());
-            for (std::size_t j = 0; j < g->ny(); ++j)
-              for (std::size_t i = 0; i < g->nx(); ++i) v[j * g->nx() + i] = r(j, i);
-            g->set_pressure(v);
+            need_gas(s);
+            s.gas()->set_pressure(grid_values(p, *s.gas()));
           },
           py::arg("p"),
           "set p = P / P0 in the gas cells (finite, > 0); it acts from the next gas step")
@@ -675,19 +678,10 @@ PYBIND11_MODULE(_core, m) {
           [](EngineApi& s, py::array_t<double, py::array::forcecast> p, py::object eps,
              std::uint64_t step) {
             const Gas& g = need_gas(s);
-            const auto flat = [&](const py::array_t<double, py::array::forcecast>& a) {
-              if (a.ndim() != 2 || std::size_t(a.shape(0)) != g.ny() ||
-                  std::size_t(a.shape(1)) != g.nx())
-                throw std::invalid_argument("air state arrays must have the grid's shape (ny, nx)");
-              auto r = a.unchecked<2>();
-              std::vector<double> v(g.nx() * g.ny());
-              for (std::size_t j = 0; j < g.ny(); ++j)
-                for (std::size_t i = 0; i < g.nx(); ++i) v[j * g.nx() + i] = r(j, i);
-              return v;
-            };
             std::vector<double> e;
-            if (!eps.is_none()) e = flat(eps.cast<py::array_t<double, py::array::forcecast>>());
-            s.restore_gas(flat(p), e, step);
+            if (!eps.is_none())
+              e = grid_values(eps.cast<py::array_t<double, py::array::forcecast>>(), g);
+            s.restore_gas(grid_values(p, g), e, step);
           },
           py::arg("pressure"), py::arg("porosity"), py::arg("step"),
           "the gas's state from a checkpoint (with restore's gas_force)")

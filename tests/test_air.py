@@ -165,19 +165,25 @@ def test_a_pressure_step_diffuses_into_a_static_bed_as_linear_diffusion():
 
 
 # ---- the gas mass ------------------------------------------------------------------------
-def test_gas_mass_in_a_closed_container_is_conserved_while_grains_move():
-    """The gas mass sum eps p V changes only by fluxes through faces, which cancel in
-    pairs, and through open edges, which a closed box has none of: what remains is the
-    round-off of the sums and of the solve, here below 1e-13 relative over 500 gas
-    steps while shaken grains fly and land (the pressure itself varies by 1e-4)."""
+def shaken_box(lid):
+    """120 grains in a 12 x 30 box shaken hard (Gamma = 4.5) with the gas, stepped once."""
     scene = utube.Scene(
-        container=dict(kind="box", L_x=12.0, L_y=30.0, lid=True),
+        container=dict(kind="box", L_x=12.0, L_y=30.0, lid=lid),
         grains=dict(n=120),
         drive=dict(amplitude=2.0, omega=1.5),
         air=dict(model="darcy", gas_every=10, cell_size=1.0),
     )
     sim = utube.Simulation(scene, seed=1)
     sim.step(0)
+    return sim
+
+
+def test_gas_mass_in_a_closed_container_is_conserved_while_grains_move():
+    """The gas mass sum eps p V changes only by fluxes through faces, which cancel in
+    pairs, and through open edges, which a closed box has none of: what remains is the
+    round-off of the sums and of the solve, here below 1e-13 relative over 500 gas
+    steps while shaken grains fly and land (the pressure itself varies by 1e-4)."""
+    sim = shaken_box(lid=True)
     m0 = sim.air.mass()
     p_range = 0.0
     for _ in range(10):
@@ -190,14 +196,7 @@ def test_gas_mass_in_a_closed_container_is_conserved_while_grains_move():
 def test_an_open_top_lets_the_gas_in_and_out():
     """The same box open at the top: the gas now leaves and enters there (the control
     of the test above: its sum is not conserved by construction)."""
-    scene = utube.Scene(
-        container=dict(kind="box", L_x=12.0, L_y=30.0, lid=False),
-        grains=dict(n=120),
-        drive=dict(amplitude=2.0, omega=1.5),
-        air=dict(model="darcy", gas_every=10, cell_size=1.0),
-    )
-    sim = utube.Simulation(scene, seed=1)
-    sim.step(0)
+    sim = shaken_box(lid=False)
     m0 = sim.air.mass()
     sim.step(3000)
     assert abs(sim.air.mass() / m0 - 1) > 1e-9
