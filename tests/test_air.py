@@ -504,3 +504,18 @@ def test_utube_scenes_prints_the_air_numbers(capsys):
     assert last.startswith("# air (200 um grains, 101325 Pa): Pi = 2.066e+04")
     assert "Kroll beta t0 = 0.962" in last
     assert utube.Scene.from_toml(out) == utube.scenes.paper("fig2a")
+
+
+def test_a_run_file_with_air_extends_bit_identically(tmp_path):
+    """A run with air, stopped at t = 0.5 and extended to 1.0 from its run file's
+    checkpoint, ends with the uninterrupted run's grains and gas, bit for bit."""
+    scene = small_utube(gas_every=13)
+    whole, part = tmp_path / "whole.h5", tmp_path / "part.h5"
+    utube.io.run_to_file(utube.Simulation(scene, seed=3), 1.0, 0.1, False, whole)
+    utube.io.run_to_file(utube.Simulation(scene, seed=3), 0.5, 0.1, False, part)
+    sim, _ = utube.io.resume(part, duration=1.0, progress=False)
+    assert np.array_equal(sim.positions, utube.io.read_snapshots(whole)[1][-1])
+    a, b = utube.io.read_air_pressure(whole)[1], utube.io.read_air_pressure(part)[1]
+    assert len(b) == len(a) + 1  # the extended file also keeps the state it stopped at
+    assert np.array_equal(a[[0, -1]], b[[0, -1]], equal_nan=True)
+    assert np.array_equal(b[-1], sim.air.pressure, equal_nan=True)
