@@ -20,23 +20,24 @@ eigen="$("$py" -c "import cmeel, os; print(os.path.join(os.path.dirname(os.path.
 out="$(mktemp -d)"
 trap 'rm -rf "$out"' EXIT
 flags=(-std=c++17 -O3 -ffp-contract=off -fno-math-errno -I"$root/cpp" -I"$eigen" -DEIGEN_MAX_STATIC_ALIGN_BYTES=16)
-src="$here/kernel_check.cpp"
+# The engine links the gas (cpp/air.cpp), which the kernels' check does not run.
+src=("$here/kernel_check.cpp" "$root/cpp/air.cpp")
 
-g++ "${flags[@]}" "$src" -o "$out/scalar"
+g++ "${flags[@]}" "${src[@]}" -o "$out/scalar"
 "$out/scalar" > "$out/scalar.txt"
 runs=()
 if grep -qw avx2 /proc/cpuinfo && grep -qw fma /proc/cpuinfo; then
-  g++ "${flags[@]}" -mavx2 -mfma "$src" -o "$out/avx2"
+  g++ "${flags[@]}" -mavx2 -mfma "${src[@]}" -o "$out/avx2"
   "$out/avx2" > "$out/avx2.txt" && "$out/avx2" records > "$out/avx2-records.txt"
   runs+=(avx2 avx2-records)
 fi
 if grep -qw avx512f /proc/cpuinfo && grep -qw avx512vl /proc/cpuinfo && grep -qw avx512dq /proc/cpuinfo; then
-  g++ "${flags[@]}" -mavx2 -mfma -mavx512f -mavx512vl -mavx512dq "$src" -o "$out/avx512"
+  g++ "${flags[@]}" -mavx2 -mfma -mavx512f -mavx512vl -mavx512dq "${src[@]}" -o "$out/avx512"
   "$out/avx512" > "$out/avx512.txt" && "$out/avx512" records > "$out/avx512-records.txt"
   runs+=(avx512 avx512-records)
 fi
 if command -v aarch64-linux-gnu-g++ > /dev/null && command -v qemu-aarch64 > /dev/null; then
-  aarch64-linux-gnu-g++ "${flags[@]}" -static "$src" -o "$out/aarch64"
+  aarch64-linux-gnu-g++ "${flags[@]}" -static "${src[@]}" -o "$out/aarch64"
   qemu-aarch64 "$out/aarch64" > "$out/aarch64.txt"
   runs+=(aarch64)
 elif [ "${UTUBE_CROSS:-}" != skip ]; then
