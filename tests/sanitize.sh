@@ -21,4 +21,4 @@ export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
 LD_PRELOAD="$asan:$ubsan" python -m pytest -q -p no:cacheprovider \
     tests/test_contact.py tests/test_walls.py tests/test_neighbours.py tests/test_fast_paths.py \
     tests/test_flight_energy.py tests/test_reproducibility.py tests/test_readings.py \
-    tests/test_physics.py tests/test_io.py tests/test_simd.py tests/test_sort.py "$@"
+    tests/test_physics.py tests/test_io.py tests/test_simd.py tests/test_sort.py tests/test_air.py "$@"
