@@ -26,7 +26,7 @@ _os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 import importlib as _importlib
 
-from . import catalogue, io, physics, writers
+from . import air, catalogue, io, physics, writers
 from ._core import __version__  # noqa: E402
 from .buildinfo import build_info
 from .physics import (
@@ -38,6 +38,7 @@ from .physics import (
     stability_limit,
 )
 from .scene import (
+    Air,
     Contact,
     Container,
     Drive,
@@ -67,6 +68,8 @@ __all__ = [
     "Integrator",
     "Settle",
     "Output",
+    "Air",
+    "air",
     "Simulation",
     "SimulationError",
     "SettleResult",

@@ -16,7 +16,7 @@ def add_parser(sub) -> None:
         nargs="?",
         default=None,
         help="a preset (or a scene .toml file) to print as TOML, with what follows from it "
-        "(the time step, t_col) as comments",
+        "(the time step, t_col, the dimensionless numbers of its [air] scales) as comments",
     )
     p.add_argument(
         "--write",
@@ -34,7 +34,7 @@ def add_parser(sub) -> None:
 
 
 def run(args) -> int:
-    from .. import scenes
+    from .. import air, scenes
     from . import CLIError
 
     if args.write is not None:
@@ -56,6 +56,8 @@ def run(args) -> int:
         print(scene.to_toml(), end="")
         for line in derived(scene):
             print(f"# {line}")
+        # What [air]'s scales make of the model, used or not (docs/model.md).
+        print(f"# {air.describe(scene)}")
         return 0
     width = max(len(n) for n in scenes.names())
     for name in scenes.names():
