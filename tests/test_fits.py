@@ -153,3 +153,29 @@ def test_refuses_bad_shapes_and_times():
     with pytest.raises(FitError, match=">= 0"):
         fit_growth(T - 100.0, T)
     assert issubclass(FitError, ValueError)
+
+
+def test_classify_growth_tells_the_three_forms_apart():
+    """A saturating growth, a divergent one and pure noise, each 400 samples with white
+    noise of 0.1: the forms come out as made, the rate within 3 of its errors of 1/tau
+    (and within 15 %: 400 points resolve tau to a few %), and noise is "none"."""
+    from utube.analysis import classify_growth
+
+    rng = np.random.default_rng(7)
+    t = np.linspace(0.0, 4000.0, 400)
+    noise = 0.1 * rng.standard_normal(t.size)
+    sat = classify_growth(t, 0.5 + 4.0 * -np.expm1(-t / 800.0) + noise)
+    assert sat.form == "saturating"
+    assert abs(sat.rate - 1 / 800.0) < 3 * sat.rate_err and sat.rate == pytest.approx(
+        1 / 800, rel=0.15
+    )
+    div = classify_growth(t, 0.5 + 0.2 * np.expm1(t / 1500.0) + noise)
+    assert div.form == "divergent"
+    assert abs(div.rate - 1 / 1500.0) < 3 * div.rate_err and div.rate == pytest.approx(
+        1 / 1500, rel=0.15
+    )
+    flat = classify_growth(t, 0.5 + noise)
+    assert flat.form == "none" and np.isnan(flat.rate)
+    assert abs(flat.change) < 2 * flat.change_err
+    with pytest.raises(utube.FitError, match="at least 10"):
+        classify_growth(t[:5], noise[:5])

@@ -21,6 +21,8 @@ from ..series import TimeSeries
 from .fits import (
     FitError,
     FitResult,
+    GrowthForm,
+    classify_growth,
     fit_decay,
     fit_growth,
     fit_relaxation,
@@ -35,6 +37,8 @@ __all__ = [
     "fit_decay",
     "fit_relaxation",
     "statistical_inefficiency",
+    "GrowthForm",
+    "classify_growth",
     "Saturation",
     "saturation",
     "Ensemble",

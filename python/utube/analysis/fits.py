@@ -42,6 +42,8 @@ __all__ = [
     "fit_decay",
     "fit_relaxation",
     "statistical_inefficiency",
+    "GrowthForm",
+    "classify_growth",
 ]
 
 
@@ -447,3 +449,89 @@ def fit_relaxation(
         max_tau_over_span=max_tau_over_span,
         tau_symbol=r"$\tau$",
     )
+
+
+# ---- the form of a growth -------------------------------------------------------------
+@dataclass(frozen=True)
+class GrowthForm:
+    """How a series grows (``classify_growth``). ``form``: "none" (the change over the
+    data is within 2 standard errors of zero), "saturating" (c + a (1 - exp(-t/tau)))
+    or "divergent" (c + a (exp(t/tau) - 1)), whichever leaves the smaller residual;
+    ``rate`` = 1/tau (1/t0) with its error (NaN for "none"); ``change``: the late mean
+    minus the early mean, with its correlation-corrected error; ``note``: why, in
+    words (e.g. both forms near a straight line)."""
+
+    form: str
+    rate: float
+    rate_err: float
+    change: float
+    change_err: float
+    note: str = ""
+
+
+def _saturating(t, c, a, tau):
+    return c + a * -np.expm1(-t / tau)
+
+
+def _divergent(t, c, a, tau):
+    return c + a * np.expm1(t / tau)
+
+
+def _window_mean(x) -> tuple[float, float]:
+    g = statistical_inefficiency(x)
+    return float(np.mean(x)), math.sqrt(g * float(np.var(x, ddof=1)) / len(x))
+
+
+def classify_growth(t, y, *, window: float = 0.2) -> GrowthForm:
+    """Does ``y(t)`` grow, and how? The change is the mean over the last ``window``
+    fraction of the span minus the mean over the first (errors corrected for the
+    correlation of samples, ``statistical_inefficiency``); within 2 standard errors of
+    zero it is "none". Otherwise both three-parameter forms are fitted
+    (``scipy.optimize.curve_fit``, tau bounded to [span/100, 100 span]) and the one
+    with the smaller residual sum of squares is taken; its rate 1/tau carries the
+    fit's error times sqrt(g) of the residuals. A tau at the bound of either form
+    means the growth is not told apart from a straight line: the note says so."""
+    from scipy.optimize import curve_fit
+
+    t = np.asarray(t, dtype=float)
+    y = np.asarray(y, dtype=float)
+    if t.ndim != 1 or y.shape != t.shape or len(t) < 10 or not np.all(np.isfinite(y)):
+        raise FitError("classify_growth needs at least 10 finite samples of y(t)")
+    span = float(t[-1] - t[0])
+    early = t <= t[0] + window * span
+    late = t >= t[-1] - window * span
+    (e, ee), (lm, le) = _window_mean(y[early]), _window_mean(y[late])
+    change, change_err = lm - e, math.hypot(ee, le)
+    if not abs(change) > 2 * change_err:
+        return GrowthForm("none", math.nan, math.nan, change, change_err, "no significant change")
+    ts = (t - t[0]) / span
+    best = None
+    for name, func, tau0 in (("saturating", _saturating, 0.3), ("divergent", _divergent, 0.5)):
+        a0 = change / (-math.expm1(-1 / tau0) if name == "saturating" else math.expm1(1 / tau0))
+        try:
+            popt, pcov = curve_fit(
+                func,
+                ts,
+                y,
+                p0=[e, a0, tau0],
+                bounds=([-np.inf, -np.inf, 0.01], [np.inf, np.inf, 100.0]),
+                method="trf",
+                max_nfev=6000,
+            )
+        except (RuntimeError, ValueError):
+            continue
+        resid = y - func(ts, *popt)
+        ssr = float(np.sum(resid**2))
+        if best is None or ssr < best[1]:
+            best = (name, ssr, popt, pcov, statistical_inefficiency(resid))
+    if best is None:
+        raise FitError("classify_growth: neither form converged")
+    name, _, popt, pcov, g = best
+    tau = popt[2] * span
+    tau_err = math.sqrt(max(pcov[2, 2] * g, 0.0)) * span
+    note = (
+        "tau at the fit's bound: not told apart from a straight line"
+        if popt[2] >= 99.0 or popt[2] <= 0.0101
+        else ""
+    )
+    return GrowthForm(name, 1.0 / tau, tau_err / tau**2, change, change_err, note)

@@ -9,14 +9,15 @@ import os
 def add_parser(sub) -> None:
     p = sub.add_parser(
         "campaign",
-        help="run a campaign's sweep files and join their summaries (mechanisms, figures)",
+        help="run a campaign's sweep files and join their summaries (mechanisms, figures, air)",
         description="Run (or resume: finished runs are kept) every sweep file of a campaign "
         "of docs/campaign/ and write NAME_summary.csv (one row per setting) and "
         "NAME_figure.png beside them. 'mechanisms': what makes grains accumulate "
         "without air (unequal chambers, symmetric boxes, a tilted drive); 'figures': the "
-        "paper's figs. 3-5 screened. docs/reproduction.md has the answers.",
+        "paper's figs. 3-5 screened; 'air': the U-tube and Akiyama's box with and without "
+        "interstitial air. docs/reproduction.md has the answers.",
     )
-    p.add_argument("name", help="the campaign: mechanisms or figures")
+    p.add_argument("name", help="the campaign: mechanisms, figures or air")
     p.add_argument(
         "--dir",
         default=os.path.join("docs", "campaign"),

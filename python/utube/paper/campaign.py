@@ -8,6 +8,9 @@ each a set of sweep files whose summaries join into one table (docs/reproduction
   that is not plumb, beside the plumb tube.
 * ``figures``: the paper's figs. 3-5 screened, every point of their axes, beside the
   value the paper's own curve reaches by the same time.
+* ``air``: the U-tube (open at the top) and Akiyama's box with and without the gas of
+  docs/model.md, at 200 um and 1 mm, 1 atm and 50 Torr, three drive frequencies: does
+  |Delta y| grow, and how (none, saturating, divergent)?
 
 ``run_campaign(name, directory)`` runs (or resumes) each sweep file of a campaign and
 writes ``<name>_summary.csv`` (one row per setting, the columns of ``COLUMNS[name]``)
@@ -137,7 +140,35 @@ def _figures() -> tuple[Setting, ...]:
     return tuple(out)
 
 
-CAMPAIGNS = {"mechanisms": _mechanisms(), "figures": _figures()}
+def _air() -> tuple[Setting, ...]:
+    """The U-tube (air.toml, open at the top) and Akiyama's box (air_akiyama.toml), dry
+    and with the gas (docs/model.md, "Interstitial air")."""
+    out = []
+    for reading, grain, pressure, omega in (
+        ("dry", "", "", 0.49),
+        ("air_200um_1atm", 200e-6, 101325.0, 0.49),
+        ("air_200um_50torr", 200e-6, 6666.0, 0.49),
+        ("air_1mm_1atm", 1e-3, 101325.0, 0.49),
+        ("air_1mm_50torr", 1e-3, 6666.0, 0.49),
+        ("dry_w025", "", "", 0.25),
+        ("air_200um_1atm_w025", 200e-6, 101325.0, 0.25),
+        ("air_200um_50torr_w025", 200e-6, 6666.0, 0.25),
+        ("dry_w1", "", "", 1.0),
+        ("air_200um_1atm_w1", 200e-6, 101325.0, 1.0),
+    ):
+        extra = {"container": "utube, open top", "grain_diameter": grain, "pressure": pressure}
+        out.append(Setting(f"utube_{reading}", "air", reading, dict(extra, omega=omega)))
+    for reading, grain, pressure in (
+        ("dry", "", ""),
+        ("air_200um_1atm", 200e-6, 101325.0),
+        ("air_200um_50torr", 200e-6, 6666.0),
+    ):
+        extra = {"container": "akiyama2001", "grain_diameter": grain, "pressure": pressure}
+        out.append(Setting(f"akiyama_{reading}", "air_akiyama", reading, dict(extra, omega=0.49)))
+    return tuple(out)
+
+
+CAMPAIGNS = {"mechanisms": _mechanisms(), "figures": _figures(), "air": _air()}
 
 _COMMON = (
     "setting",
@@ -170,6 +201,20 @@ COLUMNS = {
         "fit_note",
         "reference",
         "reference_is",
+    )
+    + _TAIL,
+    "air": _COMMON
+    + (
+        "container",
+        "grain_diameter",
+        "pressure",
+        "omega",
+        "growth_form",
+        "growth_rate",
+        "growth_rate_err",
+        "growth_change",
+        "growth_change_err",
+        "growth_note",
     )
     + _TAIL,
     "figures": _COMMON
@@ -239,6 +284,8 @@ def campaign_rows(name: str, directory: str) -> list[dict]:
                 row["wider_higher_ci_high"] = got.get("side_higher_ci_high", "")
             for key in ("fit_dy_sat", "fit_dy_sat_err", "fit_tau", "fit_tau_err", "fit_note"):
                 row[key] = got[key]
+        elif name == "air":
+            row.update(_growth_columns(directory, s))
         else:
             t_to = float(got["duration"])
             sat = s.extra["paper_sat"]
@@ -249,6 +296,34 @@ def campaign_rows(name: str, directory: str) -> list[dict]:
             )
         rows.append(row)
     return rows
+
+
+def _growth_columns(directory: str, s: Setting) -> dict:
+    """How the setting's seed-mean |Delta y|(t) grows (``analysis.classify_growth``):
+    none, saturating or divergent, with its rate, read from the sweep's series file."""
+    from ..analysis import FitError, classify_growth
+    from ..sweeps import read_results
+
+    path = os.path.join(directory, f"{s.sweep}_series.h5")
+    runs = [
+        r for r in read_results(path) if r["reading"] == s.reading and r["status"] == "complete"
+    ]
+    if not runs or any(len(r["series"].t) != len(runs[0]["series"].t) for r in runs):
+        return {"growth_note": "no complete runs with the same sampling"}
+    t = runs[0]["series"].t
+    y = np.mean([np.abs(r["series"].dy) for r in runs], axis=0)
+    try:
+        g = classify_growth(t, y)
+    except FitError as exc:
+        return {"growth_note": str(exc)}
+    return {
+        "growth_form": g.form,
+        "growth_rate": _text(g.rate),
+        "growth_rate_err": _text(g.rate_err),
+        "growth_change": _text(g.change),
+        "growth_change_err": _text(g.change_err),
+        "growth_note": g.note,
+    }
 
 
 def _text(v) -> str:
@@ -368,7 +443,24 @@ def _plot(name: str, rows: list[dict], path: str) -> str:
 
     plt = _pyplot()
     done = [r for r in rows if r["runs"] not in ("", "0")]
-    if name == "figures":
+    if name == "air":
+        fig, ax = plt.subplots(figsize=(9, max(3.5, 0.4 * len(done) + 1.5)))
+        y = np.arange(len(done))[::-1]
+        ax.errorbar(
+            [float(r["abs_dy_late_mean"]) for r in done],
+            y,
+            xerr=[float(r["abs_dy_late_stderr"]) for r in done],
+            fmt="o",
+            capsize=3,
+        )
+        for yk, r in zip(y, done):
+            ax.text(float(r["abs_dy_late_mean"]), yk + 0.15, f"  {r['growth_form']}", fontsize=7)
+        ax.set_yticks(y)
+        ax.set_yticklabels([r["setting"] for r in done], fontsize=8)
+        ax.set_xlabel("late |Delta y| / d (mean over seeds ± s.e.), growth form of |Delta y|(t)")
+        ax.axvline(0, color="k", lw=0.5)
+        ax.set_title("With air and without (docs/model.md, 'Interstitial air')", fontsize=9)
+    elif name == "figures":
         fig, axes = plt.subplots(1, 3, figsize=(13, 4))
         for ax, (f, xlabel) in zip(axes, ((3, "d_t / d"), (4, "density / rho_0"), (5, "e_w"))):
             rs = sorted((r for r in done if r["figure"] == str(f)), key=lambda r: float(r["value"]))
