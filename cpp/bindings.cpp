@@ -4,6 +4,7 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <array>
 #include <chrono>
 #if defined(__x86_64__) || defined(__i386__)
 #include <cpuid.h>
@@ -625,4 +626,15 @@ PYBIND11_MODULE(_core, m) {
       py::arg("u"), "(cos(pi u), sin(pi u)) as the rough walls compute it (for tests).");
   m.def("philox_uniform", &Philox4x32::uniform, py::arg("seed"), py::arg("step"), py::arg("grain"),
         py::arg("wall"), "The wall-collision random stream (exposed for tests).");
+  m.def(
+      "philox4x32_10",
+      [](std::array<std::uint32_t, 4> counter, std::array<std::uint32_t, 2> key) {
+        std::uint64_t c0 = counter[0], c1 = counter[1], c2 = counter[2], c3 = counter[3];
+        Philox4x32::generate(c0, c1, c2, c3, std::uint64_t(key[0]) | std::uint64_t(key[1]) << 32);
+        return py::make_tuple(std::uint32_t(c0), std::uint32_t(c1), std::uint32_t(c2),
+                              std::uint32_t(c3));
+      },
+      py::arg("counter"), py::arg("key"),
+      "Philox4x32-10 of a counter (4 words) and a key (2 words), as the engine computes it "
+      "(for the Random123 known-answer tests).");
 }

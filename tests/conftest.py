@@ -66,13 +66,14 @@ def small_utube(**changes) -> utube.Scene:
 
 class Pair:
     """Two discs approaching head-on along x (relative speed v_n), sliding along y
-    (relative speed v_s); measures the relative velocity in the frame of the line of
-    centres at the last step before contact and the first step after it."""
+    (relative speed v_s), about the point (x_c, L_y/2) (default: the box's centre);
+    measures the relative velocity in the frame of the line of centres at the last step
+    before contact and the first step after it."""
 
-    def __init__(self, scene, v_n=1.0, v_s=0.0, gap=0.003):
-        x0 = scene.container.L_x / 2 - 0.5 - gap / 2
+    def __init__(self, scene, v_n=1.0, v_s=0.0, gap=0.003, x_c=None):
+        x_c = scene.container.L_x / 2 if x_c is None else x_c
         y0 = scene.container.L_y / 2
-        pos = np.array([[x0, y0], [scene.container.L_x - x0, y0]])
+        pos = np.array([[x_c - 0.5 - gap / 2, y0], [x_c + 0.5 + gap / 2, y0]])
         vel = np.array([[v_n / 2, v_s / 2], [-v_n / 2, -v_s / 2]])
         self.sim = utube.Simulation(scene, positions=pos, velocities=vel)
 

@@ -214,13 +214,8 @@ def test_neighbour_presets_run(name):
 
 
 # ---- GSD ------------------------------------------------------------------------------------
-def test_gsd_export_round_trip(tmp_path, capsys):
-    """A run exported and read back with gsd.hoomd: the run's positions bit for bit (in
-    the log chunk; float32 and centred in the HOOMD position), types by arm, the box;
-    freud computes on it."""
-    import freud
-    import gsd.hoomd
-
+def _gsd_export(tmp_path, capsys):
+    """The demo scene settled and run for 2 t0 with 5 snapshots, exported to GSD."""
     scene = utube.scenes.demo()
     sim = utube.Simulation(scene, seed=0)
     sim.settle()
@@ -229,6 +224,17 @@ def test_gsd_export_round_trip(tmp_path, capsys):
     out = tmp_path / "run.gsd"
     assert cli.main(["export", str(run), "-o", str(out)]) == 0
     assert "5 frame(s)" in capsys.readouterr().out
+    return scene, sim, run, out
+
+
+def test_gsd_export_round_trip(tmp_path, capsys):
+    """A run exported and read back with gsd.hoomd: the run's positions bit for bit (in
+    the log chunk; float32 and centred in the HOOMD position), types by arm, the box;
+    freud computes on it."""
+    import freud
+    import gsd.hoomd
+
+    scene, sim, run, out = _gsd_export(tmp_path, capsys)
     t, pos, vel = io.read_snapshots(run)
     c = scene.container
     with gsd.hoomd.open(out) as traj:
@@ -255,11 +261,13 @@ def test_gsd_export_round_trip(tmp_path, capsys):
         assert np.all(np.isfinite(ld.density)) and ld.density.mean() > 0.5
     with pytest.raises(io.RunFileError, match="already exists"):
         io.to_gsd(run, out)
-    try:  # OVITO, where it is installed (utube[ovito]), loads the file too
-        from ovito.io import import_file
-    except ImportError:
-        return
-    assert import_file(str(out)).source.num_frames == 5
+
+
+def test_ovito_reads_the_gsd_export(tmp_path, capsys):
+    """OVITO, where it is installed (utube[ovito]), loads the exported file."""
+    ovito_io = pytest.importorskip("ovito.io", reason="OVITO is not installed (utube[ovito])")
+    *_, out = _gsd_export(tmp_path, capsys)
+    assert ovito_io.import_file(str(out)).source.num_frames == 5
 
 
 def test_engine_waveform_enum_reaches_the_engine():

@@ -15,18 +15,37 @@ T_COL = utube.contact_time(K_N, GAMMA, M_R)
 EPS = utube.restitution(K_N, GAMMA, M_R)
 
 
+def entry_phases(dt, n, dashpot="half_step", v_s=0.0, **contact):
+    """n head-on collisions at v_n = 1 whose contact begins at equispaced fractions of a
+    step (the approach gap 0.002 + phase dt): (restitution / EPS - 1, duration / T_COL
+    - 1) for each."""
+    scene = box_scene(dt=dt, gamma_s=0.0, mu=0.0, dashpot=dashpot, **contact)
+    out = []
+    for phase in (np.arange(n) + 0.5) / n:
+        before, after, t_contact = Pair(scene, v_s=v_s, gap=0.002 + phase * dt).collide()
+        out.append((-after[0] / before[0] / EPS - 1, t_contact / T_COL - 1))
+    return np.array(out)
+
+
 @pytest.mark.parametrize("dashpot", ["half_step", "predicted"])
 def test_head_on_restitution_and_contact_time(dashpot):
-    """Paper dt (1e-4 = t_col/157): restitution and duration within 1 % of the
-    reduced-mass analytic values, and far from the paper's grain-mass formulas."""
-    scene = box_scene(dt=1e-4, gamma_s=0.0, mu=0.0, dashpot=dashpot)
-    before, after, t_contact = Pair(scene, v_n=1.0).collide()
-    eps = -after[0] / before[0]
-    assert eps == pytest.approx(EPS, rel=1e-2)
-    assert t_contact == pytest.approx(T_COL, rel=1e-2)
+    """Paper dt (1e-4 = t_col/157), docs/model.md: "tested against two-disc collisions
+    to better than 0.1 %". Over 16 entry phases the mean restitution and every
+    collision's duration are within 0.1 % of the reduced-mass analytic values
+    (measured: restitution -0.009 % half-step, -0.001 % predicted; duration -0.052 %
+    and -0.0016 %). One collision's restitution also carries the entry-phase error: the
+    dashpot force jumps by gamma_n m_r v_n at entry and at exit, and where in a step
+    each jump falls moves the impulse by up to half a step's worth, so v_out / v_in is
+    off by up to (1 + eps) gamma_n dt / 2 = 0.93 gamma_n dt, plus the small bias: within
+    gamma_n dt = 0.2 % (measured: 0.19 %). The paper's grain-mass formulas are far from
+    both."""
+    err = entry_phases(1e-4, 16, dashpot)
+    assert abs(err[:, 0].mean()) < 1e-3
+    assert np.abs(err[:, 0]).max() < GAMMA * 1e-4
+    assert np.abs(err[:, 1]).max() < 1e-3
     # The paper's formulas (grain mass in place of m_r) are not what the model does.
-    assert abs(t_contact / utube.contact_time_paper(K_N, GAMMA, M) - 1) > 0.2
-    assert abs(eps / utube.restitution_paper(K_N, GAMMA, M) - 1) > 0.05
+    assert abs(T_COL * (1 + err[0, 1]) / utube.contact_time_paper(K_N, GAMMA, M) - 1) > 0.2
+    assert abs(EPS * (1 + err[0, 0]) / utube.restitution_paper(K_N, GAMMA, M) - 1) > 0.05
 
 
 def test_half_step_dashpot_bias_is_first_order_and_predicted_is_second():
@@ -106,7 +125,8 @@ def test_contact_law_symmetry_and_reduced_mass_polydisperse():
     d = np.array([1.0, 1.5])
     m = np.pi * 1.27 * d**2 / 4
     contact = d.sum() / 2
-    pos = np.array([[4.0, 5.0], [4.0 + contact + 0.002, 5.0]])
+    # 40.4 steps of approach: the contact begins inside a step, not at one
+    pos = np.array([[4.0, 5.0], [4.0 + contact + 40.4 * 5e-5, 5.0]])
     vel = np.array([[0.5, 0.0], [-0.5, 0.0]])
     sim = utube.Simulation(scene, positions=pos, velocities=vel, diameters=d)
     p0 = m @ sim.velocities
@@ -119,4 +139,6 @@ def test_contact_law_symmetry_and_reduced_mass_polydisperse():
     m_r = m[0] * m[1] / m.sum()
     assert in_contact * dt == pytest.approx(utube.contact_time(K_N, GAMMA, m_r), abs=1.5 * dt)
     v_rel_after = sim.velocities[1, 0] - sim.velocities[0, 0]
-    assert v_rel_after == pytest.approx(utube.restitution(K_N, GAMMA, m_r) * 1.0, rel=1e-2)
+    # within the entry- and exit-phase error gamma_n dt (test_head_on_restitution...)
+    eps = utube.restitution(K_N, GAMMA, m_r)
+    assert v_rel_after == pytest.approx(eps * 1.0, rel=GAMMA * dt)

@@ -25,20 +25,19 @@ def state(sim):
     return (np.array(sim.positions), np.array(sim.velocities), np.array(sim.forces))
 
 
-def threads_refused_without_openmp() -> bool:
-    """A build without OpenMP refuses threads > 1 clearly (then there is nothing
-    more to compare)."""
+def skip_without_openmp() -> None:
+    """A build without OpenMP refuses threads > 1 clearly; then there is nothing more to
+    compare, and the test says so (skipped, with the reason)."""
     if _core.openmp:
-        return False
+        return
     with pytest.raises(ValueError, match="no OpenMP"):
         utube.Simulation(small_utube(), threads=2)
-    return True
+    pytest.skip("built without OpenMP: threads > 1 are refused (checked), nothing to compare")
 
 
 @pytest.mark.parametrize("dashpot", ["half_step", "predicted"])
 def test_threads_give_the_bits_of_one_thread(dashpot):
-    if threads_refused_without_openmp():
-        return
+    skip_without_openmp()
     scene = small_utube(integrator={"dashpot_velocity": dashpot})
     one = settled_shaken(scene, threads=1)
     two = settled_shaken(scene, threads=2)
@@ -50,8 +49,7 @@ def test_threads_give_the_bits_of_one_thread(dashpot):
 
 
 def test_thread_count_may_change_mid_run():
-    if threads_refused_without_openmp():
-        return
+    skip_without_openmp()
     scene = small_utube()
     a = settled_shaken(scene, steps=0)
     b = settled_shaken(scene, steps=0)
@@ -161,21 +159,41 @@ def test_mixed_two_disc_collision_matches_the_analytic_restitution():
     assert t_c == pytest.approx(t_col, rel=2e-3)
 
 
-def test_mixed_positions_stay_accurate_far_from_the_origin():
-    """Positions stay double: a slow grain far from the origin keeps moving (a float
-    position near x = 3000 would freeze a motion of 1e-6 d per step)."""
-    scene = utube.Scene(
+def _far_box(precision="mixed"):
+    return utube.Scene(
         container=utube.Container(kind="box", L_x=4000.0, L_y=10.0),
         gravity=utube.Gravity(g=0.0),
         drive=utube.Drive(waveform="none"),
-        integrator=utube.Integrator(dt=1e-4, precision="mixed"),
+        integrator=utube.Integrator(dt=1e-4, precision=precision),
     )
+
+
+def test_mixed_positions_stay_accurate_far_from_the_origin():
+    """Positions stay double and each pair's force is computed from double differences
+    (docs/performance.md, "tested at x = 3000"): the same head-on collision at x = 3000
+    and near the origin gives the same restitution and contact time to 1e-6. Both are
+    float arithmetic on the same differences, which agree to the double ulp at 3000
+    (5e-13 d) and so round to the same floats but in a rare lane: the measured difference
+    is below 1e-9. Float positions near x = 3000 are 2.4e-4 d apart, 5 % of the peak
+    overlap (5e-3 d at v_n = 1): the collision would be off by percents. And a slow
+    grain there keeps moving (a float position would freeze a motion of 1e-6 d per step)."""
+    scene = _far_box()
+    # gap 30.4 steps of approach: a whole number would start the contact exactly at a
+    # step, where round-off decides which step counts and the restitution jumps by
+    # gamma_n dt (docs/model.md, "Time integration").
+    gap = 30.4 * scene.dt
+    near = Pair(scene, gap=gap, x_c=5.0).collide()
+    far = Pair(scene, gap=gap, x_c=3000.25).collide()
+    (b0, a0, t0), (b1, a1, t1) = near, far
+    assert -a1[0] / b1[0] == pytest.approx(-a0[0] / b0[0], rel=1e-6)
+    assert t1 == pytest.approx(t0, rel=1e-6)
+    m_r = scene.grains.mass / 2
+    eps = utube.restitution(scene.contact.k_n, scene.contact.gamma_n, m_r)
+    assert -a1[0] / b1[0] == pytest.approx(eps, rel=2 * scene.contact.gamma_n * scene.dt)
     x0 = 3000.25
-    sim = utube.Simulation(
-        scene, positions=[[x0, 5.0], [x0 + 1.0005, 5.0]], velocities=[[1e-2, 0.0], [1e-2, 0.0]]
-    )
+    sim = utube.Simulation(scene, positions=[[x0, 5.0]], velocities=[[1e-2, 0.0]])
     sim.step(1000)
-    np.testing.assert_allclose(sim.positions[:, 0] - [x0, x0 + 1.0005], 1e-2 * 0.1, rtol=1e-6)
+    assert sim.positions[0, 0] - x0 == pytest.approx(1e-2 * 0.1, rel=1e-6)
 
 
 def test_rough_directions_vectorised_match_the_scalar_stream():

@@ -131,12 +131,13 @@ def _tmpfs(path, size) -> bool:
 
 @contextlib.contextmanager
 def _tiny_disk(tmp_path):
-    """An 8 MB tmpfs where the tests run as root (None elsewhere: the file-size limit
-    test covers the same path)."""
+    """An 8 MB tmpfs; where it cannot be mounted (not root, or no mount allowed) the
+    test is skipped with the reason (the file-size limit test covers the same path)."""
     mnt = tmp_path / "tiny"
-    if os.geteuid() != 0 or not _tmpfs(mnt, "8m"):
-        yield None
-        return
+    if os.geteuid() != 0:
+        pytest.skip("a full disk needs a tmpfs mount: not root")
+    if not _tmpfs(mnt, "8m"):
+        pytest.skip("a full disk needs a tmpfs mount: mount -t tmpfs was refused")
     try:
         yield mnt
     finally:
@@ -156,8 +157,6 @@ def test_a_full_disk_stops_the_run_before_shaking_and_it_resumes(
     same clean stop before shaking (ENOSPC); resumed once the filler is gone, the
     uninterrupted run's bits."""
     with _tiny_disk(tmp_path) as mnt:
-        if mnt is None:
-            return
         _fill(mnt, 1_500_000)
         out = mnt / "run.h5"
         proc = _run_child(_argv([sys.executable, "-m", "utube.cli"], out, scene_file))
@@ -176,8 +175,6 @@ def test_a_disk_that_fills_while_shaking_stops_the_run_cleanly_and_it_resumes(
     next checkpoint does, and the run stops there, cleanly, with its rows; resumed once
     there is room, the uninterrupted run's bits."""
     with _tiny_disk(tmp_path) as mnt:
-        if mnt is None:
-            return
         out = mnt / "run.h5"
         argv = _argv(
             [sys.executable, "-m", "utube.cli"], out, scene_file, ["--checkpoint-every", "5"]

@@ -77,7 +77,13 @@ def test_correlated_noise_errors_are_inflated_and_honest():
         pulls.append((res.dy_sat - 11.0) / res.dy_sat_err)
     pulls = np.array(pulls)
     assert np.mean(np.abs(pulls) < 2) > 0.8
-    assert np.std(pulls) < 1.6
+    # Two-sided: honest errors give pulls of unit spread (measured over 400
+    # realisations: std 1.16, the Sokal window leaving g a little short); over 40
+    # the standard deviation scatters by 1/sqrt(80) = 11 %, so [0.7, 1.6] holds it with
+    # a 3-sigma margin and fails errors inflated by 1.7x or more (or not inflated: 6x
+    # too small) as it fails errors too small.
+    assert 0.7 < np.std(pulls) < 1.6
+    assert abs(np.mean(pulls)) < 3 * 1.2 / np.sqrt(len(pulls))
 
 
 def test_statistical_inefficiency_white_and_correlated():

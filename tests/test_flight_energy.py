@@ -11,10 +11,18 @@ import utube
 A, W = 6.83, 0.49  # the paper's drive
 
 
-def flight_error(dt, T=2.0):
+def flight_error(dt, T=2.0, settle=False):
+    """The error of a disc's flight over T against the analytic trajectory from t = 0;
+    ``settle``: flown from the end of settle(), when t = 0 but the step counter is not."""
     scene = box_scene(L=200.0, dt=dt, g=1.0, drive=True)
     y0, v0 = 100.0, 3.0
     sim = utube.Simulation(scene, positions=[[50.0, y0]], velocities=[[0.7, v0]])
+    if settle:
+        sim.positions[0] = (50.0, 0.6)  # dropped onto the floor, settled for 1.5 t0
+        sim.settle(max_time=1.5)
+        assert sim.t == 0.0 and sim.step_count == int(round(1.5 / dt))
+        sim.positions[0] = (50.0, y0)  # then thrown
+        sim.velocities[0] = (0.7, v0)
     n = int(round(T / dt))
     sim.step(n)
     t = sim.t
@@ -42,13 +50,19 @@ def test_free_flight_in_the_shaken_frame():
 
 def test_time_origin_and_drive_phase():
     """t counts from the start of shaking: settle() ends at t = 0, and the phase of
-    g_eff follows sim.t, not the step counter."""
+    g_eff follows sim.t, not the step counter: a disc thrown at the end of settle()
+    (1500 steps in) follows the trajectory that starts the drive at t = 0, as closely as
+    one thrown at step 0. Keyed to the step counter, the drive would be 0.73 rad ahead,
+    the height off by about A (sin(w t + 0.73) - sin(w t)) ~ 3 d after 2 t0."""
     scene = box_scene(L=200.0, dt=1e-3, g=1.0, drive=True)
     sim = utube.Simulation(scene, positions=[[50.0, 199.4]], velocities=[[0.0, 0.0]])
     sim.step(100)
     assert sim.t == pytest.approx(0.1)
     sim.settle(max_time=0.5)
     assert sim.t == 0.0 and sim.step_count > 100
+    fresh, settled = flight_error(1e-3), flight_error(1e-3, settle=True)
+    assert settled[0] < A * W**3 * 1e-6 * 2.0  # the Verlet bound of the fresh flight
+    assert settled[0] == pytest.approx(fresh[0], rel=1e-3, abs=1e-12)
 
 
 def gas_energy_drift(dt, T=20.0, seed=3, g=1.0):
@@ -65,18 +79,24 @@ def gas_energy_drift(dt, T=20.0, seed=3, g=1.0):
     return (sim.total_energy() - e0) / e0, sim.diagnostics().wall_collisions
 
 
-def test_elastic_gas_energy_shrinks_with_dt():
+def test_elastic_gas_energy_drift_is_first_order_in_dt():
     """gamma = mu = 0, e_w = 1: what is left are Verlet's error in contacts (O(dt^2),
     see test_contact) and the wall rule, which acts on the half-step velocity and puts
-    the grain back by up to |v| dt against gravity: O(dt) per wall hit. The drift over
-    a fixed time shrinks with dt, about linearly (the wall term dominates)."""
+    the grain back by up to |v| dt against gravity or a contact's spring: O(dt) per wall
+    hit. So the drift over a fixed time is first order in dt (docs/model.md: "about
+    linearly"). One run's drift is chaotic (it varies by 2-3x between seeds), so the order
+    is fitted to the mean of 8 seeds: measured 1.10 (12 seeds: 1.08), and its standard
+    error over 8 seeds is about 0.1, so [0.75, 1.4] holds first order with a 3-sigma
+    margin and fails second order (2) and a drift that did not shrink (0)."""
     dts = [4e-4, 2e-4, 1e-4, 5e-5]
     drifts = []
     for dt in dts:
-        drift, hits = gas_energy_drift(dt)
-        assert hits > 300
-        drifts.append(abs(drift))
-    assert all(a > b for a, b in zip(drifts, drifts[1:]))
-    slope = np.polyfit(np.log(dts), np.log(drifts), 1)[0]
-    assert 0.8 < slope < 2.2
-    assert drifts[2] < 2e-3  # the paper's dt: 0.1 % over 20 t0 and ~650 wall hits
+        runs = [gas_energy_drift(dt, seed=seed) for seed in range(8)]
+        assert all(hits > 300 for _, hits in runs)
+        drifts.append(float(np.mean([d for d, _ in runs])))
+    assert all(d < 0 for d in drifts)
+    slope = np.polyfit(np.log(dts), np.log(np.abs(drifts)), 1)[0]
+    assert 0.75 < slope < 1.4, (slope, drifts)
+    # The paper's dt: docs/model.md's -0.08 % over 20 t0 and ~650 wall hits (the mean
+    # of these 8 seeds, whose standard error is 0.016 %).
+    assert -0.12e-2 < drifts[2] < -0.05e-2

@@ -44,10 +44,18 @@ def test_half_step_limit_matches_the_amplification_matrix():
         assert rho(1.01 * h) > 1.0
 
 
-def test_stability_limit_refuses_and_names_the_limit():
+def test_stability_limit_is_the_closed_form_and_refuses_past_it():
+    """docs/model.md, "Stability limit": the pair limit of the half-step scheme,
+    h^2 w^2 + 2 h gamma = 4, and h gamma_s < 2, with k_n, gamma_n and gamma_s scaled by
+    the packing factor 3, for the lightest pair. Solved here for the paper's grains
+    (w^2 = 3 k_n / m_r, gamma = 3 gamma_n): 5.29e-3 t0, to round-off."""
     scene = utube.scenes.paper("fig2a")
     limit = scene.stability_limit
-    assert 1e-4 < limit < 0.01
+    m_r = physics.grain_mass(scene.grains.density) / 2
+    w2, gam = 3 * scene.contact.k_n / m_r, 3 * scene.contact.gamma_n
+    closed = min((-gam + math.sqrt(gam**2 + 4 * w2)) / w2, 2 / (3 * scene.contact.gamma_s))
+    assert limit == pytest.approx(closed, rel=1e-12)
+    assert limit == pytest.approx(5.289e-3, abs=1e-6)
     with pytest.raises(utube.SceneError, match=r"integrator.dt .*stability limit") as exc:
         scene.replace(integrator={"dt": 1.2 * limit})
     assert f"{limit:.6g}" in str(exc.value)

@@ -261,7 +261,7 @@ def test_round_bottom_facets_are_not_felt():
     """With chords within 1e-3 d of the circle (the default), a disc sliding in the
     bend follows the circle: (1) its centre stays within the sagitta plus its static
     overlap of the true path; (2) it swings with the period of a pendulum of length
-    R - r (half period 2 sqrt(L/g) K(sin^2(a0/2))) to 0.5 %; (3) what the facets' kinks dissipate
+    R - r (half period 2 sqrt(L/g) K(sin^2(a0/2))) to 0.1 %; (3) what the facets' kinks dissipate
     through the normal dashpot shrinks with the sagitta and is below 2 % of the swing's
     energy per 20 t0 at the default."""
     from scipy.special import ellipk
@@ -274,7 +274,10 @@ def test_round_bottom_facets_are_not_felt():
     cross = t[k] - ang[k] / (ang[k + 1] - ang[k]) * 0.02
     assert len(cross) >= 3
     half_period = float(np.mean(np.diff(cross)))
-    assert half_period == pytest.approx(2 * math.sqrt(L) * ellipk(math.sin(0.15) ** 2), rel=5e-3)
+    # 1e-3: the finite-amplitude term it must resolve is a0^2/16 = 0.56 % (a0 = 0.3);
+    # measured -0.02 %, most of it the amplitude's decay to 0.296 by the facets' losses
+    # (-0.013 %); Verlet's period error (w dt)^2/24 and the sampling are far smaller.
+    assert half_period == pytest.approx(2 * math.sqrt(L) * ellipk(math.sin(0.15) ** 2), rel=1e-3)
     swing = L * (1 - math.cos(0.3)) * M
     half = len(t) // 2
     losses = {}

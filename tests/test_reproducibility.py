@@ -52,14 +52,35 @@ def test_views_are_zero_copy_and_writes_are_seen():
 
 
 def test_step_releases_the_gil():
-    """While one thread is inside step(), Python code in another keeps running."""
+    """While one thread is inside step(), Python code in another keeps running. The
+    main thread timestamps its ticks; the worker timestamps the step's window (just
+    before the call and just after it returns). Released, the ticks fill the window:
+    no gap between them is more than a fraction of it. Were the GIL held through
+    step(), the main thread could run only before and after the call, so the window
+    would hold one gap nearly as long as the step itself (counting ticks alone cannot
+    tell: the main thread loops for a whole switch interval around the call either
+    way)."""
     import threading
+    import time
 
     sim = utube.Simulation(small_utube(), seed=0)
+    window = []
+
+    def work():
+        window.append(time.perf_counter())
+        sim.step(20000)
+        window.append(time.perf_counter())
+
     ticks = []
-    worker = threading.Thread(target=sim.step, args=(20000,))
+    worker = threading.Thread(target=work)
     worker.start()
     while worker.is_alive():
-        ticks.append(sim.n_grains)  # any bytecode; needs the GIL
+        ticks.append(time.perf_counter())
     worker.join()
-    assert len(ticks) > 100
+    start, end = window
+    inside = [t for t in ticks if start < t < end]
+    gaps = np.diff([start, *inside, end])
+    assert len(inside) > 100
+    # A quarter of the window: a tick loop preempted by the OS on a shared machine loses
+    # a scheduler slice (milliseconds); the step lasts a few hundred milliseconds.
+    assert gaps.max() < 0.25 * (end - start), (gaps.max(), end - start)

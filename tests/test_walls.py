@@ -96,3 +96,26 @@ def test_no_disc_ends_a_step_inside_a_wall_under_load():
         worst = min(worst, float(np.min(sim.container.clearance(sim.positions) - radius)))
     assert worst > -1e-12
     assert sim.diagnostics().wall_put_backs > 10000  # the walls were loaded all along
+
+
+@pytest.mark.parametrize("model", ["rough", "specular"])
+def test_a_hard_wall_leaves_a_spin_as_it_was(model):
+    """docs/model.md, "Rotating grains": the hard walls' rules change velocities only.
+    A spinning disc (rotation on, gravity off) thrown at the floor: the wall changes
+    its velocity and puts it back, and its spin is the same bits after
+    the hit as before (no torque acts on a lone disc off the floor)."""
+    scene = box_scene(dt=1e-4, e_w=0.5, wall_model=model, n=1).replace(grains={"rotation": True})
+    # reaches the floor within the step: 0.5 d above it less half the step's fall
+    sim = utube.Simulation(scene, positions=[[5.0, 0.5 + 0.4e-4]], velocities=[[0.6, -0.8]])
+    spin = 7.25
+    sim.angular_velocities[0] = spin
+    sim.step(1)
+    assert sim.diagnostics().wall_collisions == 1
+    if model == "rough":  # speed e_w |v| in a random direction away from the floor
+        assert np.hypot(*sim.velocities[0]) == pytest.approx(0.5, rel=1e-13)
+        assert sim.velocities[0, 1] > 0
+    else:  # v_n -> -e_w v_n, v_t kept
+        np.testing.assert_allclose(sim.velocities[0], [0.6, 0.4], rtol=1e-13)
+    assert sim.angular_velocities[0] == spin
+    sim.step(100)  # and in flight, with nothing touching it
+    assert sim.angular_velocities[0] == spin

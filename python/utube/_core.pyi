@@ -6,7 +6,7 @@ import collections.abc
 import numpy
 import numpy.typing
 import typing
-__all__: list[str] = ['Arms', 'Config', 'ContactParams', 'Container', 'DashpotMass', 'DashpotVelocity', 'Drive', 'Engine', 'Precision', 'SimulationError', 'WallFrame', 'WallModel', 'WallParams', 'WallTrigger', 'Waveform', 'clock_ghz', 'cos_sin_pi', 'openmp', 'philox_uniform', 'rough_directions', 'simd_available', 'simd_compiled', 'simd_default', 'slow_gathers']
+__all__: list[str] = ['Arms', 'Config', 'ContactParams', 'Container', 'DashpotMass', 'DashpotVelocity', 'Drive', 'Engine', 'Precision', 'SimulationError', 'WallFrame', 'WallModel', 'WallParams', 'WallTrigger', 'Waveform', 'clock_ghz', 'cos_sin_pi', 'openmp', 'philox4x32_10', 'philox_uniform', 'rough_directions', 'simd_available', 'simd_compiled', 'simd_default', 'slow_gathers']
 class SimulationError(RuntimeError):
     pass
 class Container:
@@ -639,6 +639,10 @@ def clock_ghz() -> float:
 def cos_sin_pi(u: typing.SupportsFloat | typing.SupportsIndex) -> tuple[float, float]:
     """
     (cos(pi u), sin(pi u)) as the rough walls compute it (for tests).
+    """
+def philox4x32_10(counter: typing.Annotated[collections.abc.Sequence[typing.SupportsInt | typing.SupportsIndex], "FixedSize(4)"], key: typing.Annotated[collections.abc.Sequence[typing.SupportsInt | typing.SupportsIndex], "FixedSize(2)"]) -> tuple[int, int, int, int]:
+    """
+    Philox4x32-10 of a counter (4 words) and a key (2 words), as the engine computes it (for the Random123 known-answer tests).
     """
 def philox_uniform(seed: typing.SupportsInt | typing.SupportsIndex, step: typing.SupportsInt | typing.SupportsIndex, grain: typing.SupportsInt | typing.SupportsIndex, wall: typing.SupportsInt | typing.SupportsIndex) -> float:
     """
