@@ -4,7 +4,8 @@ Every corner (mass 0.25 and 2.5; k_n 7989 and 199992; gamma_n = gamma_s 7.98 and
 e_w 0.05 and 1; d_t 5.5 and 16.67) at the paper's dt = 1e-4: a short U-tube column
 (h_b = 3, filled to 6 d above it, 124 or 345 grains) settled for 2 t0, left at rest
 0.5 t0, then shaken for one drive period. Twelve corners are overdamped
-(gamma^2/4 >= k_n/m_r: no rebound, no t_col); they must run all the same.
+(gamma^2/4 >= k_n/m_r: no rebound, no t_col); they must run all the same. These 32
+runs are validation runs (``pytest --validate``, docs/testing.md).
 
 And the explicit stability limit (utube.stability_limit, packing factor 3) against
 measurement: a dt at or past it is refused before the run with the limit in the
@@ -49,6 +50,7 @@ def test_twelve_corners_are_overdamped():
             utube.contact_time(k_n, gamma, mass / 2)
 
 
+@pytest.mark.validate  # 32 runs, about 45 s of one core: pytest --validate
 @pytest.mark.parametrize("mass, k_n, gamma, e_w, d_t", CORNERS)
 def test_table1_corner_runs_settled_and_shaken(mass, k_n, gamma, e_w, d_t):
     scene = corner_scene(mass, k_n, gamma, e_w, d_t)

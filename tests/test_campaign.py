@@ -1,0 +1,83 @@
+"""The campaign's published tables (docs/campaign/*_summary.csv, quoted in
+docs/reproduction.md) are what their series files give: every row recomputed from the
+stored series with the package's own estimates and fits, string for string (the
+per-run late means are in each row too, as dy_sat_signed)."""
+
+import ast
+import csv
+import math
+import pathlib
+
+import numpy as np
+import pytest
+
+from utube.sweep import Job, JobResult, load_spec, read_results, saturation
+from utube.sweep_report import summarise
+
+CAMPAIGN = pathlib.Path(__file__).parents[1] / "docs" / "campaign"
+
+
+def _results(prefix):
+    """The campaign's runs as JobResults, rebuilt from its series file alone."""
+    out = []
+    for rec in read_results(CAMPAIGN / f"{prefix}_series.h5"):
+        window_time = None if math.isnan(rec["window_time"]) else float(rec["window_time"])
+        job = Job(
+            rec["scene"],
+            seed=int(rec["seed"]),
+            duration=float(rec["duration"]),
+            sample_interval=float(rec["sample_interval"]),
+            window=float(rec["window"]),
+            window_time=window_time,
+            tags=ast.literal_eval(rec["tags"]),
+        )
+        series = rec["series"]
+        complete = rec["status"] == "complete" and len(series) > 0
+        surface = complete and np.all(np.isfinite(series.dy_surface))
+        out.append(
+            JobResult(
+                job=job,
+                series=series,
+                saturation=saturation(series, job.window, job.window_time) if complete else None,
+                n_grains=int(rec["n_grains"]),
+                settle_time=float(rec["settle_time"]),
+                settle_converged=bool(rec["settle_converged"]),
+                wall_time=float(rec["wall_time"]),
+                status=rec["status"],
+                error=rec["error"] or None,
+                kept=bool(rec["kept"]),
+                surface=saturation(series, job.window, job.window_time, observable="dy_surface")
+                if surface
+                else None,
+            )
+        )
+    return out
+
+
+def _csv(path):
+    with open(path, newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+@pytest.mark.parametrize("prefix", ["readings", "leveled"])
+def test_campaign_tables_are_recomputed_from_their_series_files(prefix):
+    spec = load_spec(CAMPAIGN / f"{prefix}.toml")
+    results = _results(prefix)
+    jobs = [r.job for r in results]
+    assert len(results) == len(spec.jobs())  # every run of the sweep file is in the file
+    summary = _csv(CAMPAIGN / f"{prefix}_summary.csv")
+    rows = summarise(spec, jobs, results)
+    assert [r["reading"] for r in rows] == [r["reading"] for r in summary]
+    for row, published in zip(rows, summary):
+        assert set(row) == set(published)
+        for col, value in published.items():
+            if col.startswith("fit_") and not col.endswith("_note"):
+                # curve_fit stops at its relative tolerance (xtol = 1e-8), so another
+                # machine's BLAS and SciPy land within ~1e-8 of the published fit (measured:
+                # 7e-9); 1e-6 is a hundred times that and far below every stated error.
+                assert float(row[col]) == pytest.approx(float(value), rel=1e-6, nan_ok=True), (
+                    row["reading"],
+                    col,
+                )
+            else:  # means and standard errors: the same arithmetic, the same digits
+                assert row[col] == value, (row["reading"], col)
