@@ -1,7 +1,7 @@
 """The campaign's published tables (docs/campaign/*_summary.csv, quoted in
-docs/reproduction.md) are what their series files give: every row recomputed from the
-stored series with the package's own estimates and fits, string for string (the
-per-run late means are in each row too, as dy_sat_signed)."""
+docs/reproduction.md, and *_runs.csv) are what their series files give: every row
+recomputed from the stored series with the package's own estimates and fits, string
+for string."""
 
 import ast
 import csv
@@ -32,7 +32,8 @@ def _results(prefix):
             tags=ast.literal_eval(rec["tags"]),
         )
         series = rec["series"]
-        complete = rec["status"] == "complete" and len(series) > 0
+        # as utube.sweep estimates them: from what was sampled, a failed run's too
+        complete = len(series) > 0
         surface = complete and np.all(np.isfinite(series.dy_surface))
         out.append(
             JobResult(
@@ -81,3 +82,24 @@ def test_campaign_tables_are_recomputed_from_their_series_files(prefix):
                 )
             else:  # means and standard errors: the same arithmetic, the same digits
                 assert row[col] == value, (row["reading"], col)
+    # each run's late means and their errors (runs.csv), as the summary's come from them;
+    # an error's inefficiency g is an FFT's autocorrelation, whose round-off differs
+    # between FFT builds (measured: 3e-16 of it), so errors are held to 1e-9
+    runs = _csv(CAMPAIGN / f"{prefix}_runs.csv")
+    assert len(runs) == len(results)
+    for res, published in zip(results, runs):
+        sat, surf = res.saturation, res.surface
+        assert published["seed"] == str(res.job.seed)
+        assert published["status"] == res.status
+        if sat is None:  # nothing sampled: no estimates
+            assert published["dy_late"] == published["dy_late_stderr"] == "nan"
+            continue
+        assert published["dy_late"] == repr(sat.value)
+        assert float(published["dy_late_stderr"]) == pytest.approx(
+            sat.stderr, rel=1e-9, nan_ok=True
+        )
+        assert published["window_from"] == repr(sat.t_from)
+        assert published["dy_surface_late"] == repr(surf.value)
+        assert float(published["dy_surface_late_stderr"]) == pytest.approx(
+            surf.stderr, rel=1e-9, nan_ok=True
+        )

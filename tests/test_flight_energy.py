@@ -97,6 +97,6 @@ def test_elastic_gas_energy_drift_is_first_order_in_dt():
     assert all(d < 0 for d in drifts)
     slope = np.polyfit(np.log(dts), np.log(np.abs(drifts)), 1)[0]
     assert 0.75 < slope < 1.4, (slope, drifts)
-    # The paper's dt: docs/model.md's -0.08 % over 20 t0 and ~650 wall hits (the mean
-    # of these 8 seeds, whose standard error is 0.016 %).
+    # The paper's dt: docs/model.md's -0.09 % over 20 t0 and ~650 wall hits (32 seeds);
+    # these 8 give -0.082 %, with a standard error of 0.016 %.
     assert -0.12e-2 < drifts[2] < -0.05e-2

@@ -34,6 +34,11 @@ def test_fig2a_fill_and_settle(fig2a):
     L_y = sim.scene.container.L_y
     left, right = sim.fill_heights()
     assert abs(left - L_y / 2) < 1.0 and abs(right - L_y / 2) < 1.0
+    # docs/model.md: N = 1610; "the surfaces of both arms lie at 59.6-59.8 d" (measured
+    # 59.71-59.72 on the avx2 and scalar paths); "settles in about 15 t0" (13.5-15.5)
+    assert sim.n_grains == 1610
+    assert 59.6 <= left <= 59.8 and 59.6 <= right <= 59.8
+    assert 12.0 <= res.time <= 18.0
     assert abs(sim.height_difference()) < 0.5
     assert sim.t == 0.0
     assert sim.max_overlap() < 0.01  # k_n keeps static overlaps near 1 % (paper)
@@ -46,7 +51,9 @@ def test_fig2b_starts_unbalanced():
     n_a = utube.Simulation(utube.scenes.paper("fig2a"), seed=0).n_grains
     assert sim.n_grains == n_a  # the same grains, moved from one arm to the other
     sim.settle()
-    assert sim.height_difference() == pytest.approx(20.86, abs=0.5)
+    # docs/model.md: "fig2b starts at Delta y = 20.66-20.71 d" (the paper: 20.86 d); the
+    # vector path and the machine move it by their round-off, which settling amplifies
+    assert 20.6 < sim.height_difference() < 20.8
 
 
 def test_presets_exist_and_differ_where_the_paper_says():

@@ -1,12 +1,18 @@
 """Durations in t0 turned into whole numbers of steps, and the plan of a run
 (utube.timing): what each accepts and refuses, and when things happen."""
 
+import dataclasses
 import math
 
 import pytest
 
 from utube import timing
 from utube.timing import Grid, plan, steps, steps_near
+
+
+def test_positive_is_keyword_only():
+    with pytest.raises(TypeError):
+        steps(1.0, 0.1, "d", True)
 
 
 def test_steps_counts_whole_steps():
@@ -46,6 +52,7 @@ def test_steps_tolerance_is_1e9_of_the_value():
 
 
 def test_steps_near():
+    assert steps_near(0.04, 0.1) == 0  # no minimum unless asked
     assert steps_near(0.5, 0.1) == 5
     assert steps_near(0.26, 0.1) == 3
     assert steps_near(0.0, 0.1, minimum=1) == 1
@@ -55,6 +62,8 @@ def test_steps_near():
 
 def test_grid_next_events():
     g = Grid(start=100, sample=10, snapshot=25, end=160, checkpoint=40)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        g.end = 200  # a plan does not change under a running loop
     assert [g.next_sample(s) for s in (100, 101, 109, 110, 155)] == [110, 110, 110, 120, 160]
     assert [g.next_snapshot(s) for s in (100, 124, 125, 150)] == [125, 125, 150, 160]
     assert [g.next_checkpoint(s) for s in (100, 139, 140, 159)] == [140, 140, 160, 160]
@@ -70,6 +79,7 @@ def test_plan_builds_the_grid_and_names_each_argument():
         ({"duration": -1.0}, "duration"),
         ({"sample_interval": 0.0}, "sample_interval"),
         ({"snapshot_interval": 0.3}, "snapshot_interval"),
+        ({"snapshot_interval": 0.0}, "snapshot_interval"),  # 0 is not "only at the ends"
         ({"checkpoint_every": 0.0}, "checkpoint_every"),
     ):
         args = {"duration": 10.0, "sample_interval": 1.0, **kwargs}

@@ -43,7 +43,7 @@ def _entry_phases(dt, n, dashpot):
 # docs/model.md, "Time integration", at dt = t_col/100 and t_col/100.5 (1024 phases):
 # (dashpot, t_col/dt) -> (restitution bias, its rms over phases, contact-time bias), in %
 BIASES = {
-    ("half_step", 100.0): (-0.012, 0.086, -0.083),
+    ("half_step", 100.0): (-0.037, 0.16, -0.083),
     ("predicted", 100.0): (-0.0075, 0.020, -0.0038),
     ("half_step", 100.5): (-0.012, 0.15, -0.082),
     ("predicted", 100.5): (-0.0073, 0.16, -0.0038),
@@ -106,9 +106,10 @@ def test_rough_wall_angles_are_uniform_at_1e5_draws():
 # ---- the elastic gas ---------------------------------------------------------------------------
 def test_elastic_gas_drift_is_first_order_over_32_seeds():
     """docs/model.md, "Time integration": an elastic gas (81 grains, gravity, e_w = 1)
-    drifts by -0.08 % over 20 t0 at dt = 1e-4, about linearly in dt. Over 32 seeds the
-    mean's standard error is 6 % of it, so the order is fitted to +-0.1 and the drift
-    at the paper's dt to a quarter of itself (measured: order 1.04, -0.084 %)."""
+    drifts by -0.09 % over 20 t0 at dt = 1e-4, linearly in dt. Over 32 seeds the mean's
+    standard error is 8 % of it (0.007 %), so the order is held to [0.85, 1.2] and the
+    drift at the paper's dt to 0.02 %, about 3 standard errors (measured: order 1.01,
+    -0.094 %)."""
     dts = [4e-4, 2e-4, 1e-4, 5e-5]
     means = []
     for dt in dts:
@@ -116,7 +117,7 @@ def test_elastic_gas_drift_is_first_order_over_32_seeds():
         means.append(float(np.mean(drifts)))
     slope = np.polyfit(np.log(dts), np.log(np.abs(means)), 1)[0]
     assert 0.85 < slope < 1.2, (slope, means)
-    assert 100 * means[2] == pytest.approx(-0.08, abs=0.02)
+    assert 100 * means[2] == pytest.approx(-0.09, abs=0.02)
 
 
 # ---- the explicit stability limit in the paper's bed --------------------------------------------
@@ -128,17 +129,21 @@ def paper_bed():
 
 
 @pytest.mark.parametrize(
-    "dashpot, stable, unstable", [("half_step", 1.05, 1.1), ("predicted", 1.1, 1.2)]
+    "dashpot, stable, runaway", [("half_step", 1.05, 1.2), ("predicted", 1.1, 1.3)]
 )
-def test_stability_limit_measured_in_the_papers_bed(paper_bed, dashpot, stable, unstable):
+def test_stability_limit_measured_in_the_papers_bed(paper_bed, dashpot, stable, runaway):
     """docs/performance.md, "Stability limit, measured": the paper's settled bed
     (N = 1610) at f times utube.stability_limit for 20000 steps is stable up to 1.05x
-    and blows up at 1.1x (half-step; predicted: 1.1x and 1.2x). Stable: no
-    SimulationError and a peak overlap below 5 % d (benchmarks/stability_limit.py)."""
+    (predicted: 1.1x): no SimulationError and a peak overlap below the 5 % d that
+    benchmarks/stability_limit.py counts as stable (measured 3.3 % and 3.0 %), and it runs
+    away (an overlap past max_overlap = 0.5 d, a SimulationError) at 1.2x (predicted:
+    1.3x; 1.2x ran away after 7700 steps here, not within 20000 on another machine). In
+    between the peak overlap passes 5 % on some machines and not on others (half-step at
+    1.1x: 4.3 % here, 6.3 % on the machine of BENCHMARKS.md), so that is not tested."""
     scene = paper_bed.scene.replace(integrator={"dashpot_velocity": dashpot})
     limit = scene.stability_limit
 
-    def run_at(f):
+    def stable_at(f):
         bed = utube.Simulation(
             scene.replace(
                 integrator={"dt": f * limit, "check_stability": False}, drive={"waveform": "none"}
@@ -148,11 +153,11 @@ def test_stability_limit_measured_in_the_papers_bed(paper_bed, dashpot, stable, 
             velocities=paper_bed.velocities,
         )
         bed.step(20000)
-        return bed
+        return bed.peak_overlap() < 0.05
 
-    assert run_at(stable).peak_overlap() < 0.05
-    with pytest.raises(utube.SimulationError):
-        run_at(unstable)
+    assert stable_at(stable)
+    with pytest.raises(utube.SimulationError, match="runaway overlap"):
+        stable_at(runaway)
 
 
 # ---- a shaken bed against LAMMPS ----------------------------------------------------------------
