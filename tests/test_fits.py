@@ -159,3 +159,187 @@ def test_refuses_bad_shapes_and_times():
     with pytest.raises(FitError, match=">= 0"):
         fit_growth(T - 100.0, T)
     assert issubclass(FitError, ValueError)
+
+
+# ---- the details the mutation check found unpinned (docs/testing.md) -----------------------
+def _growth_data(t=T, noise=1.0, seed=5, sat=11.0, tau=8000.0):
+    return sat * (1 - np.exp(-t / tau)) + np.random.default_rng(seed).normal(0, noise, t.size)
+
+
+def test_fit_statistics_are_their_definitions():
+    """noise, reduced chi^2, R^2 and the errors, recomputed from the fitted curve as the
+    module docstring defines them (unknown noise: from successive differences; known:
+    the rms of sigma)."""
+    dy = _growth_data()
+    res = fit_growth(T, dy)
+    resid = dy - res.curve(T)
+    noise = np.std(np.diff(dy)) / np.sqrt(2)
+    assert res.noise == pytest.approx(noise, rel=1e-12)
+    assert res.reduced_chi2 == pytest.approx(np.sum((resid / noise) ** 2) / (T.size - 2), rel=1e-12)
+    assert res.r2 == pytest.approx(1 - np.sum(resid**2) / np.sum((dy - dy.mean()) ** 2), rel=1e-12)
+    assert res.tau_err == res.errors["tau"] and res.dy_sat_err == res.errors["dy_sat"]
+    sigma = np.linspace(2.0, 4.0, T.size)
+    known = fit_growth(T, dy, sigma=sigma)
+    assert known.noise == pytest.approx(np.sqrt(np.mean(sigma**2)), rel=1e-12)
+    resid = dy - known.curve(T)
+    assert known.reduced_chi2 == pytest.approx(
+        np.sum((resid / sigma) ** 2) / (T.size - 2), rel=1e-12
+    )
+
+
+def _inefficiency_by_definition(x):
+    """g = 1 + 2 sum_k rho_k up to Sokal's window, with rho_k from direct sums (not an
+    FFT): the docstring's definition."""
+    x = np.asarray(x, dtype=float)
+    n = len(x)
+    if n < 4:
+        return 1.0
+    x = x - x.mean()
+    var = x @ x / n
+    if var == 0:
+        return 1.0
+    tau = 0.5
+    for m in range(1, n):
+        tau += (x[:-m] @ x[m:]) / (n * var)
+        if m >= 5 * tau:
+            break
+    return max(1.0, 2 * tau)
+
+
+def test_statistical_inefficiency_is_its_definition():
+    rng = np.random.default_rng(8)
+    ar = np.zeros(3000)
+    for i in range(1, ar.size):
+        ar[i] = 0.9 * ar[i - 1] + rng.normal()
+    series = {
+        "AR(1), phi = 0.9": ar,
+        "AR(1) offset by 100": ar + 100.0,
+        "white noise, offset": rng.normal(size=500) - 50.0,
+        "a ramp": np.arange(200.0),
+        "anti-correlated": np.tile([1.0, -1.0], 100) + 0.1 * rng.normal(size=200),
+        "four points": np.array([1.0, 2.0, 0.0, 5.0]),
+    }
+    for name, x in series.items():
+        assert statistical_inefficiency(x) == pytest.approx(
+            _inefficiency_by_definition(x), rel=1e-9
+        ), name
+    assert 15 < statistical_inefficiency(ar) < 24  # (1 + phi) / (1 - phi) = 19
+    assert statistical_inefficiency(np.full(50, 3.0)) == 1.0  # constant: no correlation
+    assert statistical_inefficiency([1.0, 5.0, 2.0]) == 1.0  # too short to say
+
+
+def test_input_checks_name_what_is_wrong():
+    with pytest.raises(FitError, match="1-D arrays"):
+        fit_growth(np.ones((10, 2)), np.ones((10, 2)))
+    dy = _growth_data()
+    dy[[17, 40]] = np.nan
+    with pytest.raises(FitError, match=r"2 non-finite value\(s\) in the data, first at index 17"):
+        fit_growth(T, dy)
+    for sigma in (0.0, -1.0, np.nan):
+        with pytest.raises(FitError, match="sigma must be finite and > 0"):
+            fit_growth(T, _growth_data(), sigma=sigma)
+
+
+def test_eight_points_is_the_least_and_tau_may_reach_the_span():
+    """Defaults: 8 points at least; tau up to 1 x the span of the data (then "too
+    short"), which max_tau_over_span widens."""
+    t = np.arange(8.0)
+    dy = 11.0 * (1 - np.exp(-t / 2.0)) + np.random.default_rng(1).normal(0, 0.01, 8)
+    assert fit_growth(t, dy).n == 8
+    with pytest.raises(FitError, match="needs at least 8 points, got 7"):
+        fit_growth(t[:7], dy[:7])
+    t = np.arange(0.0, 3000.0, 10.0)
+    dy = 11.0 * (1 - np.exp(-t / 4500.0)) + np.random.default_rng(2).normal(0, 0.01, t.size)
+    with pytest.raises(FitError, match=r"too short: tau = 4[45]\d\d t0 exceeds 1 x the span"):
+        fit_growth(t, dy)
+    assert fit_growth(t, dy, max_tau_over_span=2.0).tau == pytest.approx(4500.0, rel=0.05)
+
+
+def test_the_span_is_the_data_s_own_when_it_starts_late():
+    t = np.arange(5000.0, 7000.0, 10.0)
+    dy = 11.0 * (1 - np.exp(-t / 1e4)) + np.random.default_rng(2).normal(0, 0.1, t.size)
+    with pytest.raises(FitError, match=r"the span of the data \(1990 t0\)"):
+        fit_growth(t, dy)
+
+
+def test_tau_at_either_bound_is_refused():
+    """A jump at the first sample drives tau to its lower bound (a tenth of a sampling
+    step, 1 t0 here): "not resolved"; a straight line with the span limit lifted drives
+    it to its upper bound, 100 spans: "not an estimate"."""
+    step = np.where(T > 0, 11.0, 0.0)
+    with pytest.raises(FitError, match=r"tau is not resolved: tau = 1 ± .* samples every 10 t0"):
+        fit_growth(T, step)
+    line = 1e-3 * T + np.random.default_rng(4).normal(0, 0.01, T.size)
+    with pytest.raises(FitError, match=r"upper bound \(2\.999e\+06 t0, 100 x the span"):
+        fit_growth(T, line, max_tau_over_span=1e6)
+
+
+def test_the_change_must_exceed_two_standard_errors():
+    """With a known sigma the errors scale with it exactly, so the same noiseless curve
+    can be fitted at any significance. Growth: at 1.9 standard errors of Delta y_sat it is
+    refused as "no growth"; at 2.1 it passes that test and is refused next, its tau
+    being unresolved there. Relaxation: the error of the change Delta y_sat - Delta y_0
+    includes their covariance: accepted at 2.2 standard errors, refused at 1.8 with that
+    error in the message."""
+    clean = 11.0 * (1 - np.exp(-T / 8000.0))
+    unit = fit_growth(T, clean, sigma=1.0).dy_sat_err
+    with pytest.raises(FitError, match="no growth: the change of Delta y, 11 ± 5.8 d"):
+        fit_growth(T, clean, sigma=11.0 / (1.9 * unit))
+    with pytest.raises(FitError, match="tau is not resolved"):
+        fit_growth(T, clean, sigma=11.0 / (2.1 * unit))
+    relax = 11.0 + (20.0 - 11.0) * np.exp(-T / 1500.0)
+    cov = fit_relaxation(T, relax, sigma=1.0).cov
+    change_err = np.sqrt(cov[0, 0] + cov[1, 1] - 2 * cov[0, 1])
+    res = fit_relaxation(T, relax, sigma=9.0 / (2.2 * change_err))
+    assert res.dy_sat == pytest.approx(11.0) and res.dy_0 == pytest.approx(20.0)
+    with pytest.raises(FitError, match="no relaxation: the change of Delta y, -9 ± 5 d"):
+        fit_relaxation(T, relax, sigma=9.0 / (1.8 * change_err))
+
+
+def test_only_the_decay_refusal_points_to_the_relaxation_fit():
+    noise = np.random.default_rng(4).normal(0, 1.0, T.size)
+    with pytest.raises(FitError, match="fit_relaxation frees the start"):
+        fit_decay(T, noise)
+    with pytest.raises(FitError) as exc:
+        fit_growth(T, noise)
+    assert "fit_relaxation" not in str(exc.value)
+
+
+def test_labels_and_summaries_print_value_and_error_to_the_error_s_digits():
+    """value ± error with two significant digits of the error setting the precision;
+    large values or tiny errors in %g; a zero or infinite error as it is."""
+    from utube.fits import FitResult
+
+    def result(values, errors):
+        return FitResult(
+            model="growth",
+            names=("dy_sat", "tau"),
+            values=values,
+            cov=np.diag(np.square(errors)),
+            n=100,
+            t_span=1000.0,
+            noise=1.0,
+            reduced_chi2=1.05,
+            r2=0.98,
+            inefficiency=2.0,
+            tau_symbol=r"$\tau_1$",
+        )
+
+    res = result((11.234, 8012.3), (0.0567, 123.4))
+    assert res.label == (
+        r"growth fit: $\Delta y_{sat}$ = 11.234 ± 0.057 $d$, $\tau_1$ = 8012 ± 123 $t_0$"
+    )
+    assert str(res) == (
+        "growth fit of 100 points over 1000 t0: dy_sat = 11.234 ± 0.057, tau = 8012 ± 123; "
+        "reduced chi^2 = 1.05 (noise 1 d), R^2 = 0.9800, inefficiency g = 2"
+    )
+    cases = {
+        (2.5e5, 1e3): "2.5e+05 ± 1e+03",  # a large value: %g
+        (1.0, 1e-5): "1.000000 ± 0.000010",  # six digits: fixed
+        (1.0, 1e-7): "1 ± 1e-07",  # more: %g
+        (3.0, 0.0): "3 ± 0",  # an error that is not positive: as it is
+        (3.0, np.inf): "3 ± inf",
+        (-0.5, 0.25): "-0.50 ± 0.25",
+    }
+    for (value, err), text in cases.items():
+        assert f"= {text} $d$" in result((value, 10.0), (err, 1.0)).label, (value, err)
