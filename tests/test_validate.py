@@ -43,7 +43,7 @@ def _entry_phases(dt, n, dashpot):
 # docs/model.md, "Time integration", at dt = t_col/100 and t_col/100.5 (1024 phases):
 # (dashpot, t_col/dt) -> (restitution bias, its rms over phases, contact-time bias), in %
 BIASES = {
-    ("half_step", 100.0): (-0.037, 0.16, -0.083),
+    ("half_step", 100.0): (-0.012, 0.086, -0.083),
     ("predicted", 100.0): (-0.0075, 0.020, -0.0038),
     ("half_step", 100.5): (-0.012, 0.15, -0.082),
     ("predicted", 100.5): (-0.0073, 0.16, -0.0038),
