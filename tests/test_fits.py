@@ -229,8 +229,21 @@ def test_statistical_inefficiency_is_its_definition():
 
 
 def test_input_checks_name_what_is_wrong():
-    with pytest.raises(FitError, match="1-D arrays"):
-        fit_growth(np.ones((10, 2)), np.ones((10, 2)))
+    for t, dy in ((np.ones((10, 2)), np.ones((10, 2))), (5.0, 5.0), (T, np.ones(T.size + 1))):
+        with pytest.raises(FitError, match="1-D arrays of the same length"):
+            fit_growth(t, dy)
+    repeated = T.copy()
+    repeated[5] = repeated[4]
+    with pytest.raises(FitError, match="strictly increasing"):
+        fit_growth(repeated, _growth_data())
+    with pytest.raises(FitError, match=r">= 0\); min t = -0.5"):
+        fit_growth(T - 0.5, _growth_data())
+
+    class OnlyT:  # has t but not the observable
+        t = T
+
+    with pytest.raises(TypeError, match=r"give \(t, dy\) arrays, a TimeSeries"):
+        fit_growth(OnlyT())
     dy = _growth_data()
     dy[[17, 40]] = np.nan
     with pytest.raises(FitError, match=r"2 non-finite value\(s\) in the data, first at index 17"):
@@ -255,6 +268,27 @@ def test_eight_points_is_the_least_and_tau_may_reach_the_span():
     assert fit_growth(t, dy, max_tau_over_span=2.0).tau == pytest.approx(4500.0, rel=0.05)
 
 
+def test_every_fit_takes_the_span_limit_and_keyword_arguments():
+    """fit_decay and fit_relaxation refuse a tau of 1.5 spans by default and keep it with
+    max_tau_over_span = 2, as fit_growth does; t and dy may be named, sigma and the
+    rest must be."""
+    t = np.arange(0.0, 3000.0, 10.0)
+    decay = 5.0 * (1 + np.exp(-t / 4500.0))
+    relax = 11.0 + 9.0 * np.exp(-t / 4500.0)
+    for fit, dy in ((fit_decay, decay), (fit_relaxation, relax)):
+        with pytest.raises(FitError, match="too short"):
+            fit(t, dy, sigma=0.01)
+        res = fit(t=t, dy=dy, sigma=0.01, max_tau_over_span=2.0)
+        assert res.tau == pytest.approx(4500.0, rel=1e-6)
+    assert (
+        res.label.startswith(r"relaxation fit: $\Delta y_{sat}$ = 11.0")
+        and r"$\tau$ = " in res.label
+    )
+    for fit in (fit_growth, fit_decay, fit_relaxation):
+        with pytest.raises(TypeError):
+            fit(t, relax, 0.01)  # sigma is keyword-only
+
+
 def test_the_span_is_the_data_s_own_when_it_starts_late():
     t = np.arange(5000.0, 7000.0, 10.0)
     dy = 11.0 * (1 - np.exp(-t / 1e4)) + np.random.default_rng(2).normal(0, 0.1, t.size)
@@ -269,6 +303,9 @@ def test_tau_at_either_bound_is_refused():
     step = np.where(T > 0, 11.0, 0.0)
     with pytest.raises(FitError, match=r"tau is not resolved: tau = 1 ± .* samples every 10 t0"):
         fit_growth(T, step)
+    # ... while a resolved tau just above that bound (1.6 t0, from the noise) is kept
+    noisy = step + np.random.default_rng(3).normal(0, 0.01, T.size)
+    assert 1.2 < fit_growth(T, noisy).tau < 2.0
     line = 1e-3 * T + np.random.default_rng(4).normal(0, 0.01, T.size)
     with pytest.raises(FitError, match=r"upper bound \(2\.999e\+06 t0, 100 x the span"):
         fit_growth(T, line, max_tau_over_span=1e6)
@@ -276,24 +313,27 @@ def test_tau_at_either_bound_is_refused():
 
 def test_the_change_must_exceed_two_standard_errors():
     """With a known sigma the errors scale with it exactly, so the same noiseless curve
-    can be fitted at any significance. Growth: at 1.9 standard errors of Delta y_sat it is
-    refused as "no growth"; at 2.1 it passes that test and is refused next, its tau
-    being unresolved there. Relaxation: the error of the change Delta y_sat - Delta y_0
-    includes their covariance: accepted at 2.2 standard errors, refused at 1.8 with that
-    error in the message."""
+    can be fitted at any significance. At 1.9 standard errors of the change it is refused
+    ("no growth", "no relaxation", with that error in the message); at 2.1 it passes that
+    test and is refused by the next, its tau being unresolved at such noise. For the
+    relaxation the change is Delta y_sat - Delta y_0, whose error includes their
+    covariance: with tau a third of the span it is half the variance (an error without
+    it, or with it counted 1.5 times, is 22 % larger or 29 % smaller and moves the
+    refusals)."""
     clean = 11.0 * (1 - np.exp(-T / 8000.0))
     unit = fit_growth(T, clean, sigma=1.0).dy_sat_err
     with pytest.raises(FitError, match="no growth: the change of Delta y, 11 ± 5.8 d"):
         fit_growth(T, clean, sigma=11.0 / (1.9 * unit))
     with pytest.raises(FitError, match="tau is not resolved"):
         fit_growth(T, clean, sigma=11.0 / (2.1 * unit))
-    relax = 11.0 + (20.0 - 11.0) * np.exp(-T / 1500.0)
+    relax = 11.0 + 0.9 * np.exp(-T / 10000.0)
     cov = fit_relaxation(T, relax, sigma=1.0).cov
     change_err = np.sqrt(cov[0, 0] + cov[1, 1] - 2 * cov[0, 1])
-    res = fit_relaxation(T, relax, sigma=9.0 / (2.2 * change_err))
-    assert res.dy_sat == pytest.approx(11.0) and res.dy_0 == pytest.approx(20.0)
-    with pytest.raises(FitError, match="no relaxation: the change of Delta y, -9 ± 5 d"):
-        fit_relaxation(T, relax, sigma=9.0 / (1.8 * change_err))
+    assert cov[0, 1] / change_err**2 > 0.4  # strongly correlated
+    with pytest.raises(FitError, match="no relaxation: the change of Delta y, -0.9 ± 0.47 d"):
+        fit_relaxation(T, relax, sigma=0.9 / (1.9 * change_err))
+    with pytest.raises(FitError, match="tau is not resolved"):
+        fit_relaxation(T, relax, sigma=0.9 / (2.1 * change_err))
 
 
 def test_only_the_decay_refusal_points_to_the_relaxation_fit():
@@ -326,6 +366,10 @@ def test_labels_and_summaries_print_value_and_error_to_the_error_s_digits():
         )
 
     res = result((11.234, 8012.3), (0.0567, 123.4))
+    with pytest.raises(AttributeError):  # frozen, its covariance read-only
+        res.n = 3
+    with pytest.raises(ValueError, match="read-only"):
+        res.cov[0, 0] = 1.0
     assert res.label == (
         r"growth fit: $\Delta y_{sat}$ = 11.234 ± 0.057 $d$, $\tau_1$ = 8012 ± 123 $t_0$"
     )
@@ -336,7 +380,8 @@ def test_labels_and_summaries_print_value_and_error_to_the_error_s_digits():
     cases = {
         (2.5e5, 1e3): "2.5e+05 ± 1e+03",  # a large value: %g
         (1.0, 1e-5): "1.000000 ± 0.000010",  # six digits: fixed
-        (1.0, 1e-7): "1 ± 1e-07",  # more: %g
+        (1.0, 1e-6): "1 ± 1e-06",  # seven: %g
+        (1.0, 1e-7): "1 ± 1e-07",
         (3.0, 0.0): "3 ± 0",  # an error that is not positive: as it is
         (3.0, np.inf): "3 ± inf",
         (-0.5, 0.25): "-0.50 ± 0.25",
