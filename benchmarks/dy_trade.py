@@ -6,7 +6,9 @@ table for docs/performance.md.
     python benchmarks/dy_trade.py [docs/campaign]
 
 A coarser dt "holds" when both its late Delta y and its late |Delta y| lie within 2
-combined standard errors (over seeds) of the finest's.
+combined standard errors (over seeds) of the finest's: t_col/100's, or where a sweep's
+t_col/100 runs have not finished, the finest that has (the table says which), and a
+reading not yet run is a row saying so.
 """
 
 from __future__ import annotations
@@ -41,22 +43,25 @@ def table(directory: str) -> tuple[str, dict]:
             lines.append(f"| {label} | (not run yet) | | | | | | | |")
             continue
         summary = {r["reading"]: r for r in _rows(path)}
-        fine = summary.get("dt100")
+        ran = [k for k, _ in READINGS if k in summary and summary[k]["runs"] != "0"]
+        finest = ran[-1] if ran else None
+        fine = summary.get(finest)
         for reading, dt in READINGS:
             r = summary.get(reading)
             if r is None or r["runs"] == "0":
+                lines.append(f"| {label} | {dt} | (not finished) | | | | | | |")
                 continue
             m, e = float(r["dy_late_mean"]), float(r["dy_late_stderr"])
             am, ae = float(r["dy_late_abs_mean"]), float(r["dy_late_abs_stderr"])
             cost = float(r["particle_steps_per_run"])
-            if fine is not None and reading != "dt100":
+            if fine is not None and reading != finest:
                 fm, fe = float(fine["dy_late_mean"]), float(fine["dy_late_stderr"])
                 fam, fae = float(fine["dy_late_abs_mean"]), float(fine["dy_late_abs_stderr"])
                 d, de = m - fm, math.hypot(e, fe)
                 ad, ade = am - fam, math.hypot(ae, fae)
                 holds = abs(d) <= 2 * de and abs(ad) <= 2 * ade
                 verdicts[(stem, reading)] = holds
-                diff = f"{d:+.2f} ± {de:.2f}"
+                diff = f"{d:+.2f} ± {de:.2f}" + ("" if finest == "dt100" else f" (vs {finest})")
                 adiff = f"{ad:+.2f} ± {ade:.2f}"
                 ok = "yes" if holds else f"no ({abs(d) / de:.1f}, {abs(ad) / ade:.1f} s.e.)"
             else:
