@@ -402,3 +402,33 @@ f = h5py.File(sys.argv[1], "r")
 print("open", flush=True)
 time.sleep(60)
 """
+
+
+def test_report_only_summarises_the_finished_runs_and_runs_nothing(tmp_path, tiny_scene, capsys):
+    """`--report-only` on a sweep with one run missing and one stopped half-way: the
+    summary has the finished runs alone (the complete reading's row as in the whole
+    sweep's), the missing run is not started, the stopped one not continued; with
+    nothing finished it is a one-line error."""
+    path = _write(tmp_path, tiny_scene, "rep", duration=2.0)
+    assert cli.main(["sweep", str(path), "--no-progress"]) == 0
+    whole = {r["reading"]: r for r in _rows(tmp_path / "rep" / "r_summary.csv")}
+    jobs = {(dict(j.tags)["variant"], j.seed): j for j in load_spec(path).jobs(files=True)}
+    missing = jobs[("soft", 1)].path
+    os.remove(missing)
+    stopped = jobs[("soft", 0)].path  # as a run stopped at 1 of its 2 t0 leaves it
+    io.new_run(stopped, jobs[("soft", 0)].scene, 0, 1.0, 0.5, overwrite=True)
+    before = os.path.getmtime(stopped)
+    capsys.readouterr()
+    assert cli.main(["sweep", str(path), "--report-only"]) == 0
+    out = capsys.readouterr().out
+    assert "the report of 2 of 4 run(s)" in out
+    rows = {r["reading"]: r for r in _rows(tmp_path / "rep" / "r_summary.csv")}
+    assert rows["rough"] == whole["rough"]
+    assert set(rows) == {"rough"}  # no finished run of "soft": no row for it
+    assert not os.path.exists(missing)
+    assert os.path.getmtime(stopped) == before
+    for j in jobs.values():
+        if os.path.exists(j.path):
+            os.remove(j.path)
+    assert cli.main(["sweep", str(path), "--report-only"]) == 2
+    assert "no finished run in" in capsys.readouterr().err

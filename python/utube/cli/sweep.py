@@ -56,6 +56,13 @@ def add_parser(sub) -> None:
         action="store_true",
         help="print the runs, which are already finished and the work left, then stop",
     )
+    p.add_argument(
+        "--report-only",
+        action="store_true",
+        help="run nothing: write the summary, runs, series and figure of the runs "
+        "finished so far (a long sweep's results while it runs, or after a stop); the "
+        "rest are left as they are, for a later `utube sweep FILE` to continue",
+    )
     p.add_argument("--no-progress", action="store_true", help="no progress bar or per-run lines")
     p.set_defaults(func=run)
 
@@ -96,6 +103,8 @@ def run(args) -> int:
         )
     if args.dry_run:
         return 0
+    if args.report_only:
+        return _report_only(spec, jobs, args.file)
     start = time.perf_counter()
     results = run_sweep(
         jobs,
@@ -117,6 +126,30 @@ def run(args) -> int:
         tags = dict(r.job.tags)
         print(f"failed: {tags.get('variant') or 'base'} seed {r.job.seed}: {r.error}", flush=True)
     return 1 if failed else 0
+
+
+def _report_only(spec, jobs, file: str) -> int:
+    from ..sweeps import InvalidJob, finished_result, write_sweep
+    from ..sweeps.jobs import invalid_result
+    from . import CLIError
+
+    done = []
+    for j in jobs:
+        r = invalid_result(j) if isinstance(j, InvalidJob) else finished_result(j)
+        if r is not None:
+            done.append((j, r))
+    if not any(not isinstance(j, InvalidJob) for j, _ in done):
+        raise CLIError(f"no finished run in {spec.runs} yet: nothing to report")
+    kept_jobs, results = [j for j, _ in done], [r for _, r in done]
+    paths = write_sweep(spec, kept_jobs, results)
+    _print_table(spec, kept_jobs, results)
+    print(
+        f"utube sweep: the report of {len(results)} of {len(jobs)} run(s), those finished "
+        f"(the others not run: `utube sweep {file}` continues "
+        "them); wrote " + ", ".join(paths.values()),
+        flush=True,
+    )
+    return 0
 
 
 def _finished(jobs) -> int:

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 from ..analysis.late import DEFAULT_WINDOW, Ensemble, Saturation, ensemble, saturation
 from .executor import default_workers, execute, median_wall, run_jobs, run_sweep
-from .jobs import InvalidJob, Job, JobResult, run_job
+from .jobs import InvalidJob, Job, JobResult, finished_result, run_job
 from .progress import Progress, grains_of
 from .report import SUMMARY_COLUMNS, plot_readings, summarise, write_sweep
 from .results import group_by_value, load_results, read_results, write_results, write_series_file
@@ -31,6 +31,7 @@ __all__ = [
     "Job",
     "JobResult",
     "InvalidJob",
+    "finished_result",
     "run_job",
     "run_jobs",
     "run_sweep",

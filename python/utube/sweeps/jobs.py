@@ -247,32 +247,55 @@ def _wait_until_free(path: str, seconds: float = LOCK_WAIT) -> None:
         time.sleep(0.1)
 
 
+def _file_status(job: Job) -> tuple[str | None, float | None]:
+    """The status of the run in a job's file (None: no file, or one to start afresh)
+    and the duration it was asked for; a file holding another run is refused."""
+    path = job.path
+    status = None
+    if os.path.exists(path):
+        try:
+            status = io.read_status(path)
+        except (io.RunFileError, OSError, KeyError):
+            status = None  # killed before its first flush: start it again
+    if status is not None and status != "created":
+        try:
+            _check_same_run(job, path)
+        except io.RunFileError as exc:
+            if "stopped before its scene was written" not in str(
+                exc
+            ) and "with its scene" not in str(exc):
+                raise
+            status = None
+    if status is None or status == "created":
+        return None, None
+    with _h5(path) as f:
+        held = float(f["parameters/run"].attrs["duration"]) if "parameters/run" in f else None
+    return status, held
+
+
+def finished_result(job: Job) -> JobResult | None:
+    """The job's result read from its file when the file holds it finished (complete at
+    the job's duration, or failed), else None: nothing is run or written. For a report
+    of the runs a sweep has finished so far (``utube sweep --report-only``)."""
+    try:
+        status, held = _file_status(job)
+    except (io.RunFileError, OSError, ValueError):
+        return None
+    if status == "complete" and held == job.duration:
+        return _file_result(job, "complete", kept=True)
+    if status == "failed":
+        return _file_result(job, "failed", error=io.read_error(job.path), kept=True)
+    return None
+
+
 def _run_job_file(job: Job) -> JobResult:
     path = job.path
     os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
     start = time.perf_counter()
     try:
         _wait_until_free(path)
-        status = None
-        if os.path.exists(path):
-            try:
-                status = io.read_status(path)
-            except (io.RunFileError, OSError, KeyError):
-                status = None  # killed before its first flush: start it again
-        if status is not None and status != "created":
-            try:
-                _check_same_run(job, path)
-            except io.RunFileError as exc:
-                if "stopped before its scene was written" not in str(
-                    exc
-                ) and "with its scene" not in str(exc):
-                    raise
-                status = None
-        if status is not None and status != "created":
-            with _h5(path) as f:
-                held = (
-                    float(f["parameters/run"].attrs["duration"]) if "parameters/run" in f else None
-                )
+        status, held = _file_status(job)
+        if status is not None:
             if status == "complete" and held == job.duration:
                 return _file_result(job, "complete", kept=True)
             if status == "failed":
