@@ -3,56 +3,19 @@ docs/reproduction.md, and *_runs.csv) are what their series files give: every ro
 recomputed from the stored series with the package's own estimates and fits, string
 for string."""
 
-import ast
 import csv
-import math
 import pathlib
 
-import numpy as np
 import pytest
 
-from utube.sweeps import Job, JobResult, load_spec, read_results, saturation
-from utube.sweeps.report import summarise
+from utube.sweeps import load_results, load_spec, summarise
 
 CAMPAIGN = pathlib.Path(__file__).parents[1] / "docs" / "campaign"
 
 
 def _results(prefix):
     """The campaign's runs as JobResults, rebuilt from its series file alone."""
-    out = []
-    for rec in read_results(CAMPAIGN / f"{prefix}_series.h5"):
-        window_time = None if math.isnan(rec["window_time"]) else float(rec["window_time"])
-        job = Job(
-            rec["scene"],
-            seed=int(rec["seed"]),
-            duration=float(rec["duration"]),
-            sample_interval=float(rec["sample_interval"]),
-            window=float(rec["window"]),
-            window_time=window_time,
-            tags=ast.literal_eval(rec["tags"]),
-        )
-        series = rec["series"]
-        # as utube.sweeps estimates them: from what was sampled, a failed run's too
-        complete = len(series) > 0
-        surface = complete and np.all(np.isfinite(series.dy_surface))
-        out.append(
-            JobResult(
-                job=job,
-                series=series,
-                saturation=saturation(series, job.window, job.window_time) if complete else None,
-                n_grains=int(rec["n_grains"]),
-                settle_time=float(rec["settle_time"]),
-                settle_converged=bool(rec["settle_converged"]),
-                wall_time=float(rec["wall_time"]),
-                status=rec["status"],
-                error=rec["error"] or None,
-                kept=bool(rec["kept"]),
-                surface=saturation(series, job.window, job.window_time, observable="dy_surface")
-                if surface
-                else None,
-            )
-        )
-    return out
+    return load_results(CAMPAIGN / f"{prefix}_series.h5")
 
 
 def _csv(path):
@@ -60,7 +23,7 @@ def _csv(path):
         return list(csv.DictReader(fh))
 
 
-@pytest.mark.parametrize("prefix", ["readings", "leveled"])
+@pytest.mark.parametrize("prefix", ["readings", "leveled", "dt_trade_ohtsuki"])
 def test_campaign_tables_are_recomputed_from_their_series_files(prefix):
     spec = load_spec(CAMPAIGN / f"{prefix}.toml")
     results = _results(prefix)

@@ -14,7 +14,7 @@ from collections.abc import Sequence
 
 from .. import io
 from .._core import __version__
-from ..analysis.late import ensemble, saturation
+from ..analysis.late import ensemble
 from ..scene import Scene
 from ..series import TimeSeries
 from .jobs import Job, JobResult
@@ -161,29 +161,41 @@ def write_results(
 
 
 def load_results(path: str | os.PathLike) -> list[JobResult]:
-    """The runs of a ``series.h5`` as JobResults (their jobs rebuilt from the stored
-    scene, seed, duration, sampling, window and tags), e.g. to re-plot a figure."""
+    """The runs of a ``series.h5`` as JobResults: their jobs rebuilt from the stored
+    scene, seed, duration, sampling, window, late-time window and tags, their status,
+    error and late-time estimates as the sweep made them (``sweeps.jobs``), e.g. to
+    re-plot a figure or recompute a summary from the series alone."""
     import ast
+    import math
+
+    from .jobs import _result
 
     out = []
     for rec in read_results(path):
+        window_time = rec.get("window_time", math.nan)
         job = Job(
             rec["scene"],
             seed=int(rec["seed"]),
             duration=float(rec["duration"]),
             sample_interval=float(rec["sample_interval"]),
             window=float(rec["window"]),
+            window_time=None if math.isnan(window_time) else float(window_time),
             tags=ast.literal_eval(rec["tags"]),
         )
+        fields = {k: rec[k] for k in ("status", "error", "kept") if k in rec}
+        if "error" in fields:
+            fields["error"] = fields["error"] or None
+        if "kept" in fields:
+            fields["kept"] = bool(fields["kept"])
         out.append(
-            JobResult(
-                job=job,
-                series=rec["series"],
-                saturation=saturation(rec["series"], job.window),
+            _result(
+                job,
+                rec["series"],
                 n_grains=int(rec["n_grains"]),
                 settle_time=float(rec["settle_time"]),
                 settle_converged=bool(rec["settle_converged"]),
                 wall_time=float(rec["wall_time"]),
+                **fields,
             )
         )
     return out
