@@ -60,8 +60,8 @@ def test_figure_rows_and_verdicts(tmp_path):
     }
     for v in values.values():
         v["dy_late_mean"], v["dy_late_stderr"] = v["dy_late_abs_mean"], v["dy_late_abs_stderr"]
-    _summary(tmp_path / "figures_summary.csv", values)
-    _runs(tmp_path / "figures_runs.csv", values)
+    _summary(tmp_path / "figures_screen_summary.csv", values)
+    _runs(tmp_path / "figures_screen_runs.csv", values)
     paths = campaign.write_campaign("figures", str(tmp_path))
     with open(paths["summary"]) as fh:
         rows = {r["setting"]: r for r in csv.DictReader(fh)}
@@ -108,3 +108,62 @@ def test_unknown_campaign_is_a_one_line_error(tmp_path, capsys):
     assert cli.main(["campaign", "weather", "--dir", str(tmp_path), "--report-only"]) == 2
     err = capsys.readouterr().err.strip()
     assert "\n" not in err and "unknown campaign 'weather'" in err and "mechanisms" in err
+
+
+def test_air_rows_carry_the_growth_form_of_the_seed_mean(tmp_path, monkeypatch):
+    """The air table: each setting's growth form is that of its seeds' mean |Delta y|(t)
+    (``classify_growth``), read from the sweep's series; a setting not run is a row with
+    runs = 0; the figure is drawn."""
+    import numpy as np
+
+    from utube import sweeps
+    from utube.series import TimeSeries
+
+    t = np.linspace(0.0, 4000.0, 401)
+    rng = np.random.default_rng(3)
+
+    def series(dy):
+        z = np.zeros_like(t)
+        return TimeSeries(t=t, dy=dy, n_left=z, n_right=z, kinetic_energy=z)
+
+    records = [
+        {"reading": "dry", "status": "complete", "series": series(0.1 * rng.normal(size=t.size))}
+        for _ in range(3)
+    ] + [
+        {
+            "reading": "air_200um_1atm",
+            "status": "complete",
+            "series": series(sign * 5.0 * -np.expm1(-t / 600.0) + 0.1 * rng.normal(size=t.size)),
+        }
+        for sign in (1.0, -1.0, 1.0)
+    ]
+    monkeypatch.setattr(sweeps, "read_results", lambda path: records)
+    values = {"dry": {}, "air_200um_1atm": {"dy_late_abs_mean": "5.0"}}
+    _summary(tmp_path / "air_utube_summary.csv", values)
+    _runs(tmp_path / "air_utube_runs.csv", values)
+    paths = campaign.write_campaign("air", str(tmp_path))
+    rows = {r["setting"]: r for r in campaign.campaign_rows("air", str(tmp_path))}
+    assert rows["utube_dry"]["growth_form"] == "none"
+    wet = rows["utube_air_200um_1atm"]
+    assert wet["growth_form"] == "saturating"
+    assert float(wet["growth_rate"]) == pytest.approx(1 / 600.0, rel=0.15)
+    assert (wet["pressure"], wet["grain_diameter"]) == ("101325.0", "0.0002")
+    assert rows["akiyama_dry"]["runs"] == "0"
+    assert set(paths) >= {"summary", "figure"}
+    assert (tmp_path / "air_figure.png").stat().st_size > 0
+
+
+def test_the_committed_sweep_files_write_where_their_campaign_reads():
+    """Each campaign sweep file in docs/campaign has the prefix its campaign reads, and
+    none is named like a campaign: its summary would be overwritten by the joined table
+    (``<campaign>_summary.csv``)."""
+    import pathlib
+
+    from utube.sweeps import load_spec
+
+    here = pathlib.Path(__file__).parents[1] / "docs" / "campaign"
+    for settings in campaign.CAMPAIGNS.values():
+        for stem in {s.sweep for s in settings}:
+            spec = load_spec(here / f"{stem}.toml")
+            assert spec.prefix == campaign.PREFIXES.get(stem, stem), stem
+            assert spec.prefix not in campaign.CAMPAIGNS, stem

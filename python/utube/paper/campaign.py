@@ -229,6 +229,16 @@ COLUMNS = {
 }
 
 
+# The file-name prefix of each sweep file's outputs, where it is not the file's stem: a
+# sweep named like its campaign would write the campaign's own <name>_summary.csv.
+PREFIXES = {"mechanisms": "mechanisms_utube", "air": "air_utube", "figures": "figures_screen"}
+
+
+def _outputs(directory: str, stem: str, kind: str) -> str:
+    """The path of a sweep file's ``<prefix>_<kind>`` in ``directory``."""
+    return os.path.join(directory, f"{PREFIXES.get(stem, stem)}_{kind}")
+
+
 def _read(path: str) -> list[dict]:
     if not os.path.exists(path):
         return []
@@ -244,13 +254,9 @@ def campaign_rows(name: str, directory: str) -> list[dict]:
         raise ValueError(f"unknown campaign {name!r}; the campaigns are " + ", ".join(CAMPAIGNS))
     rows = []
     for s in CAMPAIGNS[name]:
-        summary = {
-            r["reading"]: r for r in _read(os.path.join(directory, f"{s.sweep}_summary.csv"))
-        }
+        summary = {r["reading"]: r for r in _read(_outputs(directory, s.sweep, "summary.csv"))}
         runs = [
-            r
-            for r in _read(os.path.join(directory, f"{s.sweep}_runs.csv"))
-            if r["reading"] == s.reading
+            r for r in _read(_outputs(directory, s.sweep, "runs.csv")) if r["reading"] == s.reading
         ]
         got = summary.get(s.reading)
         row = dict.fromkeys(COLUMNS[name], "")
@@ -304,7 +310,7 @@ def _growth_columns(directory: str, s: Setting) -> dict:
     from ..analysis import FitError, classify_growth
     from ..sweeps import read_results
 
-    path = os.path.join(directory, f"{s.sweep}_series.h5")
+    path = _outputs(directory, s.sweep, "series.h5")
     runs = [
         r for r in read_results(path) if r["reading"] == s.reading and r["status"] == "complete"
     ]
@@ -327,8 +333,8 @@ def _growth_columns(directory: str, s: Setting) -> dict:
 
 
 def _text(v) -> str:
-    if isinstance(v, float):
-        return repr(v)
+    if isinstance(v, (float, np.floating)):
+        return repr(float(v))  # numpy 2's repr of np.float64 is "np.float64(...)"
     return str(v)
 
 
@@ -432,6 +438,11 @@ def run_campaign(name: str, directory: str, *, workers=None, progress: bool = Tr
             print(f"utube campaign: warning: {path} is not there: its settings are not run")
             continue
         spec = load_spec(path)
+        if spec.prefix != PREFIXES.get(stem, stem):
+            raise ValueError(
+                f"{path}: prefix = {spec.prefix!r}; campaign {name!r} reads "
+                f"{PREFIXES.get(stem, stem)!r}_summary.csv from it"
+            )
         jobs = spec.job_table(files=True)
         print(f"utube campaign {name}: {stem}.toml, {len(jobs)} run(s)", flush=True)
         write_sweep(spec, jobs, run_sweep(jobs, workers=workers, progress=progress))
@@ -443,116 +454,127 @@ def _plot(name: str, rows: list[dict], path: str) -> str:
 
     plt = _pyplot()
     done = [r for r in rows if r["runs"] not in ("", "0")]
-    if name == "air":
-        fig, ax = plt.subplots(figsize=(9, max(3.5, 0.4 * len(done) + 1.5)))
-        y = np.arange(len(done))[::-1]
-        ax.errorbar(
-            [float(r["abs_dy_late_mean"]) for r in done],
-            y,
-            xerr=[float(r["abs_dy_late_stderr"]) for r in done],
-            fmt="o",
-            capsize=3,
-        )
-        for yk, r in zip(y, done):
-            ax.text(float(r["abs_dy_late_mean"]), yk + 0.15, f"  {r['growth_form']}", fontsize=7)
-        ax.set_yticks(y)
-        ax.set_yticklabels([r["setting"] for r in done], fontsize=8)
-        ax.set_xlabel("late |Delta y| / d (mean over seeds ± s.e.), growth form of |Delta y|(t)")
-        ax.axvline(0, color="k", lw=0.5)
-        ax.set_title("With air and without (docs/model.md, 'Interstitial air')", fontsize=9)
-    elif name == "figures":
-        fig, axes = plt.subplots(1, 3, figsize=(13, 4))
-        for ax, (f, xlabel) in zip(axes, ((3, "d_t / d"), (4, "density / rho_0"), (5, "e_w"))):
-            rs = sorted((r for r in done if r["figure"] == str(f)), key=lambda r: float(r["value"]))
-            x = [float(r["value"]) for r in rs]
-            ax.errorbar(
-                x,
-                [float(r["abs_dy_late_mean"]) for r in rs],
-                yerr=[float(r["abs_dy_late_stderr"]) for r in rs],
-                fmt="o-",
-                capsize=3,
-                label="ours: late |Delta y|",
-            )
-            pv = [
-                (float(r["value"]), float(r["paper_value"]))
-                for r in rs
-                if r["paper_value"] not in ("", "nan")
-            ]
-            if pv:
-                ax.plot(*zip(*pv), "s", color="firebrick", label="the paper's curve, same time")
-            ax.set_xlabel(xlabel)
-            ax.set_title(f"fig. {f}: {_FIG_SAYS[f]}", fontsize=8)
-            ax.axhline(0, color="k", lw=0.5)
-        axes[0].set_ylabel("late |Delta y| / d")
-        axes[0].legend(fontsize=7)
-    else:
-        fig, (a1, a2) = plt.subplots(1, 2, figsize=(13, 4.5))
-        ab = [r for r in done if r["part"] in ("a", "b")]
-        y = np.arange(len(ab))[::-1]
-        col = [float(r["dy_side_late_mean"] or r["dy_late_mean"]) for r in ab]
-        err = [float(r["dy_side_late_stderr"] or r["dy_late_stderr"]) for r in ab]
-        a1.errorbar(
-            col,
-            y,
-            xerr=err,
-            fmt="o",
-            capsize=3,
-            label="late Delta y towards the wider side (b: left minus right)",
-        )
-        a1.errorbar(
-            [float(r["abs_dy_late_mean"]) for r in ab],
-            y - 0.2,
-            xerr=[float(r["abs_dy_late_stderr"]) for r in ab],
-            fmt="s",
-            ms=3,
-            capsize=3,
-            label="late |Delta y|",
-        )
-        a1.set_yticks(y)
-        a1.set_yticklabels([f"{r['part']}) {r['setting']}" for r in ab], fontsize=8)
-        a1.axvline(0, color="k", lw=0.5)
-        a1.axvline(AKIYAMA_DRY, color="0.5", ls=":", lw=0.8)
-        a1.set_xlabel("d (dotted: Akiyama's ~20 d)")
-        a1.legend(fontsize=7)
-        a1.set_title("a), b): unequal and symmetric containers", fontsize=9)
-        c = [r for r in done if r["part"] == "c"]
-        for key, marker in (("drive_tilt", "o"), ("gravity_tilt", "s")):
-            other = "gravity_tilt" if key == "drive_tilt" else "drive_tilt"
-            pts = [r for r in c if float(r[other] or 0.0) == 0.0]
-            if key == "gravity_tilt":  # the plumb control belongs to the drive's line
-                pts = [r for r in pts if float(r[key] or 0.0) != 0.0]
-            pts = sorted(pts, key=lambda r: float(r[key] or 0.0))
-            if not pts:
-                continue
-            x = [float(r[key] or 0.0) for r in pts]
-            # right arm minus left: positive when the arm the tilt points to is higher
-            a2.errorbar(
-                x,
-                [-float(r["dy_late_mean"]) for r in pts],
-                yerr=[float(r["dy_late_stderr"]) for r in pts],
-                fmt=marker + "-",
-                capsize=3,
-                label=f"{key.replace('_', ' ')}: late Delta y (right minus left)",
-            )
-            fits = [
-                (xi, -float(r["fit_dy_sat"]))
-                for xi, r in zip(x, pts)
-                if r["fit_dy_sat"] not in ("", "nan")
-            ]
-            if fits:
-                a2.plot(
-                    *zip(*fits),
-                    marker,
-                    mfc="none",
-                    color="0.4",
-                    label=f"{key.replace('_', ' ')}: fitted Delta y_sat",
-                )
-        a2.axhline(0, color="k", lw=0.5)
-        a2.set_xlabel("tilt angle / degrees (positive: towards the right arm)")
-        a2.set_ylabel("d")
-        a2.legend(fontsize=7)
-        a2.set_title("c) a tilted drive, a tube not plumb", fontsize=9)
+    draw = {"air": _plot_air, "figures": _plot_figures}.get(name, _plot_mechanisms)
+    fig = draw(plt, done)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+def _plot_air(plt, done):
+    fig, ax = plt.subplots(figsize=(9, max(3.5, 0.4 * len(done) + 1.5)))
+    y = np.arange(len(done))[::-1]
+    ax.errorbar(
+        [float(r["abs_dy_late_mean"]) for r in done],
+        y,
+        xerr=[float(r["abs_dy_late_stderr"]) for r in done],
+        fmt="o",
+        capsize=3,
+    )
+    for yk, r in zip(y, done):
+        ax.text(float(r["abs_dy_late_mean"]), yk + 0.15, f"  {r['growth_form']}", fontsize=7)
+    ax.set_yticks(y)
+    ax.set_yticklabels([r["setting"] for r in done], fontsize=8)
+    ax.set_xlabel("late |Delta y| / d (mean over seeds ± s.e.), growth form of |Delta y|(t)")
+    ax.axvline(0, color="k", lw=0.5)
+    ax.set_title("With air and without (docs/model.md, 'Interstitial air')", fontsize=9)
+    return fig
+
+
+def _plot_figures(plt, done):
+    fig, axes = plt.subplots(1, 3, figsize=(13, 4))
+    for ax, (f, xlabel) in zip(axes, ((3, "d_t / d"), (4, "density / rho_0"), (5, "e_w"))):
+        rs = sorted((r for r in done if r["figure"] == str(f)), key=lambda r: float(r["value"]))
+        x = [float(r["value"]) for r in rs]
+        ax.errorbar(
+            x,
+            [float(r["abs_dy_late_mean"]) for r in rs],
+            yerr=[float(r["abs_dy_late_stderr"]) for r in rs],
+            fmt="o-",
+            capsize=3,
+            label="ours: late |Delta y|",
+        )
+        pv = [
+            (float(r["value"]), float(r["paper_value"]))
+            for r in rs
+            if r["paper_value"] not in ("", "nan")
+        ]
+        if pv:
+            ax.plot(*zip(*pv), "s", color="firebrick", label="the paper's curve, same time")
+        ax.set_xlabel(xlabel)
+        ax.set_title(f"fig. {f}: {_FIG_SAYS[f]}", fontsize=8)
+        ax.axhline(0, color="k", lw=0.5)
+    axes[0].set_ylabel("late |Delta y| / d")
+    axes[0].legend(fontsize=7)
+    return fig
+
+
+def _plot_mechanisms(plt, done):
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(13, 4.5))
+    ab = [r for r in done if r["part"] in ("a", "b")]
+    y = np.arange(len(ab))[::-1]
+    col = [float(r["dy_side_late_mean"] or r["dy_late_mean"]) for r in ab]
+    err = [float(r["dy_side_late_stderr"] or r["dy_late_stderr"]) for r in ab]
+    a1.errorbar(
+        col,
+        y,
+        xerr=err,
+        fmt="o",
+        capsize=3,
+        label="late Delta y towards the wider side (b: left minus right)",
+    )
+    a1.errorbar(
+        [float(r["abs_dy_late_mean"]) for r in ab],
+        y - 0.2,
+        xerr=[float(r["abs_dy_late_stderr"]) for r in ab],
+        fmt="s",
+        ms=3,
+        capsize=3,
+        label="late |Delta y|",
+    )
+    a1.set_yticks(y)
+    a1.set_yticklabels([f"{r['part']}) {r['setting']}" for r in ab], fontsize=8)
+    a1.axvline(0, color="k", lw=0.5)
+    a1.axvline(AKIYAMA_DRY, color="0.5", ls=":", lw=0.8)
+    a1.set_xlabel("d (dotted: Akiyama's ~20 d)")
+    a1.legend(fontsize=7)
+    a1.set_title("a), b): unequal and symmetric containers", fontsize=9)
+    c = [r for r in done if r["part"] == "c"]
+    for key, marker in (("drive_tilt", "o"), ("gravity_tilt", "s")):
+        other = "gravity_tilt" if key == "drive_tilt" else "drive_tilt"
+        pts = [r for r in c if float(r[other] or 0.0) == 0.0]
+        if key == "gravity_tilt":  # the plumb control belongs to the drive's line
+            pts = [r for r in pts if float(r[key] or 0.0) != 0.0]
+        pts = sorted(pts, key=lambda r: float(r[key] or 0.0))
+        if not pts:
+            continue
+        x = [float(r[key] or 0.0) for r in pts]
+        # right arm minus left: positive when the arm the tilt points to is higher
+        a2.errorbar(
+            x,
+            [-float(r["dy_late_mean"]) for r in pts],
+            yerr=[float(r["dy_late_stderr"]) for r in pts],
+            fmt=marker + "-",
+            capsize=3,
+            label=f"{key.replace('_', ' ')}: late Delta y (right minus left)",
+        )
+        fits = [
+            (xi, -float(r["fit_dy_sat"]))
+            for xi, r in zip(x, pts)
+            if r["fit_dy_sat"] not in ("", "nan")
+        ]
+        if fits:
+            a2.plot(
+                *zip(*fits),
+                marker,
+                mfc="none",
+                color="0.4",
+                label=f"{key.replace('_', ' ')}: fitted Delta y_sat",
+            )
+    a2.axhline(0, color="k", lw=0.5)
+    a2.set_xlabel("tilt angle / degrees (positive: towards the right arm)")
+    a2.set_ylabel("d")
+    a2.legend(fontsize=7)
+    a2.set_title("c) a tilted drive, a tube not plumb", fontsize=9)
+    return fig
