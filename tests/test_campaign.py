@@ -167,3 +167,27 @@ def test_the_committed_sweep_files_write_where_their_campaign_reads():
             spec = load_spec(here / f"{stem}.toml")
             assert spec.prefix == campaign.PREFIXES.get(stem, stem), stem
             assert spec.prefix not in campaign.CAMPAIGNS, stem
+
+
+def test_smallest_resolved_tilt_is_the_least_angle_beyond_three_errors():
+    def row(drive, gravity, m, e, runs="3"):
+        return {
+            "part": "c",
+            "runs": runs,
+            "drive_tilt": drive,
+            "gravity_tilt": gravity,
+            "dy_late_mean": str(m),
+            "dy_late_stderr": str(e),
+        }
+
+    rows = [
+        row("0.0", "0.0", 5.0, 0.1),  # the plumb tube is not an angle
+        row("0.5", "0.0", 0.29, 0.1),  # 2.9 s.e.
+        row("2.0", "0.0", -0.31, 0.1),  # 3.1 s.e., of either sign
+        row("1.0", "0.0", 9.0, 0.1, runs="0"),  # not run
+        row("5.0", "0.0", 3.0, 0.1),
+        row("0.0", "1.0", 0.2, 0.1),
+        {"part": "a", "runs": "6", "drive_tilt": "", "gravity_tilt": ""},
+    ]
+    assert campaign.smallest_resolved_tilt(rows) == 2.0
+    assert campaign.smallest_resolved_tilt(rows, "gravity_tilt") is None

@@ -61,5 +61,10 @@ def run(args) -> int:
             f"|Delta y| = {float(r['abs_dy_late_mean']):.3f} ± "
             f"{float(r['abs_dy_late_stderr']):.3f} d"
         )
+    if args.name == "mechanisms":
+        for key in ("drive_tilt", "gravity_tilt"):
+            angle = campaign.smallest_resolved_tilt(rows, key)
+            said = f"{angle:g} degrees" if angle is not None else "none of the angles run"
+            print(f"smallest {key.replace('_', ' ')} with late Delta y beyond 3 s.e.: {said}")
     print("wrote " + ", ".join(paths.values()))
     return 0

@@ -338,6 +338,22 @@ def _text(v) -> str:
     return str(v)
 
 
+def smallest_resolved_tilt(rows: list[dict], key: str = "drive_tilt") -> float | None:
+    """The smallest angle ``key`` (drive_tilt or gravity_tilt, the other at 0) whose late
+    Delta y is more than 3 standard errors from zero: the verticality an experiment on
+    this tube needs. None when no angle run resolves one."""
+    other = "gravity_tilt" if key == "drive_tilt" else "drive_tilt"
+    angles = []
+    for r in rows:
+        if r.get("part") != "c" or r["runs"] in ("", "0") or float(r[other] or 0.0) != 0.0:
+            continue
+        angle = float(r[key] or 0.0)
+        m, e = float(r["dy_late_mean"]), float(r["dy_late_stderr"])
+        if angle != 0.0 and abs(m) > 3 * e:
+            angles.append(angle)
+    return min(angles) if angles else None
+
+
 def figure_verdicts(rows: list[dict]) -> list[dict]:
     """Per figure of the ``figures`` campaign: is the paper's trend there, beyond 2
     standard errors of late |Delta y|?
