@@ -432,3 +432,23 @@ def test_report_only_summarises_the_finished_runs_and_runs_nothing(tmp_path, tin
             os.remove(j.path)
     assert cli.main(["sweep", str(path), "--report-only"]) == 2
     assert "no finished run in" in capsys.readouterr().err
+
+
+def test_dry_run_lists_each_reading_s_finished_runs_and_work_left(tmp_path, tiny_scene, capsys):
+    """`--dry-run` runs nothing and prints, per reading, the runs finished and the
+    grain-steps left: none for a finished reading, one run's N x steps for a missing run."""
+    path = _write(tmp_path, tiny_scene, "dry", duration=2.0)
+    assert cli.main(["sweep", str(path), "--no-progress"]) == 0
+    jobs = {(dict(j.tags)["variant"], j.seed): j for j in load_spec(path).jobs(files=True)}
+    os.remove(jobs[("soft", 1)].path)
+    capsys.readouterr()
+    assert cli.main(["sweep", str(path), "--dry-run"]) == 0
+    out = capsys.readouterr().out
+    rows = {line.split()[0]: line.split() for line in out.splitlines() if " of " in line}
+    with h5py.File(jobs[("rough", 0)].path, "r") as f:
+        n = f["particles/all/diameter"].shape[0]  # the same fill in both readings
+    assert rows["rough"][1:4] == ["2", "of", "2"] and float(rows["rough"][4]) == 0.0
+    assert rows["soft"][1:4] == ["1", "of", "2"]
+    steps = round(2.0 / jobs[("soft", 1)].scene.dt)
+    assert float(rows["soft"][4]) == pytest.approx(n * steps, rel=5e-3)  # printed to 3 digits
+    assert not os.path.exists(jobs[("soft", 1)].path)

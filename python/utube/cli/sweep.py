@@ -102,6 +102,7 @@ def run(args) -> int:
             flush=True,
         )
     if args.dry_run:
+        _print_work_left(jobs)
         return 0
     if args.report_only:
         return _report_only(spec, jobs, args.file)
@@ -126,6 +127,43 @@ def run(args) -> int:
         tags = dict(r.job.tags)
         print(f"failed: {tags.get('variant') or 'base'} seed {r.job.seed}: {r.error}", flush=True)
     return 1 if failed else 0
+
+
+# One core of the AMD EPYC (Zen 3) of BENCHMARKS.md in a two-worker sweep of the paper's
+# U-tube, 2026-12-17: 7.5e7 grain-steps/s for both. Only to turn grain-steps into hours.
+NS_PER_GRAIN_STEP = 27.0
+
+
+def _print_work_left(jobs) -> None:
+    """Per reading: runs finished of all, and the grain-steps left (an unfinished run's
+    file counts what it has done), with the core-hours they take at NS_PER_GRAIN_STEP."""
+    from ..sweeps import InvalidJob, Progress, finished_result
+
+    bar = Progress(jobs, enabled=False)
+    bar.poll()
+    table: dict[str, list] = {}
+    for k, j in enumerate(jobs):
+        if isinstance(j, InvalidJob):
+            continue
+        name = dict(j.tags).get("variant") or "base"
+        extra = "".join(f" {key} = {v:g}" for key, v in j.tags if key != "variant")
+        row = table.setdefault(name + extra, [0, 0, 0])
+        row[1] += 1
+        if finished_result(j) is not None:
+            row[0] += 1
+        else:
+            row[2] += bar.total[k] - bar.done_steps.get(k, 0)
+    print(f"{'reading':<32} {'finished':>9} {'grain-steps left':>17} {'core-hours':>11}")
+    for name, (done, n, left) in table.items():
+        hours = left * NS_PER_GRAIN_STEP * 1e-9 / 3600
+        print(f"{name:<32} {done:>4} of {n:<2} {left:>17.3g} {hours:>11.2f}")
+    left = sum(r[2] for r in table.values())
+    print(
+        f"utube sweep: {left:.3g} grain-steps left, about "
+        f"{left * NS_PER_GRAIN_STEP * 1e-9 / 3600:.1f} core-hours at {NS_PER_GRAIN_STEP:g} ns "
+        "per grain-step (one AMD EPYC Zen 3 core in a two-worker sweep; BENCHMARKS.md)",
+        flush=True,
+    )
 
 
 def _report_only(spec, jobs, file: str) -> int:
