@@ -138,7 +138,11 @@ def test_air_rows_carry_the_growth_form_of_the_seed_mean(tmp_path, monkeypatch):
         for sign in (1.0, -1.0, 1.0)
     ]
     monkeypatch.setattr(sweeps, "read_results", lambda path: records)
-    values = {"dry": {}, "air_200um_1atm": {"dy_late_abs_mean": "5.0"}}
+    values = {
+        "dry": {},
+        "air_200um_1atm": {"dy_late_abs_mean": "5.0"},
+        "dry_w025": {"runs": "0", "failed": "3", "error": "grain 7 left the container"},
+    }
     _summary(tmp_path / "air_utube_summary.csv", values)
     _runs(tmp_path / "air_utube_runs.csv", values)
     paths = campaign.write_campaign("air", str(tmp_path))
@@ -148,7 +152,9 @@ def test_air_rows_carry_the_growth_form_of_the_seed_mean(tmp_path, monkeypatch):
     assert wet["growth_form"] == "saturating"
     assert float(wet["growth_rate"]) == pytest.approx(1 / 600.0, rel=0.15)
     assert (wet["pressure"], wet["grain_diameter"]) == ("101325.0", "0.0002")
-    assert rows["akiyama_dry"]["runs"] == "0"
+    assert rows["akiyama_dry"]["runs"] == "0" and rows["akiyama_dry"]["growth_note"] == ""
+    assert rows["utube_dry_w025"]["runs"] == "0"
+    assert rows["utube_dry_w025"]["growth_note"] == "3 run(s) failed: grain 7 left the container"
     assert set(paths) >= {"summary", "figure"}
     assert (tmp_path / "air_figure.png").stat().st_size > 0
 

@@ -53,7 +53,9 @@ def run(args) -> int:
     rows = campaign.campaign_rows(args.name, args.dir)
     for r in rows:
         if r["runs"] == "0":
-            print(f"{r['setting']:<24} not run yet ({r['sweep']})")
+            failed = r.get("growth_note") or r.get("fit_note") or ""
+            said = failed if " failed: " in failed else "not run yet"
+            print(f"{r['setting']:<24} {said} ({r['sweep']})")
             continue
         print(
             f"{r['setting']:<24} {r['runs']:>2} runs  late Delta y = "

@@ -264,6 +264,10 @@ def campaign_rows(name: str, directory: str) -> list[dict]:
         row.update({k: _text(v) for k, v in s.extra.items() if k in row})
         if got is None or got["runs"] == "0":
             row.update(runs="0", changes=got["changes"] if got else "(not run)")
+            failed = got.get("failed", "0") if got else "0"
+            note = next((k for k in ("growth_note", "fit_note") if k in row), None)
+            if failed not in ("", "0") and note:  # every run of it failed: say how
+                row[note] = f"{failed} run(s) failed: {got.get('error', '')}"
             rows.append(row)
             continue
         row.update(
