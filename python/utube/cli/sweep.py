@@ -137,7 +137,8 @@ NS_PER_GRAIN_STEP = 27.0
 def _print_work_left(jobs) -> None:
     """Per reading: runs finished of all, and the grain-steps left (an unfinished run's
     file counts what it has done), with the core-hours they take at NS_PER_GRAIN_STEP."""
-    from ..sweeps import InvalidJob, Progress, finished_result
+    from ..sweeps import InvalidJob, Progress
+    from ..sweeps.jobs import is_finished
 
     bar = Progress(jobs, enabled=False)
     bar.poll()
@@ -149,7 +150,7 @@ def _print_work_left(jobs) -> None:
         extra = "".join(f" {key} = {v:g}" for key, v in j.tags if key != "variant")
         row = table.setdefault(name + extra, [0, 0, 0])
         row[1] += 1
-        if finished_result(j) is not None:
+        if is_finished(j):  # its status only: a dry run reads no series
             row[0] += 1
         else:
             row[2] += bar.total[k] - bar.done_steps.get(k, 0)

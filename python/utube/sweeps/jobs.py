@@ -273,15 +273,29 @@ def _file_status(job: Job) -> tuple[str | None, float | None]:
     return status, held
 
 
-def finished_result(job: Job) -> JobResult | None:
-    """The job's result read from its file when the file holds it finished (complete at
-    the job's duration, or failed), else None: nothing is run or written. For a report
-    of the runs a sweep has finished so far (``utube sweep --report-only``)."""
+def _finished_status(job: Job) -> str | None:
+    """ "complete" or "failed" when the job's file holds its run finished (complete at the
+    job's duration, or failed), else None; reads the file's status, not its series."""
     try:
         status, held = _file_status(job)
     except (io.RunFileError, OSError, ValueError):
         return None
-    if status == "complete" and held == job.duration:
+    if (status == "complete" and held == job.duration) or status == "failed":
+        return status
+    return None
+
+
+def is_finished(job: Job) -> bool:
+    """Whether the job's file holds its run finished (what a sweep keeps, not runs)."""
+    return _finished_status(job) is not None
+
+
+def finished_result(job: Job) -> JobResult | None:
+    """The job's result read from its file when the file holds it finished (complete at
+    the job's duration, or failed), else None: nothing is run or written. For a report
+    of the runs a sweep has finished so far (``utube sweep --report-only``)."""
+    status = _finished_status(job)
+    if status == "complete":
         return _file_result(job, "complete", kept=True)
     if status == "failed":
         return _file_result(job, "failed", error=io.read_error(job.path), kept=True)
