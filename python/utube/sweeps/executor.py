@@ -33,7 +33,15 @@ import numpy as np
 from .jobs import InvalidJob, Job, JobResult, failed_result, invalid_result, run_job
 from .progress import Progress
 
-__all__ = ["execute", "run_jobs", "run_sweep", "default_workers", "median_wall", "PARENT_POLL"]
+__all__ = [
+    "execute",
+    "run_jobs",
+    "run_sweep",
+    "breadth_first",
+    "default_workers",
+    "median_wall",
+    "PARENT_POLL",
+]
 
 POLL_SECONDS = 2.0
 PARENT_POLL = 0.5
@@ -90,7 +98,9 @@ def execute(
     elif scheduler is not None or local_cluster is not None:
         with _dask_client(scheduler, local_cluster) as client:
             # pure=False: two equal jobs are still two runs (Dask would merge them).
-            submit = lambda f, x: client.submit(f, x, pure=False)  # noqa: E731
+            # priority: Dask starts the items in the order given, as a pool does.
+            order = {id(x): -k for k, x in enumerate(items)}
+            submit = lambda f, x: client.submit(f, x, pure=False, priority=order[id(x)])  # noqa: E731
             _drain(submit, _wait_dask, fn, items, results, on_done, on_error, poll)
     else:
         n = default_workers() if workers is None else workers
@@ -248,7 +258,8 @@ def run_sweep(
     result per entry, in order, with progress in grain-steps read from the run files.
     A job that fails does not stop the others."""
     results: list[JobResult | None] = [None] * len(jobs)
-    todo = [k for k, j in enumerate(jobs) if not isinstance(j, InvalidJob)]
+    todo = breadth_first(jobs)
+    todo = [k for k in todo if not isinstance(jobs[k], InvalidJob)]
     bar = Progress(jobs, progress, stream=stream)
     for k, j in enumerate(jobs):
         if isinstance(j, InvalidJob):
@@ -271,6 +282,20 @@ def run_sweep(
     for k, r in zip(todo, done):
         results[k] = r
     return results  # type: ignore[return-value]
+
+
+def breadth_first(jobs: list) -> list[int]:
+    """The indices of ``jobs`` in the order a sweep starts them: the first seed of every
+    setting (a job's ``tags``) before the second seed of any, settings in the order of
+    ``jobs``. A sweep stopped after k runs of S settings then holds floor(k/S) or
+    ceil(k/S) seeds of each (with one worker; W workers add at most W - 1 to that)."""
+    rank: dict = {}
+    keys = []
+    for k, j in enumerate(jobs):
+        r = rank.get(j.tags, 0)
+        rank[j.tags] = r + 1
+        keys.append((r, k))
+    return [k for _, k in sorted(keys)]
 
 
 def median_wall(results) -> float:
