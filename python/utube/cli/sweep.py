@@ -230,8 +230,15 @@ def _print_table(spec, jobs, results) -> None:
         print(
             line + f" {r['runs']:>4} {_pm(r['dy_late_mean'], r['dy_late_stderr']):>18} "
             f"{_pm(r['dy_surface_late_mean'], r['dy_surface_late_stderr']):>18} "
-            f"{_pm(r['dy_sat_mean_abs'], r['dy_sat_stderr']):>18}" + line_side
+            f"{_pm(r['dy_sat_mean_abs'], r['dy_sat_stderr']):>18}" + line_side + _short(r)
         )
+
+
+def _short(row) -> str:
+    """A mark for a setting with fewer finished runs than the sweep asks (a stopped
+    sweep's report)."""
+    runs, asked = int(row["runs"]), int(row["seeds_asked"])
+    return f"   ({runs} of {asked} seeds)" if runs < asked else ""
 
 
 def _pm(a: str, b: str) -> str:

@@ -44,6 +44,7 @@ SUMMARY_COLUMNS = (
     "runs",
     "failed",
     "seeds",
+    "seeds_asked",
     "duration",
     "window_from",
     "n_grains",
@@ -210,6 +211,9 @@ def summarise(spec: SweepSpec, jobs: list, results: list[JobResult]) -> list[dic
                 "runs": str(len(ok)),
                 "failed": str(len(rs) - len(ok)),
                 "seeds": " ".join(str(r.job.seed) for r in ok),
+                # what the sweep file asks: a report of a stopped sweep shows which
+                # settings have fewer runs than that (runs < seeds_asked)
+                "seeds_asked": str(len(spec.seeds)),
                 "duration": _r(spec.duration),
                 "window_from": _r(ok[0].saturation.t_from) if ok else "nan",
                 "n_grains": " ".join(sorted({str(r.n_grains) for r in ok})),
