@@ -224,6 +224,38 @@ def _lammps(tmp_path, sim, steps, every):
     return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, env=env), out
 
 
+# Why 100: the two codes' round-off differs at every step (their sums run in other
+# orders), not once at the start, and a discrepancy of a few ulps per step in the forces
+# is a seed of a few ulps; a seed that is k ulps grows to about k times the one-ulp
+# envelope, so 100 allows seeds of up to ~100 ulps (measured on the AVX-512, AVX2 and
+# scalar paths of one Zen 5: LAMMPS at most 1.2 times the envelope, docs/testing.md).
+# A physics difference is far outside it: LAMMPS's gamma_n 1 % off gives 8.6e4 times the
+# envelope in the kinetic energy and 1.2e5 in the centre of mass.
+ULP_FACTOR = 100.0
+
+
+def _one_ulp_run(sim, every, samples):
+    """From ``sim``'s state, on its own vector path, every position moved up by one ulp:
+    (t, y_cm, KE) every ``every`` steps for ``samples`` samples. ``sim`` is untouched."""
+    other = utube.Simulation(sim.scene, seed=0, simd=sim.simd)
+    other.set_state(sim.get_state())
+    pos = other.positions
+    pos[:] = np.nextafter(pos, np.inf)
+    out = []
+    for _ in range(samples):
+        other.step(every)
+        out.append((other.t, float(other.positions[:, 1].mean()), other.kinetic_energy()))
+    return np.array(out)
+
+
+def _gap(a, b, relative):
+    """|a - b|, relative to b when ``relative``; a floor of one ulp of a's scale keeps a
+    ratio to a zero envelope (two runs still bit for bit) finite."""
+    gap = np.abs(a - b) / (np.abs(b) if relative else 1.0)
+    scale = 1.0 if relative else np.abs(a).max()
+    return np.maximum(gap, np.finfo(float).eps * scale)
+
+
 def _period_means(t, y, period, n_bins):
     """Per drive period, the mean of y in each of n_bins phase bins: (periods, bins)."""
     k = np.floor(t / period).astype(int)
@@ -246,9 +278,11 @@ def test_a_shaken_bed_against_lammps(tmp_path):
 
     Until the bed first takes off (g_eff < 0 until w t = pi + asin(1/Gamma), t = 7.7
     t0) it is pressed down and the two codes differ by their round-off only, which the
-    contacts amplify slowly: measured 3e-10 d in the centre of mass and 1e-7 of the
-    kinetic energy at t = 7 t0 (a 10 % larger gamma_n in one code moves the kinetic
-    energy by 2e-4 within 0.05 t0). After take-off and landing the trajectories part
+    contacts amplify. How much they amplify it is measured here, not assumed: the same
+    state with every position moved by one ulp, run on utube's own path over the same
+    window, gives the envelope a round-off seed grows to (its running maximum); LAMMPS
+    must stay within ULP_FACTOR of it at every sample (docs/testing.md quotes both on
+    each host and path). After take-off and landing the trajectories part
     chaotically (1e-6 by 12 t0), so from then on what is compared is the bed's state by
     phase: both quantities averaged over each eighth of a period, period by period; over
     periods 2-7 the two codes' means agree in every phase bin within 4 standard errors of
@@ -261,6 +295,7 @@ def test_a_shaken_bed_against_lammps(tmp_path):
     every = 500  # 0.05 t0
     steps = every * int(math.ceil(7 * period / (every * scene.dt)))
     proc, out = _lammps(tmp_path, sim, steps, every)
+    seeded = _one_ulp_run(sim, every, int(math.ceil(7.0 / (every * scene.dt))))
     try:
         ours = []
         for _ in range(steps // every):
@@ -279,8 +314,18 @@ def test_a_shaken_bed_against_lammps(tmp_path):
     np.testing.assert_allclose(theirs[:, 0] * scene.dt, ours[:, 0], rtol=1e-12)
     t = ours[:, 0]
     early = t < 7.0  # pressed down: the same trajectory to round-off
-    assert np.abs(ours[early, 1] - theirs[early, 1]).max() < 3e-9
-    assert np.abs(ours[early, 2] / theirs[early, 2] - 1).max() < 1e-6
+    n = int(early.sum())
+    assert len(seeded) >= n
+    seeded = seeded[:n]
+    for col, rel in ((1, False), (2, True)):
+        envelope = np.maximum.accumulate(_gap(ours[:n, col], seeded[:, col], rel))
+        gap = _gap(ours[:n, col], theirs[:n, col], rel)
+        worst = np.argmax(gap / envelope)
+        assert np.all(gap <= ULP_FACTOR * envelope), (
+            f"column {col}: LAMMPS differs by {gap[worst]:.3g} at t = {t[worst]:.2f}, "
+            f"{gap[worst] / envelope[worst]:.3g} times what one ulp grows to by then "
+            f"({envelope[worst]:.3g})"
+        )
     for col in (1, 2):
         a = _period_means(t, ours[:, col], period, 8)[1:7]
         b = _period_means(t, theirs[:, col], period, 8)[1:7]
