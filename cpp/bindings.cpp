@@ -709,6 +709,35 @@ PYBIND11_MODULE(_core, m) {
              std::copy(c.begin(), c.end(), out.mutable_data());
              return out;
            })
+      .def(
+          "contact_forces",
+          [](const EngineApi& s) {
+            const ContactForces c = s.contact_forces();
+            const auto ids = [](const std::vector<std::uint32_t>& v) {
+              py::array_t<std::uint32_t> a(py::ssize_t(v.size()));
+              std::copy(v.begin(), v.end(), a.mutable_data());
+              return a;
+            };
+            const auto vecs = [](const std::vector<double>& v) {
+              py::array_t<double> a({py::ssize_t(v.size() / 2), py::ssize_t(2)});
+              std::copy(v.begin(), v.end(), a.mutable_data());
+              return a;
+            };
+            py::dict d;
+            d["i"] = ids(c.i);
+            d["j"] = ids(c.j);
+            d["normal"] = vecs(c.normal);
+            d["tangential"] = vecs(c.tangential);
+            d["branch"] = vecs(c.branch);
+            d["wall_grain"] = ids(c.wall_grain);
+            d["wall"] = ids(c.wall);
+            d["wall_normal"] = vecs(c.wall_normal);
+            d["wall_tangential"] = vecs(c.wall_tangential);
+            d["wall_branch"] = vecs(c.wall_branch);
+            return d;
+          },
+          "the contacts now with their forces (eq. 1 at the current state; "
+          "Simulation.contact_forces)")
       .def("wall_candidates",
            [](const EngineApi& s) {
              std::vector<std::uint32_t> grain, wall;

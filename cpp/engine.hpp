@@ -69,6 +69,7 @@ class EngineApi {
   virtual void reset_peak_overlap() = 0;
   virtual HeightDifference height_difference() const = 0;
   virtual std::vector<std::uint32_t> contacts() const = 0;
+  virtual ContactForces contact_forces() const = 0;
   virtual void wall_candidates(std::vector<std::uint32_t>& grain,
                                std::vector<std::uint32_t>& wall) const = 0;
   virtual std::uint64_t neighbour_builds() const = 0;
@@ -147,6 +148,7 @@ class EngineImpl final : public EngineApi {
   void reset_peak_overlap() override { s_.reset_peak_overlap(); }
   HeightDifference height_difference() const override { return s_.height_difference(); }
   std::vector<std::uint32_t> contacts() const override { return s_.contacts(); }
+  ContactForces contact_forces() const override { return s_.contact_forces(); }
   void wall_candidates(std::vector<std::uint32_t>& grain,
                        std::vector<std::uint32_t>& wall) const override {
     s_.wall_candidates(grain, wall);

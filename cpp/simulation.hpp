@@ -102,6 +102,23 @@ struct HeightDifference {
   std::uint64_t n_left, n_right;
 };
 
+// The contacts of the current state with their forces (Simulation::contact_forces),
+// for coarse-grained stresses and force networks. Vectors are (M, 2) row-major,
+// [x0, y0, x1, y1, ...].
+struct ContactForces {
+  // Grain pairs i < j (ids), sorted by i then j: the force on i from j (its normal and
+  // tangential parts; the force on j is minus it) and the branch vector r_j - r_i,
+  // from i's centre to j's.
+  std::vector<std::uint32_t> i, j;
+  std::vector<double> normal, tangential, branch;
+  // Soft walls (none with hard walls, which act by impulses, not forces): the grain,
+  // the wall's id (a segment, then the corners after them), the force on the grain
+  // from the wall and the branch vector from the grain's centre to the contact point,
+  // the point of the wall nearest to the centre. Sorted by grain, then wall.
+  std::vector<std::uint32_t> wall_grain, wall;
+  std::vector<double> wall_normal, wall_tangential, wall_branch;
+};
+
 inline bool openmp_available() {
 #if defined(_OPENMP)
   return true;
@@ -410,6 +427,83 @@ class Simulation {
     }
     return out;
   }
+  // The contacts now with their forces: eq. 1 (eq1_force, contact.hpp, the function
+  // the time loop's kernels call) evaluated here, on demand and outside the time loop,
+  // so that a run that never asks pays nothing. It is evaluated at the state the views
+  // show: positions and the current (full-step) velocities, as the force pass of a new
+  // state does (step(0)); the time loop's last pass saw the dashpot velocity of its
+  // step (half step or predicted), which differs by O(dt) in the dashpot terms. Always
+  // in double (integrator.precision = "mixed" computes its pairs in float). The law has
+  // no tangential springs (the friction is a capped dashpot): there is no history to
+  // read. The normal part is eq. 1 without friction, the tangential the rest.
+  ContactForces contact_forces() const {
+    ContactForces out;
+    if (nl_.n != n_) return out;
+    const double *x = pos(), *v = vel(), *r = radius(), *m = mass(), *w = omega();
+    const ContactParams& p = cfg_.contact;
+    const double f = p.dashpot_factor();
+    const bool fric = friction_ || rotation_;
+    std::vector<std::uint64_t> keys;
+    std::vector<double> rows;  // normal, tangential, branch: 6 per contact
+    nl_.for_each_pair([&](std::size_t si, std::size_t sj) {
+      std::size_t a = id(si), b = id(sj);
+      if (b < a) std::swap(a, b);  // with `sort`, slots and ids need not agree on the order
+      const double dx = x[a] - x[b], dy = x[n_ + a] - x[n_ + b];
+      const double d_ij = r[a] + r[b];
+      const double r2 = dx * dx + dy * dy;
+      if (!(r2 < d_ij * d_ij)) return;
+      const double rr = std::sqrt(r2), nx = dx / rr, ny = dy / rr;
+      const double dvx = v[a] - v[b], dvy = v[n_ + a] - v[n_ + b];
+      const double m_r = m[a] * m[b] / (m[a] + m[b]);
+      const double gn = f * p.gamma_n * m_r, gs = f * p.gamma_s * m_r, overlap = d_ij - rr;
+      double nfx, nfy, gx, gy;
+      eq1_force<double, false>(p.k_n, p.mu, nx, ny, overlap, dvx, dvy, gn, gs, nfx, nfy);
+      if (rotation_) {  // the lever arms of contact_force_spin
+        const double spin = rr * (r[a] * w[a] + r[b] * w[b]) / d_ij;
+        double f_t = 0.0;
+        eq1_force<double, true, true>(p.k_n, p.mu, nx, ny, overlap, dvx, dvy, gn, gs, gx, gy, spin,
+                                      &f_t);
+      } else if (fric) {
+        eq1_force<double, true>(p.k_n, p.mu, nx, ny, overlap, dvx, dvy, gn, gs, gx, gy);
+      } else {
+        gx = nfx;
+        gy = nfy;
+      }
+      keys.push_back((std::uint64_t(a) << 32) | std::uint64_t(b));
+      rows.insert(rows.end(), {nfx, nfy, gx - nfx, gy - nfy, -dx, -dy});
+    });
+    put_sorted(keys, rows, out.i, out.j, out.normal, out.tangential, out.branch);
+    if (!soft_) return out;
+    const WallParams& wp = cfg_.walls;
+    // Candidates are in slot order; with `sort` the ids are put in order below.
+    std::vector<std::uint64_t> wkeys;
+    std::vector<double> wrows;
+    for (std::size_t e = 0; e < wall_cand_.size(); ++e) {
+      const std::size_t s = wall_cand_.grain[e], i = id(s);
+      double nx, ny, overlap, nfx, nfy, gx, gy;
+      if (!soft_wall_contact(c_, wall_cand_.wall[e], x[i], x[n_ + i], r[i], nx, ny, overlap))
+        continue;
+      const double lever = r[i] - overlap;
+      eq1_force<double, false>(wp.k_n, wp.mu, nx, ny, overlap, v[i], v[n_ + i], wall_gn_m_[s],
+                               wall_gs_m_[s], nfx, nfy);
+      if (rotation_) {
+        double f_t = 0.0;
+        eq1_force<double, true, true>(wp.k_n, wp.mu, nx, ny, overlap, v[i], v[n_ + i],
+                                      wall_gn_m_[s], wall_gs_m_[s], gx, gy, lever * w[i], &f_t);
+      } else if (soft_friction_) {
+        eq1_force<double, true>(wp.k_n, wp.mu, nx, ny, overlap, v[i], v[n_ + i], wall_gn_m_[s],
+                                wall_gs_m_[s], gx, gy);
+      } else {
+        gx = nfx;
+        gy = nfy;
+      }
+      wkeys.push_back((std::uint64_t(i) << 32) | std::uint64_t(wall_cand_.wall[e]));
+      wrows.insert(wrows.end(), {nfx, nfy, gx - nfx, gy - nfy, -lever * nx, -lever * ny});
+    }
+    put_sorted(wkeys, wrows, out.wall_grain, out.wall, out.wall_normal, out.wall_tangential,
+               out.wall_branch);
+    return out;
+  }
   // Largest (d_ij - r_ij) / d_ij seen by the force loop since the last reset.
   double peak_overlap() const { return 1.0 - std::sqrt(peak_ratio2_); }
   void reset_peak_overlap() { peak_ratio2_ = 1.0; }
@@ -507,6 +601,26 @@ class Simulation {
   }
 
   static double inv_inertia(double m, double r) { return 2.0 / (m * r * r); }  // I = m r^2 / 2
+
+  // contact_forces' rows (6 doubles each: normal, tangential, branch) in the order of
+  // their keys (first id << 32 | second id), appended to the outputs.
+  static void put_sorted(const std::vector<std::uint64_t>& keys, const std::vector<double>& rows,
+                         std::vector<std::uint32_t>& first, std::vector<std::uint32_t>& second,
+                         std::vector<double>& normal, std::vector<double>& tangential,
+                         std::vector<double>& branch) {
+    std::vector<std::size_t> order(keys.size());
+    for (std::size_t k = 0; k < order.size(); ++k) order[k] = k;
+    std::sort(order.begin(), order.end(),
+              [&](std::size_t u, std::size_t q) { return keys[u] < keys[q]; });
+    for (const std::size_t e : order) {
+      first.push_back(std::uint32_t(keys[e] >> 32));
+      second.push_back(std::uint32_t(keys[e]));
+      const double* row = rows.data() + 6 * e;
+      normal.insert(normal.end(), row, row + 2);
+      tangential.insert(tangential.end(), row + 2, row + 4);
+      branch.insert(branch.end(), row + 4, row + 6);
+    }
+  }
 
   // dst[slot] = src[id of the slot] (take), and back (give), for arrays of `parts`
   // consecutive N-blocks: 1 for N-arrays, 2 for [x..., y...].

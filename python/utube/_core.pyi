@@ -641,6 +641,10 @@ class Engine:
         """
     def contact_energy(self) -> float:
         ...
+    def contact_forces(self) -> dict:
+        """
+        the contacts now with their forces (eq. 1 at the current state; Simulation.contact_forces)
+        """
     def contacts(self) -> numpy.typing.NDArray[numpy.uint32]:
         ...
     def height_difference(self) -> tuple[float, int, int]:

@@ -32,6 +32,7 @@ SimulationError = _core.SimulationError
 __all__ = [
     "Simulation",
     "SimulationError",
+    "ContactForces",
     "SettleResult",
     "Diagnostics",
     "engine_config",
@@ -166,6 +167,44 @@ def _check_simd(simd) -> str:
             f"{', '.join(_core.simd_available())} (compiled: {', '.join(_core.simd_compiled())})"
         )
     return simd
+
+
+@dataclass(frozen=True)
+class ContactForces:
+    """The contacts of a state with their forces (``Simulation.contact_forces``), as
+    arrays. Forces in m0 g, lengths in d.
+
+    Grain pairs (M of them, i < j, sorted by i then j): ``i``, ``j`` (M,) grain ids;
+    ``normal`` and ``tangential`` (M, 2): the normal and tangential parts of the force on
+    i from j (eq. 1; the force on j is minus their sum); ``branch`` (M, 2): r_j - r_i,
+    from i's centre to j's.
+
+    Soft walls (K contacts, sorted by grain then wall; none with hard walls):
+    ``wall_grain``, ``wall`` (K,): the grain and the wall's id (the container's wall
+    segments, then its corners); ``wall_normal``, ``wall_tangential`` (K, 2): the force
+    on the grain from the wall; ``wall_branch`` (K, 2): from the grain's centre to the
+    contact point, the point of the wall nearest to the centre."""
+
+    i: np.ndarray
+    j: np.ndarray
+    normal: np.ndarray
+    tangential: np.ndarray
+    branch: np.ndarray
+    wall_grain: np.ndarray
+    wall: np.ndarray
+    wall_normal: np.ndarray
+    wall_tangential: np.ndarray
+    wall_branch: np.ndarray
+
+    @property
+    def force(self) -> np.ndarray:
+        """(M, 2) total force on i from j."""
+        return self.normal + self.tangential
+
+    @property
+    def wall_force(self) -> np.ndarray:
+        """(K, 2) total force on each wall contact's grain."""
+        return self.wall_normal + self.wall_tangential
 
 
 class Simulation:
@@ -761,6 +800,21 @@ class Simulation:
     def contacts(self) -> np.ndarray:
         """(K, 2) pairs i < j of grains in contact now."""
         return self._engine.contacts()
+
+    def contact_forces(self) -> ContactForces:
+        """The contacts now with their forces (``ContactForces``): eq. 1 evaluated by the
+        engine's own contact-law function (``cpp/contact.hpp``) at the current state, on
+        demand (a run that never asks pays nothing). Grain pairs i < j: the force on i
+        from j, split into its normal and tangential parts, and the branch vector
+        r_j - r_i; soft walls: the grain, the wall's id, the force on the grain and the
+        branch from its centre to the contact point. Hard walls act by impulses and have
+        no contacts here. The dashpot sees the current velocities (the time loop's last
+        force pass saw those of the half step or the prediction: an O(dt) difference in
+        the dashpot terms); always double precision. It calls ``step(0)`` first, which
+        takes up a state written through the views (or a new one) as the next step would,
+        and otherwise does nothing: the run's bits are unchanged."""
+        self._engine.step(0)
+        return ContactForces(**self._engine.contact_forces())
 
     def fill_heights(self) -> tuple[float, float]:
         """Surface height of the grains in each arm (U-tube or partitioned box): the mean
