@@ -16,7 +16,7 @@ import numpy as np
 from ..series import TimeSeries
 from . import files
 from .files import RUN_FORMAT, RunFileError
-from .runfile import AIR_PRESSURE, ROWS_ATTR, SERIES
+from .runfile import AIR_PRESSURE, COLUMN_ATTR, ROWS_ATTR, SERIES
 
 __all__ = [
     "read_series",
@@ -26,6 +26,7 @@ __all__ = [
     "read_status",
     "read_error",
     "rows_held",
+    "read_column",
 ]
 
 
@@ -102,6 +103,23 @@ def read_air_pressure(path) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndar
         ds = [g["step"], g["time"], part["position/value"], g["value"]]
         n = rows_held(ds, part.attrs.get(ROWS_ATTR))
         return ds[1][:n], ds[3][:n], g["edges_x"][()], g["edges_y"][()]
+
+    return _reading(path, read)
+
+
+def read_column(path, name: str, spec=None):
+    """(t (S,), values (S, ...), spec(group)) of the snapshot column ``/fields/NAME``
+    that a layer above added (``RunFile.add_column``), as far as it was written;
+    ``spec``: a function of the column's HDF5 group read with it (None: None)."""
+
+    def read(f):
+        key = f"fields/{name}"
+        if key not in f or COLUMN_ATTR not in f[key].attrs:
+            raise RunFileError(f"{path} holds no snapshot column {name}")
+        part, g = f["particles/all"], f[key]
+        ds = [g["step"], g["time"], part["position/value"], g["value"]]
+        n = rows_held(ds, part.attrs.get(ROWS_ATTR))
+        return ds[1][:n], ds[3][:n], None if spec is None else spec(g)
 
     return _reading(path, read)
 

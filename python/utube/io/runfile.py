@@ -127,6 +127,27 @@ def rows_after(grid, every: int, step: int) -> int:
 
 
 AIR_PRESSURE = "fields/air_pressure"  # with air: p = P / P0 at each snapshot
+COLUMN_ATTR = "utube_column"  # on /fields/NAME: a snapshot column a layer above computes
+
+# Snapshot columns that layers above the file layer compute (utube.analysis.fields):
+# kind -> factory(group) -> compute(sim), so that a resumed run computes them again.
+_COLUMN_KINDS: dict = {}
+
+
+def register_column(kind: str, factory) -> None:
+    """Register how a snapshot column of ``kind`` is computed: ``factory(group)`` (the
+    column's HDF5 group, with the attributes and data ``RunFile.add_column`` stored)
+    returns ``compute(sim) -> array``. Called by the module that defines the column
+    when it is imported; ``resume`` needs it for a file holding such a column."""
+    _COLUMN_KINDS[kind] = factory
+
+
+def _column_names(f: h5py.File) -> list[str]:
+    """The added snapshot columns of a file, in the order they are written."""
+    if "fields" not in f:
+        return []
+    g = f["fields"]
+    return sorted(k for k in g if COLUMN_ATTR in g[k].attrs)
 
 
 def _groups(f: h5py.File) -> list[tuple[h5py.Group, list[h5py.Dataset]]]:
@@ -137,6 +158,7 @@ def _groups(f: h5py.File) -> list[tuple[h5py.Group, list[h5py.Dataset]]]:
     snapshots = [part[n]["value"] for n in ("position", "velocity")]
     if AIR_PRESSURE in f:
         snapshots.append(f[AIR_PRESSURE]["value"])
+    snapshots += [f["fields"][name]["value"] for name in _column_names(f)]
     return [
         (obs, [obs["delta_y/step"], obs["delta_y/time"]] + [obs[n]["value"] for n in series]),
         (part, [part["position/step"], part["position/time"]] + snapshots),
@@ -182,6 +204,41 @@ class RunFile(Writer):
         self._last_snapshot_step = -1
         self._resume_rows: tuple[int, int] | None = None
         self._broken: WriteError | None = None
+        # Added snapshot columns: name -> (kind, shape, unit, attrs, data) before the
+        # run is laid out, and name -> compute(sim) for every column the file holds.
+        self._new_columns: dict = {}
+        self._compute: dict = {}
+
+    # ---- added snapshot columns ----
+    def add_column(
+        self, name: str, *, kind: str, shape: tuple, unit: str, attrs: dict, data: dict, compute
+    ) -> None:
+        """One more array to write at every snapshot, as ``/fields/NAME`` {step, time,
+        value} sharing the snapshots' step and time: ``compute(sim)`` gives its value
+        (float64, ``shape``). ``attrs`` and ``data`` (arrays) are stored in its group;
+        ``kind`` names the ``register_column`` factory that computes it again on resume.
+        Only before the run begins."""
+        if self.started:
+            raise RunFileError(f"{self.path}: columns are added before the run begins")
+        if name in self._new_columns or name == "air_pressure":
+            raise RunFileError(f"{self.path}: a snapshot column {name!r} is already there")
+        self._new_columns[name] = (kind, tuple(shape), unit, dict(attrs), dict(data))
+        self._compute[name] = compute
+
+    def _resolve_columns(self) -> None:
+        """A compute for each column the file holds (a resumed run: from its kind)."""
+        for name in _column_names(self.h5):
+            if name in self._compute:
+                continue
+            group = self.h5["fields"][name]
+            kind = files.text(group.attrs[COLUMN_ATTR])
+            factory = _COLUMN_KINDS.get(kind)
+            if factory is None:
+                raise RunFileError(
+                    f"{self.path}: its snapshots hold /fields/{name}, computed by {kind}: "
+                    f"import {kind} (it registers the column) before resuming"
+                )
+            self._compute[name] = factory(group)
 
     # ---- the guard of every write ----
     @contextlib.contextmanager
@@ -360,6 +417,7 @@ class RunFile(Writer):
                 _add_segment(f, line)
                 _put_status(f, "running")
 
+            self._resolve_columns()
             self._restructure(resumed, _bytes_to_allocate(self.h5, rows))
             return
         if self.started:
@@ -372,11 +430,13 @@ class RunFile(Writer):
             if "parameters" not in f:
                 files.write_parameters(f, sim.scene, sim.seed)
             _layout(f, sim, info, os.path.basename(self.checkpoint_path), rows)
+            _add_columns(f, self._new_columns, rows[1])
             _add_segment(f, line)
             _put_status(f, "running")
 
         n = sim.n_grains
-        self._restructure(layout, rows[0] * 8 * (2 + len(SERIES)) + rows[1] * n * 16 * 2)
+        extra = sum(8 * int(np.prod(c[1])) for c in self._new_columns.values())
+        self._restructure(layout, rows[0] * 8 * (2 + len(SERIES)) + rows[1] * (n * 16 * 2 + extra))
 
     def resume_at(self, rows: int, snapshots: int, last_sample: int, last_snapshot: int) -> None:
         """Continue after the checkpoint's rows (the ones after it are redone): checked
@@ -390,6 +450,7 @@ class RunFile(Writer):
                     f"{self.path} does not hold the {n} rows of {group.name} its "
                     f"checkpoint refers to (it has {held}): the file was damaged"
                 )
+        self._resolve_columns()
         self._resume_rows = (rows, snapshots)
         self._last_sample_step, self._last_snapshot_step = last_sample, last_snapshot
 
@@ -441,6 +502,8 @@ class RunFile(Writer):
             ]
             if AIR_PRESSURE in self.h5:
                 columns.append(np.array(sim.air.pressure)[None])
+            for name in _column_names(self.h5):
+                columns.append(np.asarray(self._compute[name](sim), dtype=np.float64)[None])
             self._put_rows(1, columns)
         self._last_snapshot_step = sim.step_count
         self.flush()
@@ -557,6 +620,18 @@ class RunFile(Writer):
 
 
 # ---- structure: only ever on a copy of the file (RunFile._restructure) -------------------
+def _add_columns(f: h5py.File, columns: dict, rows: int) -> None:
+    """The added snapshot columns (``RunFile.add_column``), laid out for ``rows``."""
+    pos = f["particles/all/position"]
+    for name, (kind, shape, unit, attrs, data) in columns.items():
+        g = _time_dependent(f, f"fields/{name}", shape, np.float64, unit, 1, rows, share=pos)
+        g.attrs[COLUMN_ATTR] = kind
+        for key, value in attrs.items():
+            g.attrs[key] = value
+        for key, value in data.items():
+            g.create_dataset(key, data=np.asarray(value))
+
+
 def _put_status(f: h5py.File, status: str, error: str | None = None) -> None:
     f.attrs["utube_status"] = files.status_value(status)
     if error is not None:
