@@ -376,3 +376,22 @@ def test_fields_in_the_run_file_survive_a_resume(tmp_path, tiny_scene):
     np.testing.assert_array_equal(half.grid.points, grid.points)
     # The first row is the settled state's own fields.
     assert np.all(whole.density[0] >= 0) and whole.density[0].max() > 0.5
+
+
+def test_field_writer_averages_during_a_run(tiny_scene):
+    """The in-memory writer samples every 2nd sample moment of a run: its time and phase
+    averages are those of its kept snapshots computed after the fact (to round-off of the
+    order of summation)."""
+    sim = utube.Simulation(tiny_scene, seed=1)
+    sim.settle()
+    w = fields.FieldWriter(
+        fields.Grid.over(sim, 1.0), fields.Kernel(), every=2, phase_bins=3, keep=True
+    )
+    sim.run(6.0, sample_interval=0.5, progress=False, writers=[w])
+    assert w.samples == 7 and len(w.series) == 7
+    np.testing.assert_allclose(w.average.values, fields.average(w.series).values, atol=1e-12)
+    ph = fields.phase_average(w.series, tiny_scene.drive.omega, 3)
+    np.testing.assert_allclose(w.phase_average.values, ph.values, atol=1e-12)
+    np.testing.assert_array_equal(w.phase_average.samples, ph.samples)
+    with pytest.raises(ValueError, match=r"^phase_bins = 0 is invalid"):
+        fields.FieldWriter(w.grid, w.kernel, phase_bins=0)

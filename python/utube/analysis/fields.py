@@ -38,6 +38,7 @@ from __future__ import annotations
 
 import math
 import numbers
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -45,6 +46,7 @@ from scipy.spatial import cKDTree
 from scipy.special import erf
 
 from ..io import readers, runfile
+from ..writers import Writer
 
 __all__ = [
     "QUANTITIES",
@@ -57,6 +59,8 @@ __all__ = [
     "average",
     "phase_average",
     "drive_phase",
+    "stack",
+    "FieldWriter",
     "record",
     "read_fields",
     "COLUMN",
@@ -493,6 +497,101 @@ def stack(snapshots) -> Fields:
         raise ValueError("stack needs at least one snapshot")
     values = np.stack([s.values for s in snaps])
     return Fields(snaps[0].grid, snaps[0].kernel, values, t=np.array([s.t for s in snaps]))
+
+
+# ---- sampling during a run, in memory --------------------------------------------------
+class FieldWriter(Writer):
+    """A writer of ``Simulation.run`` that coarse-grains the state at every ``every``-th
+    sample moment of the run (the run's ``sample_interval`` sets the spacing) and keeps
+    the time average (``average``) and, with ``phase_bins``, the average in bins of the
+    drive's phase (``phase_average``); ``keep=True`` also keeps every snapshot
+    (``series``). In memory only: ``record`` puts fields into a run file."""
+
+    def __init__(
+        self,
+        grid: Grid,
+        kernel: Kernel,
+        *,
+        every: int = 1,
+        phase_bins: int | None = None,
+        keep: bool = False,
+    ):
+        if not isinstance(grid, Grid):
+            raise TypeError("grid must be a utube.analysis.fields.Grid")
+        if not isinstance(kernel, Kernel):
+            raise TypeError("kernel must be a utube.analysis.fields.Kernel")
+        if isinstance(every, bool) or not isinstance(every, (int, np.integer)) or every < 1:
+            raise ValueError(f"every = {every!r} is invalid: must be a whole number >= 1")
+        if phase_bins is not None and (
+            isinstance(phase_bins, bool)
+            or not isinstance(phase_bins, (int, np.integer))
+            or phase_bins < 1
+        ):
+            raise ValueError(
+                f"phase_bins = {phase_bins!r} is invalid: must be a whole number >= 1 (or None)"
+            )
+        self.grid, self.kernel, self.every, self.keep = grid, kernel, int(every), keep
+        self.bins = phase_bins
+        self._seen = 0
+        self._sum = np.zeros((len(QUANTITIES),) + grid.shape)
+        self._n = 0
+        self._bin_sum = None if phase_bins is None else np.zeros((phase_bins,) + self._sum.shape)
+        self._bin_n = None if phase_bins is None else np.zeros(phase_bins, dtype=np.int64)
+        self._kept: list[Fields] = []
+        self.omega = math.nan
+        #: seconds spent coarse-graining (contacts included)
+        self.seconds = 0.0
+
+    def begin(self, sim, info) -> None:
+        if self.bins is not None:
+            d = sim.scene.drive
+            if d.waveform == "none":
+                raise ValueError("phase_bins needs a drive: the scene's drive.waveform is 'none'")
+            self.omega = d.omega
+
+    def sample(self, sim, row) -> None:
+        self._seen += 1
+        if (self._seen - 1) % self.every:
+            return
+        wall = time.perf_counter()
+        f = coarse_grain(sim, self.grid, self.kernel)
+        self.seconds += time.perf_counter() - wall
+        self._sum += f.values
+        self._n += 1
+        if self.bins is not None:
+            k = min(int(drive_phase(sim.t, self.omega) / (2 * math.pi) * self.bins), self.bins - 1)
+            self._bin_sum[k] += f.values
+            self._bin_n[k] += 1
+        if self.keep:
+            self._kept.append(f)
+
+    @property
+    def samples(self) -> int:
+        return self._n
+
+    @property
+    def average(self) -> Fields:
+        """The time average of the snapshots taken."""
+        if self._n == 0:
+            raise ValueError("no fields were sampled yet")
+        return Fields(self.grid, self.kernel, self._sum / self._n, samples=self._n)
+
+    @property
+    def phase_average(self) -> Fields:
+        """The average in each phase bin (``phase_average``'s layout)."""
+        if self.bins is None:
+            raise ValueError("this FieldWriter has no phase bins (phase_bins=None)")
+        with np.errstate(invalid="ignore", divide="ignore"):
+            mean = self._bin_sum / self._bin_n.reshape((-1,) + (1,) * self._sum.ndim)
+        centres = 2 * math.pi * (np.arange(self.bins) + 0.5) / self.bins
+        return Fields(self.grid, self.kernel, mean, samples=self._bin_n.copy(), phase=centres)
+
+    @property
+    def series(self) -> Fields:
+        """Every snapshot taken (``keep=True``)."""
+        if not self.keep:
+            raise ValueError("this FieldWriter keeps no snapshots (keep=False)")
+        return stack(self._kept)
 
 
 # ---- the run file ----------------------------------------------------------------------

@@ -191,6 +191,7 @@ def _new(args) -> int:
 
 def _resume(args, caught) -> int:
     from .. import io
+    from ..analysis import fields  # noqa: F401 - registers the coarse-grained fields' column
 
     path = args.resume
     if args.output is not None and os.path.abspath(args.output) != os.path.abspath(path):
