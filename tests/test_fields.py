@@ -395,3 +395,14 @@ def test_field_writer_averages_during_a_run(tiny_scene):
     np.testing.assert_array_equal(w.phase_average.samples, ph.samples)
     with pytest.raises(ValueError, match=r"^phase_bins = 0 is invalid"):
         fields.FieldWriter(w.grid, w.kernel, phase_bins=0)
+
+
+def test_a_regular_grid_and_the_same_points_give_the_same_fields():
+    """Grid.over finds each grain's points from the block around it, Grid.at from a k-d
+    tree: the same fields to round-off of the order of summation (1e-12 relative)."""
+    sim = packed(mu=0.5, gamma_s=20.0)
+    for kernel in KERNELS:
+        g = fields.Grid.over(sim, spacing=0.7)
+        a = fields.coarse_grain(sim, g, kernel).values
+        b = fields.coarse_grain(sim, fields.Grid.at(sim, g.points), kernel).values
+        np.testing.assert_allclose(a.reshape(b.shape), b, rtol=0, atol=1e-12 * np.abs(b).max())

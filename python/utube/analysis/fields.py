@@ -91,6 +91,7 @@ _LUCY_SUPPORT = math.sqrt(56.0 / 5.0)
 # the perpendicular within the part of the branch inside its support (the Gaussian's
 # is exact).
 _GL_X, _GL_W = np.polynomial.legendre.leggauss(8)
+_CHUNK = 16384  # (contact, point) pairs evaluated at once
 
 
 def _positive(name: str, value, unit: str) -> float:
@@ -141,8 +142,8 @@ class Kernel:
         if self.kind == "gaussian":
             norm = 2.0 * math.pi * w * w * -math.expm1(-0.5 * self.cutoff**2)
             return np.where(r < c, np.exp(-0.5 * (r / w) ** 2) / norm, 0.0)
-        s = np.minimum(r / c, 1.0)
-        return 5.0 / (math.pi * c * c) * (1.0 + 3.0 * s) * (1.0 - s) ** 3
+        u = np.maximum(1.0 - r / c, 0.0)  # 1 + 3 r/c = 4 - 3 u
+        return (5.0 / (math.pi * c * c)) * (u * u * u) * (4.0 - 3.0 * u)
 
     def line(self, q: np.ndarray, b: np.ndarray) -> np.ndarray:
         """int_0^1 phi(|q - s b|) ds for rows of q (the field point minus the segment's
@@ -175,7 +176,8 @@ class Kernel:
             s = a[:, None] + (z - a)[:, None] * (0.5 * (_GL_X + 1.0))
             dx = q[:, 0, None] - s * b[:, 0, None]
             dy = q[:, 1, None] - s * b[:, 1, None]
-            out += 0.5 * (z - a) * (self(np.hypot(dx, dy)) @ _GL_W)
+            # A plain sum, not a BLAS product (whose threads would spin for 8 numbers a row).
+            out += 0.5 * (z - a) * (self(np.hypot(dx, dy)) * _GL_W).sum(axis=1)
         return out
 
 
@@ -372,16 +374,33 @@ def _bins(index: np.ndarray, weights: np.ndarray, size: int) -> np.ndarray:
     return np.bincount(index, weights=weights, minlength=size)
 
 
-def _near(tree: cKDTree, centres: np.ndarray, radius: float):
-    """(centre index, point index) of every point within ``radius`` of each centre."""
+def _near(grid: Grid, centres: np.ndarray, radius: float):
+    """(centre index, point index) of every point within ``radius`` of each centre: on a
+    regular grid from the block of points around each centre (vectorised), for chosen
+    points from a k-d tree."""
+    empty = np.zeros(0, dtype=np.intp)
     if len(centres) == 0:
-        return np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp)
-    hits = tree.query_ball_point(centres, radius)
-    counts = np.fromiter((len(h) for h in hits), dtype=np.intp, count=len(hits))
-    if counts.sum() == 0:
-        return np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp)
-    point = np.concatenate([np.asarray(h, dtype=np.intp) for h in hits if h])
-    return np.repeat(np.arange(len(centres)), counts), point
+        return empty, empty
+    if grid.x is None:
+        hits = grid.tree.query_ball_point(centres, radius)
+        counts = np.fromiter((len(h) for h in hits), dtype=np.intp, count=len(hits))
+        if counts.sum() == 0:
+            return empty, empty
+        point = np.concatenate([np.asarray(h, dtype=np.intp) for h in hits if h])
+        return np.repeat(np.arange(len(centres)), counts), point
+    ny, nx = grid.shape
+    hx, hy = grid.x[1] - grid.x[0] if nx > 1 else 1.0, grid.y[1] - grid.y[0] if ny > 1 else 1.0
+    kx, ky = int(math.ceil(radius / hx)), int(math.ceil(radius / hy))
+    ix = np.rint((centres[:, 0] - grid.x[0]) / hx).astype(np.intp)
+    iy = np.rint((centres[:, 1] - grid.y[0]) / hy).astype(np.intp)
+    ox, oy = np.meshgrid(np.arange(-kx, kx + 1), np.arange(-ky, ky + 1))
+    px = ix[:, None] + ox.ravel()
+    py = iy[:, None] + oy.ravel()
+    dx = grid.x[np.clip(px, 0, nx - 1)] - centres[:, 0, None]
+    dy = grid.y[np.clip(py, 0, ny - 1)] - centres[:, 1, None]
+    keep = (px >= 0) & (px < nx) & (py >= 0) & (py < ny) & (dx * dx + dy * dy <= radius * radius)
+    c, k = np.nonzero(keep)
+    return c, py[c, k] * nx + px[c, k]
 
 
 def coarse_grain_state(
@@ -402,7 +421,7 @@ def coarse_grain_state(
     pts = grid.points
     size = len(pts)
     out = np.zeros((len(QUANTITIES), size))
-    gi, pi = _near(grid.tree, pos, kernel.support)
+    gi, pi = _near(grid, pos, kernel.support)
     phi = kernel(np.hypot(*(pts[pi] - pos[gi]).T))
     mphi = m[gi] * phi
     vx, vy = vel[gi, 0], vel[gi, 1]
@@ -426,10 +445,24 @@ def coarse_grain_state(
         a, b, f = (np.concatenate(v).reshape(-1, 2) for v in (starts, branches, forces))
         if len(a):
             half = 0.5 * float(np.max(np.hypot(b[:, 0], b[:, 1])))
-            ci, pj = _near(grid.tree, a + 0.5 * b, kernel.support + half)
-            line = kernel.line(pts[pj] - a[ci], b[ci])
-            for name, (p, q) in (("xx", (0, 0)), ("xy", (0, 1)), ("yx", (1, 0)), ("yy", (1, 1))):
-                out[_Q["contact_stress_" + name]] = _bins(pj, f[ci, p] * b[ci, q] * line, size)
+            ci_all, pj_all = _near(grid, a + 0.5 * b, kernel.support + half)
+            for k0 in range(0, len(ci_all), _CHUNK):  # in pieces that stay in cache
+                ci, pj = ci_all[k0 : k0 + _CHUNK], pj_all[k0 : k0 + _CHUNK]
+                q = pts[pj] - a[ci]
+                # Only the points within the support of their segment (the block around
+                # its middle holds more): the distance to it, clamped to its ends.
+                bb = b[ci]
+                s = np.clip(np.sum(q * bb, axis=1) / np.sum(bb * bb, axis=1), 0.0, 1.0)
+                near = np.hypot(q[:, 0] - s * bb[:, 0], q[:, 1] - s * bb[:, 1]) < kernel.support
+                ci, pj, q = ci[near], pj[near], q[near]
+                line = kernel.line(q, b[ci])
+                for name, (p, r) in (
+                    ("xx", (0, 0)),
+                    ("xy", (0, 1)),
+                    ("yx", (1, 0)),
+                    ("yy", (1, 1)),
+                ):
+                    out[_Q["contact_stress_" + name]] += _bins(pj, f[ci, p] * b[ci, r] * line, size)
     return Fields(grid, kernel, out.reshape((len(QUANTITIES),) + grid.shape), t=t)
 
 

@@ -3,7 +3,8 @@
 * ``draw_tube``: the container and its grains, coloured by arm or by speed;
 * ``plot_series``: Delta y(t) of one or more runs, with fitted curves;
 * ``plot_sweep``: Delta y_sat against a swept parameter, with error bars;
-* ``animate`` / ``animate_run``: a GIF (Pillow) or MP4 (ffmpeg) of snapshots.
+* ``animate`` / ``animate_run``: a GIF (Pillow) or MP4 (ffmpeg) of snapshots;
+* ``plot_phase_fields``: coarse-grained fields (``utube.analysis.fields``) over a drive period.
 
 Every function draws into ``ax`` when given one and returns what it drew on, so
 figures can be composed; none calls ``plt.show()``.
@@ -289,3 +290,76 @@ def animate_run(run_path, path, color_by: str = "arm", fps: int = 10, dpi: int =
     if len(t) == 0:
         raise ValueError(f"{run_path} holds no snapshots (set output.snapshot_interval)")
     return animate(scene, pos, path, times=t, velocities=vel, color_by=color_by, fps=fps, dpi=dpi)
+
+
+_FIELD_LABELS = {
+    "density": r"$\rho$ / ($m_0 d^{-2}$)",
+    "temperature": r"$T$ / ($m_0 g d$)",
+    "pressure": r"$p = -\mathrm{tr}\,\sigma/2$ / ($m_0 g / d$)",
+    "kinetic_pressure": r"$n T$ / ($m_0 g / d$)",
+    "contact_pressure": r"$p_c$ / ($m_0 g / d$)",
+}
+
+
+def plot_phase_fields(
+    phase_fields,
+    quantities=("density", "temperature", "pressure"),
+    fig=None,
+    log=("temperature",),
+    title: str | None = None,
+):
+    """Coarse-grained fields over one drive period: a row per quantity (a property of
+    ``utube.analysis.fields.Fields``: density, temperature, pressure, ...), a column
+    per phase bin of a phase average (``fields.phase_average`` or a FieldWriter's) on a
+    regular grid, masked outside the container; one colour scale per row, logarithmic
+    for the quantities in ``log``. Returns the figure."""
+    from matplotlib.colors import LogNorm, Normalize
+
+    plt = _pyplot()
+    f = phase_fields
+    grid = f.grid
+    if grid.x is None or f.phase is None:
+        raise ValueError("plot_phase_fields needs a phase average on a regular grid")
+    bins = len(f.phase)
+    if fig is None:
+        c_x, c_y = grid.x[-1] - grid.x[0], grid.y[-1] - grid.y[0]
+        w = 1.1 * bins * max(0.6, 3.2 * c_x / c_y)
+        fig = plt.figure(figsize=(w + 1.2, 3.6 * len(quantities) + 0.6))
+    axes = fig.subplots(len(quantities), bins, squeeze=False, sharex=True, sharey=True)
+    extent = (
+        grid.x[0] - 0.5 * (grid.x[1] - grid.x[0]),
+        grid.x[-1] + 0.5 * (grid.x[1] - grid.x[0]),
+        grid.y[0] - 0.5 * (grid.y[1] - grid.y[0]),
+        grid.y[-1] + 0.5 * (grid.y[1] - grid.y[0]),
+    )
+    for row, name in enumerate(quantities):
+        data = np.where(grid.inside, np.asarray(getattr(f, name), dtype=float), np.nan)
+        finite = data[np.isfinite(data)]
+        if name in log:
+            pos = finite[finite > 0]
+            hi = float(np.max(pos)) if len(pos) else 1.0
+            norm = LogNorm(vmin=max(float(np.min(pos)) if len(pos) else 1e-6, hi * 1e-4), vmax=hi)
+            data = np.where(data > 0, data, np.nan)
+        else:
+            lo = float(np.min(finite)) if len(finite) else 0.0
+            norm = Normalize(vmin=min(lo, 0.0), vmax=float(np.max(finite)) if len(finite) else 1.0)
+        for k in range(bins):
+            ax = axes[row, k]
+            im = ax.imshow(data[k], origin="lower", extent=extent, norm=norm, cmap="viridis")
+            ax.set_aspect("equal")
+            if row == 0:
+                ax.set_title(
+                    f"phase {np.degrees(f.phase[k]):.0f}°\n({int(f.samples[k])} samples)",
+                    fontsize=8,
+                )
+            ax.tick_params(labelsize=7)
+        fig.colorbar(im, ax=list(axes[row]), shrink=0.9, pad=0.01).set_label(
+            _FIELD_LABELS.get(name, name), fontsize=9
+        )
+    for ax in axes[-1]:
+        ax.set_xlabel("x / d", fontsize=8)
+    for ax in axes[:, 0]:
+        ax.set_ylabel("y / d", fontsize=8)
+    if title:
+        fig.suptitle(title, fontsize=10)
+    return fig
