@@ -72,6 +72,40 @@ def test_contact_forces_are_the_engines_forces(mu):
     assert np.all((lengths < 0.5) & (lengths > 0.45))
 
 
+@pytest.mark.parametrize(
+    "changes, options, tol",
+    [
+        ({"grains": {"rotation": True}}, {}, 1e-12),
+        ({"integrator": {"precision": "mixed"}}, {}, 1e-6),
+        ({}, {"sort": "off"}, 1e-12),
+        ({}, {"simd": "scalar"}, 1e-12),
+    ],
+)
+def test_contact_forces_on_every_engine_variant(changes, options, tol):
+    """The same sums with spinning grains (the tangential force sees the contact point's
+    spin), with the mixed-precision kernel (its pairs in float: each force to float's
+    6e-8, summed over a few contacts, against the double evaluation here: 1e-6), without
+    the cell order and on the scalar path (1e-12 of the largest force)."""
+    rng = np.random.default_rng(3)
+    n, L = 60, 8.0
+    pos = lattice(L, 0.97, 0.0)[:n] + rng.uniform(-0.01, 0.01, (n, 2))
+    scene = box(L, L, mu=0.5, gamma_s=20.0, wall_mu=0.5)
+    sim = utube.Simulation(
+        scene.replace(**changes) if changes else scene,
+        positions=pos,
+        velocities=rng.normal(0.0, 0.3, (n, 2)),
+        **options,
+    )
+    if sim.angular_velocities is not None:
+        sim.angular_velocities[:] = rng.normal(0.0, 1.0, n)
+    c = sim.contact_forces()
+    total = np.zeros_like(pos)
+    np.add.at(total, c.i, c.force)
+    np.add.at(total, c.j, -c.force)
+    np.add.at(total, c.wall_grain, c.wall_force)
+    assert np.abs(total - sim.forces).max() < tol * np.abs(sim.forces).max()
+
+
 def test_hard_walls_have_no_contacts():
     """Hard walls act by impulses: no wall contacts, whatever touches them."""
     pos = np.array([[0.5, 0.5], [1.4, 0.5]])
