@@ -1,6 +1,7 @@
 """The sweep runner: a pool (and Dask) give the same bits as a serial loop; sweep files."""
 
 import csv
+import os
 import textwrap
 
 import h5py
@@ -250,3 +251,76 @@ def test_a_sweep_that_names_sides_reports_them(tiny_scene, tmp_path):
     assert cli.main(["sweep", str(tmp_path / "plain.toml"), "--no-progress"]) == 0
     with open(tmp_path / "out2" / "summary.csv") as fh:
         assert "side" not in next(csv.reader(fh))
+
+
+def _dry_sweep(tmp_path, tiny_scene, extra=""):
+    tiny_scene.to_toml(tmp_path / "tiny.toml")
+    path = tmp_path / "dry.toml"
+    path.write_text(
+        'base = "tiny.toml"\nseeds = 1\nduration = 2.0\nsample_interval = 0.5\noutput = "out"\n'
+        "[variants.rough]\n[variants.soft]\nwalls = { e_w = 0.5 }\n" + extra
+    )
+    return path
+
+
+def test_core_time_is_printed_in_the_unit_that_reads():
+    from utube.sweeps.cost import format_core_time
+
+    assert format_core_time(3.04) == "3 core-seconds"
+    assert format_core_time(42.4) == "42 core-seconds"
+    assert format_core_time(300.0) == "5 core-minutes"
+    assert format_core_time(36000.0) == "10 core-hours"
+
+
+def test_every_dry_run_prices_runs_at_the_speed_measured_here(
+    tiny_scene, tmp_path, capsys, monkeypatch
+):
+    """`utube sweep --dry-run` and `utube figure --dry-run` take their speed from the one
+    function (utube.sweeps.cost.measured_rate) and print small costs in seconds."""
+    from utube.sweeps import cost
+
+    calls = []
+
+    def fake(scene, seconds=0.5):
+        calls.append(scene)
+        return 1.0e6
+
+    monkeypatch.setattr(cost, "measured_rate", fake)
+    path = _dry_sweep(tmp_path, tiny_scene)
+    assert cli.main(["sweep", str(path), "--dry-run"]) == 0
+    out = capsys.readouterr().out
+    n = len(calls)
+    assert n == 2  # one measurement per reading (its scene), none per seed
+    assert "at the speed of each reading's scene (1e+06 grain-steps/s), measured here" in out
+    assert "core-hours" not in out and "core-seconds" in out
+    rows = [line.split() for line in out.splitlines() if line.startswith(("rough", "soft"))]
+    steps = sum(float(r[4]) for r in rows)
+    assert f"about {cost.format_core_time(steps / 1e6)}" in out
+    assert cli.main(["figure", "3", "--dry-run"]) == 0
+    out = capsys.readouterr().out
+    assert len(calls) == n + 1 and "1e+06 grain-steps/s, measured here just now" in out
+    assert not os.path.exists(tmp_path / "out")
+
+
+def test_a_dry_run_names_the_fixed_fallback_where_it_cannot_measure(
+    tiny_scene, tmp_path, capsys, monkeypatch
+):
+    from utube.sweeps import cost
+
+    def broken(scene, seconds=0.5):
+        raise RuntimeError("no engine here")
+
+    monkeypatch.setattr(cost, "measured_rate", broken)
+    assert cli.main(["sweep", str(_dry_sweep(tmp_path, tiny_scene)), "--dry-run"]) == 0
+    out = capsys.readouterr().out
+    assert "at the speed of each reading's scene: the fixed fallback of 27 ns per" in out
+    assert "not measured here: RuntimeError: no engine here" in out
+
+
+def test_a_dry_run_with_an_invalid_variant_exits_as_the_run_would(tiny_scene, tmp_path, capsys):
+    path = _dry_sweep(tmp_path, tiny_scene, "[variants.bad]\nwalls = { e_w = 2.0 }\n")
+    assert cli.main(["sweep", str(path), "--dry-run"]) == 1
+    out = capsys.readouterr().out
+    assert "skipped (invalid scene)" in out and "walls.e_w = 2.0" in out
+    assert "1 run(s) of invalid scenes would fail" in out
+    assert not os.path.exists(tmp_path / "out")

@@ -49,7 +49,9 @@ def add_parser(sub) -> None:
         default=None,
         metavar="V1,V2,...",
         help="comma-separated values of the swept parameter, in its unit "
-        "(figures 3-5: d_t in d, density in m0/d^2, e_w; default: the paper's)",
+        "(figures 3-5: d_t in d, density in m0/d^2, e_w; default: the preset's: "
+        "--preset paper runs every value of the paper's axis (9 for figs. 3 and 4, 11 "
+        "for fig. 5), --preset quick 5 of them)",
     )
     p.add_argument(
         "--workers",
@@ -74,7 +76,7 @@ def add_parser(sub) -> None:
     p.add_argument(
         "--dry-run",
         action="store_true",
-        help="print the runs and their cost (particle-steps, and core-hours at a "
+        help="print the runs and their cost (particle-steps, and the core time at a "
         "speed measured here in half a second), run nothing",
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -145,6 +147,7 @@ def _print_cost(p) -> None:
 
     from ..fill import make_fill
     from ..paper.figures import jobs_for
+    from ..sweeps.cost import format_core_time, rate_of
 
     total = 0.0
     print(f"{p.parameter:>18} {'N':>6} {'runs':>5} {'t0 each':>9} {'particle-steps':>15}")
@@ -154,28 +157,19 @@ def _print_cost(p) -> None:
         cost = n * p.runs * (job.duration + job.scene.settle.max_time) / job.scene.dt
         total += cost
         print(f"{v:18g} {n:6d} {p.runs:5d} {job.duration:9g} {cost:15.3g}")
-    rate = measured_rate(jobs_for(p)[0].scene)
+    rate = rate_of(jobs_for(p)[0].scene)
+    speed = rate.describe("the first run's scene")
     print(
         f"total {total:.3g} particle-steps (settling counted at its maximum, "
-        f"settle.max_time): {total / rate / 3600:.3g} core-hours at {rate:.3g} "
-        "particle-steps/s, measured here just now (a short shaken window of the first run's "
-        "scene, one core)"
+        f"settle.max_time): about {format_core_time(total / rate.per_second)} at "
+        f"{speed}"
     )
 
 
-def measured_rate(scene, seconds: float = 0.5) -> float:
-    """Particle-steps per second of ``scene`` on this machine: its fill, shaken for
-    about ``seconds`` of wall time after a short warm-up (one core)."""
-    import time as _time
+def __getattr__(name: str):
+    # measured_rate lives in utube.sweeps.cost, the one estimate of every --dry-run.
+    if name == "measured_rate":
+        from ..sweeps.cost import measured_rate
 
-    from ..simulation import Simulation
-
-    sim = Simulation(scene, seed=0)
-    sim.step(200)  # lists built, forces in place
-    n, wall = 200, 0.0
-    while wall < seconds:
-        n *= 2
-        t = _time.perf_counter()
-        sim.step(n)
-        wall = _time.perf_counter() - t
-    return n * sim.n_grains / wall
+        return measured_rate
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -103,6 +103,14 @@ def run(args) -> int:
         )
     if args.dry_run:
         _print_work_left(jobs)
+        invalid = [j for j in jobs if isinstance(j, InvalidJob)]
+        if invalid:  # as the run would end: non-zero
+            print(
+                f"utube sweep: {len(invalid)} run(s) of invalid scenes would fail "
+                "(the warnings above); fix the sweep file",
+                flush=True,
+            )
+            return 1
         return 0
     if args.report_only:
         return _report_only(spec, jobs, args.file)
@@ -129,42 +137,51 @@ def run(args) -> int:
     return 1 if failed else 0
 
 
-# One core of the AMD EPYC (Zen 3) of BENCHMARKS.md in a two-worker sweep of the paper's
-# U-tube, 2026-12-17: 7.5e7 grain-steps/s for both. Only to turn grain-steps into hours.
-NS_PER_GRAIN_STEP = 27.0
+def __getattr__(name: str):
+    # NS_PER_GRAIN_STEP: the fixed fallback of a dry run's estimate, where a scene
+    # cannot be measured here (utube.sweeps.cost), under its old name.
+    if name == "NS_PER_GRAIN_STEP":
+        from ..sweeps.cost import FALLBACK_NS_PER_GRAIN_STEP
+
+        return FALLBACK_NS_PER_GRAIN_STEP
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
-def _print_work_left(jobs) -> None:
-    """Per reading: runs finished of all, and the grain-steps left (an unfinished run's
-    file counts what it has done), with the core-hours they take at NS_PER_GRAIN_STEP."""
-    from ..sweeps import InvalidJob, Progress
-    from ..sweeps.jobs import is_finished
+def _print_work_left(jobs) -> list:
+    """Per reading: runs finished of all, the grain-steps left (an unfinished run's file
+    counts what it has done) and the core time they take at the speed measured here
+    (``utube.sweeps.cost.work_left``). Returns the rows printed."""
+    from ..sweeps.cost import format_core_time, work_left
 
-    bar = Progress(jobs, enabled=False)
-    bar.poll()
-    table: dict[str, list] = {}
-    for k, j in enumerate(jobs):
-        if isinstance(j, InvalidJob):
-            continue
-        name = dict(j.tags).get("variant") or "base"
-        extra = "".join(f" {key} = {v:g}" for key, v in j.tags if key != "variant")
-        row = table.setdefault(name + extra, [0, 0, 0])
-        row[1] += 1
-        if is_finished(j):  # its status only: a dry run reads no series
-            row[0] += 1
-        else:
-            row[2] += bar.total[k] - bar.done_steps.get(k, 0)
-    print(f"{'reading':<32} {'finished':>9} {'grain-steps left':>17} {'core-hours':>11}")
-    for name, (done, n, left) in table.items():
-        hours = left * NS_PER_GRAIN_STEP * 1e-9 / 3600
-        print(f"{name:<32} {done:>4} of {n:<2} {left:>17.3g} {hours:>11.2f}")
-    left = sum(r[2] for r in table.values())
+    rows = work_left(jobs)
+    print(f"{'reading':<32} {'finished':>9} {'grain-steps left':>17}  core time left")
+    for r in rows:
+        when = format_core_time(r.seconds) if r.grain_steps_left else "-"
+        print(f"{r.reading:<32} {r.finished:>4} of {r.runs:<2} {r.grain_steps_left:>17.3g}  {when}")
+    left = sum(r.grain_steps_left for r in rows)
+    seconds = sum(r.seconds for r in rows)
+    busy = [r for r in rows if r.grain_steps_left]
+    speeds = sorted(r.rate.per_second for r in busy if r.rate.measured)
+    fallback = {r.rate.describe() for r in busy if not r.rate.measured}
+    if not busy:
+        how = "(nothing left to run)"
+    elif len(busy) == 1 and not fallback:
+        how = "at " + busy[0].rate.describe("the reading's first run's scene")
+    else:
+        how = "at the speed of each reading's scene" + (
+            f" ({speeds[0]:.3g}"
+            + (f" to {speeds[-1]:.3g}" if speeds[-1] != speeds[0] else "")
+            + " grain-steps/s), measured here just now (a short shaken window, one core)"
+            if speeds
+            else ""
+        )
+        if fallback:
+            how += ("; " if speeds else ": ") + "; ".join(sorted(fallback))
     print(
-        f"utube sweep: {left:.3g} grain-steps left, about "
-        f"{left * NS_PER_GRAIN_STEP * 1e-9 / 3600:.1f} core-hours at {NS_PER_GRAIN_STEP:g} ns "
-        "per grain-step (one AMD EPYC Zen 3 core in a two-worker sweep; BENCHMARKS.md)",
+        f"utube sweep: {left:.3g} grain-steps left, about {format_core_time(seconds)} {how}",
         flush=True,
     )
+    return rows
 
 
 def _report_only(spec, jobs, file: str) -> int:
