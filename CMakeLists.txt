@@ -88,6 +88,13 @@ target_compile_definitions(_core PRIVATE UTUBE_VERSION="${SKBUILD_PROJECT_VERSIO
 
 install(TARGETS _core DESTINATION utube)
 
+# The campaigns' sweep files, kept in docs/campaign/ (where the docs and `utube sweep
+# docs/campaign/X.toml` name them), installed with the package so that `utube campaign
+# NAME` runs from any folder (utube.paper.campaign.campaign_sources); a copy made at
+# install time, not a second set in the source tree.
+file(GLOB UTUBE_CAMPAIGN_FILES CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/docs/campaign/*.toml")
+install(FILES ${UTUBE_CAMPAIGN_FILES} DESTINATION utube/paper/campaigns)
+
 # The git revision of the source tree, when built from a clone, for the provenance
 # every output file records (utube.buildinfo.git_revision reads it in an installed copy).
 set(UTUBE_GIT_REVISION "")

@@ -197,3 +197,90 @@ def test_smallest_resolved_tilt_is_the_least_angle_beyond_three_errors():
     ]
     assert campaign.smallest_resolved_tilt(rows) == 2.0
     assert campaign.smallest_resolved_tilt(rows, "gravity_tilt") is None
+
+
+def test_a_campaign_runs_from_any_folder_into_a_folder_of_the_user(tmp_path, monkeypatch, capsys):
+    """`utube campaign NAME` from a folder outside the repository: the sweep files come
+    from where utube keeps them (installed, or the source tree), and every output and
+    run file of every sweep goes into ./campaign, never beside the files read."""
+    import os
+
+    from utube import sweeps
+
+    monkeypatch.chdir(tmp_path)
+    before = {f: sorted(os.listdir(f)) for f in campaign.campaign_sources() if os.path.isdir(f)}
+    ran = []
+
+    def fake_run(jobs, **kw):
+        ran.extend(j.path for j in jobs)
+        return []
+
+    written = []
+    monkeypatch.setattr(sweeps, "run_sweep", fake_run)
+    monkeypatch.setattr(sweeps, "write_sweep", lambda spec, jobs, res: written.append(spec))
+    assert cli.main(["campaign", "air", "--no-progress"]) == 0
+    out = capsys.readouterr().out
+    home = tmp_path / "campaign"
+    assert f"results in {home}" in out
+    assert ran and all(p.startswith(str(home / "runs")) for p in ran)
+    assert {s.output for s in written} == {str(home)}
+    assert (home / "air_summary.csv").exists()
+    sources = [f for _, f, _ in campaign.campaign_specs("air", str(home))]
+    assert all(os.path.dirname(f) in campaign.campaign_sources() for f in sources)
+    assert all(sorted(os.listdir(f)) == before[f] for f in before)  # nothing written there
+
+
+def test_campaign_dry_run_from_any_folder_runs_and_writes_nothing(tmp_path, monkeypatch, capsys):
+    from utube.sweeps import cost
+
+    monkeypatch.setattr(cost, "measured_rate", lambda scene, seconds=0.5: 1.0e8)
+    monkeypatch.chdir(tmp_path)
+    assert cli.main(["campaign", "mechanisms", "--dry-run"]) == 0
+    out = capsys.readouterr().out
+    assert list(tmp_path.iterdir()) == []  # no folder made, no file written
+    assert f"results in {tmp_path / 'campaign'}" in out
+    for stem in ("mechanisms", "mechanisms_ohtsuki", "mechanisms_akiyama", "mechanisms_tilt"):
+        assert f"{stem}.toml (" in out
+    assert f"run files in {tmp_path / 'campaign' / 'runs' / 'mechanisms'}" in out
+    # the tilts' vertical control is the first seeds of mechanisms.toml: counted once
+    assert "3 run(s) shared with an earlier file's runs: counted there" in out
+    assert "grain-steps left in all, about 89 core-minutes at the speeds measured here" in out
+    custom = tmp_path / "elsewhere"
+    assert cli.main(["campaign", "air", "--dry-run", "--dir", str(custom)]) == 0
+    assert f"results in {custom} (--dir)" in capsys.readouterr().out
+    assert not custom.exists()
+
+
+def test_campaign_errors_name_only_what_the_user_gave(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    assert cli.main(["campaign", "air", "--report-only"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "--dir" not in err.split(":")[1]
+    assert "campaign (the default outside the source tree" in err
+    (tmp_path / "f").write_text("")
+    assert cli.main(["campaign", "air", "--dir", "f"]) == 2
+    assert "--dir f: not a folder" in capsys.readouterr().err
+    monkeypatch.setattr(campaign, "campaign_sources", lambda: [str(tmp_path / "nowhere")])
+    assert cli.main(["campaign", "air", "--dry-run"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "air.toml, air_akiyama.toml" in err
+    assert str(tmp_path / "campaign") in err and str(tmp_path / "nowhere") in err
+
+
+def test_the_campaign_files_are_installed_with_the_package():
+    """CMakeLists.txt installs docs/campaign/*.toml where campaign_sources() looks first
+    (utube/paper/campaigns/), and every campaign's sweep files are among them."""
+    import pathlib
+    import re
+
+    root = pathlib.Path(__file__).parents[1]
+    cmake = (root / "CMakeLists.txt").read_text()
+    assert re.search(
+        r'GLOB UTUBE_CAMPAIGN_FILES .*"\$\{CMAKE_CURRENT_SOURCE_DIR\}/docs/campaign/\*\.toml"',
+        cmake,
+    )
+    assert "install(FILES ${UTUBE_CAMPAIGN_FILES} DESTINATION utube/paper/campaigns)" in cmake
+    assert campaign.campaign_sources()[0].endswith("utube/paper/campaigns")
+    for name in campaign.CAMPAIGNS:
+        for stem, path in campaign.sweep_files(name).items():
+            assert (root / "docs" / "campaign" / f"{stem}.toml").exists() and path

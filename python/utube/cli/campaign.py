@@ -1,9 +1,18 @@
-"""`utube campaign NAME`: one of docs/campaign/'s campaigns, its sweep files run (or
-resumed) in order and joined into one summary (``utube.paper.campaign``)."""
+"""`utube campaign NAME`: one of the campaigns (``utube.paper.campaign``), its sweep
+files run (or resumed) in order and joined into one summary, from any folder.
+
+The sweep files come with the package (kept in docs/campaign/ of the source tree); the
+results go to ``--dir``: by default docs/campaign/ when run from the source tree's root
+(where the repository keeps them), else ./campaign/."""
 
 from __future__ import annotations
 
 import os
+
+# The results folder when --dir is not given and the current folder is not the source
+# tree's root (whose docs/campaign/ holds the repository's results).
+DEFAULT_DIR = "campaign"
+SOURCE_TREE_DIR = os.path.join("docs", "campaign")
 
 
 def add_parser(sub) -> None:
@@ -11,17 +20,22 @@ def add_parser(sub) -> None:
         "campaign",
         help="run a campaign's sweep files and join their summaries (mechanisms, figures, air)",
         description="Run (or resume: finished runs are kept) every sweep file of a campaign "
-        "of docs/campaign/ and write NAME_summary.csv (one row per setting) and "
-        "NAME_figure.png beside them. 'mechanisms': what makes grains accumulate "
-        "without air (unequal chambers, symmetric boxes, a tilted drive); 'figures': the "
-        "paper's figs. 3-5 screened; 'air': the U-tube and Akiyama's box with and without "
+        "(installed with utube; kept in docs/campaign/ of the source tree) and write "
+        "NAME_summary.csv (one row per setting) and NAME_figure.png into the results "
+        "folder (--dir). 'mechanisms': what makes grains accumulate without air "
+        "(unequal chambers, symmetric boxes, a tilted drive); 'figures': the paper's "
+        "figs. 3-5 screened; 'air': the U-tube and Akiyama's box with and without "
         "interstitial air. docs/reproduction.md has the answers.",
     )
     p.add_argument("name", help="the campaign: mechanisms, figures or air")
     p.add_argument(
         "--dir",
-        default=os.path.join("docs", "campaign"),
-        help="the folder of the campaign's sweep files (default: docs/campaign)",
+        default=None,
+        metavar="DIR",
+        help="the results folder: the sweeps' summaries and run files and the joined "
+        "table go here (created if need be); sweep files in it, when it has them, are "
+        "run instead of the installed ones (default: docs/campaign when run from the "
+        f"source tree's root, else ./{DEFAULT_DIR})",
     )
     p.add_argument(
         "--report-only",
@@ -29,9 +43,30 @@ def add_parser(sub) -> None:
         help="run nothing: join what the sweeps have written so far (unfinished settings "
         "are rows with runs = 0)",
     )
+    p.add_argument(
+        "--dry-run",
+        action="store_true",
+        help="run nothing, write nothing: print each sweep file, where its results go, "
+        "its runs finished and the core time left (measured here, as `utube sweep "
+        "--dry-run`)",
+    )
     p.add_argument("--workers", type=int, default=None, metavar="W", help="local workers")
     p.add_argument("--no-progress", action="store_true", help="no progress bar or per-run lines")
     p.set_defaults(func=run)
+
+
+def results_dir(name: str, given: str | None) -> tuple[str, str]:
+    """(folder, how it was chosen): ``--dir`` when given; else docs/campaign/ when the
+    current folder is the source tree's root (it holds the campaign's sweep files there),
+    else ./campaign/."""
+    from ..paper import campaign
+
+    if given is not None:
+        return given, "--dir"
+    stems = dict.fromkeys(s.sweep for s in campaign.CAMPAIGNS[name])
+    if any(os.path.isfile(os.path.join(SOURCE_TREE_DIR, f"{st}.toml")) for st in stems):
+        return SOURCE_TREE_DIR, "the default in the source tree's root"
+    return DEFAULT_DIR, "the default outside the source tree; --dir names another"
 
 
 def run(args) -> int:
@@ -42,15 +77,31 @@ def run(args) -> int:
         raise CLIError(
             f"unknown campaign {args.name!r}; the campaigns are " + ", ".join(campaign.CAMPAIGNS)
         )
-    if not os.path.isdir(args.dir):
-        raise CLIError(f"--dir {args.dir}: not a folder")
-    if args.report_only:
-        paths = campaign.write_campaign(args.name, args.dir)
-    else:
-        paths = campaign.run_campaign(
-            args.name, args.dir, workers=args.workers, progress=not args.no_progress
+    if args.dry_run and args.report_only:
+        raise CLIError("--dry-run and --report-only exclude each other")
+    if args.workers is not None and args.workers < 1:
+        raise CLIError(f"--workers = {args.workers} is invalid: must be >= 1")
+    folder, how = results_dir(args.name, args.dir)
+    if os.path.exists(folder) and not os.path.isdir(folder):
+        raise CLIError(
+            f"--dir {folder}: not a folder" if how == "--dir" else f"{folder} ({how}): not a folder"
         )
-    rows = campaign.campaign_rows(args.name, args.dir)
+    if args.dry_run:
+        return _dry_run(args.name, folder, how)
+    if args.report_only:
+        if not os.path.isdir(folder):
+            said = f"--dir {folder}" if how == "--dir" else f"{folder} ({how})"
+            raise CLIError(
+                f"{said}: no such folder, so no results to report: `utube campaign "
+                f"{args.name}` runs the campaign"
+            )
+        paths = campaign.write_campaign(args.name, folder)
+    else:
+        print(f"utube campaign {args.name}: results in {os.path.abspath(folder)} ({how})")
+        paths = campaign.run_campaign(
+            args.name, folder, workers=args.workers, progress=not args.no_progress
+        )
+    rows = campaign.campaign_rows(args.name, folder)
     for r in rows:
         if r["runs"] == "0":
             failed = r.get("growth_note") or r.get("fit_note") or ""
@@ -70,3 +121,44 @@ def run(args) -> int:
             print(f"smallest {key.replace('_', ' ')} with late Delta y beyond 3 s.e.: {said}")
     print("wrote " + ", ".join(paths.values()))
     return 0
+
+
+def _dry_run(name: str, folder: str, how: str) -> int:
+    """Each sweep file of the campaign, where it is read from and where its results
+    go, and its work left (``utube sweep --dry-run``'s table, measured here); nothing
+    is run, written or created."""
+    from ..paper import campaign
+    from ..sweeps import InvalidJob, Job
+    from ..sweeps.cost import format_core_time
+    from .sweep import _print_work_left
+
+    print(f"utube campaign {name}: results in {os.path.abspath(folder)} ({how}); nothing is run")
+    left, seconds, invalid = 0.0, 0.0, 0
+    seen: set = set()  # run files an earlier sweep file of the campaign counted
+    for stem, path, spec in campaign.campaign_specs(name, folder):
+        if spec is None:
+            print(f"{stem}.toml: not in {folder}: its settings would not run")
+            continue
+        jobs = spec.job_table(files=True)
+        print(
+            f"\n{stem}.toml ({path}): {len(jobs)} run(s) of {spec.duration:g} t0; run files in {spec.runs}"
+        )
+        for j in jobs:
+            if isinstance(j, InvalidJob) and j.seed == spec.seeds[0]:
+                print(f"utube campaign: warning: skipped (invalid scene): {j.error}")
+        invalid += sum(isinstance(j, InvalidJob) for j in jobs)
+        shared = [j for j in jobs if isinstance(j, Job) and j.path in seen]
+        if shared:
+            print(f"  {len(shared)} run(s) shared with an earlier file's runs: counted there")
+        jobs = [j for j in jobs if not (isinstance(j, Job) and j.path in seen)]
+        seen.update(j.path for j in jobs if isinstance(j, Job))
+        rows = _print_work_left(jobs, prefix=f"  {stem}.toml")
+        left += sum(r.grain_steps_left for r in rows)
+        seconds += sum(r.seconds for r in rows)
+    print(
+        f"\nutube campaign {name}: {left:.3g} grain-steps left in all, about "
+        f"{format_core_time(seconds)} at the speeds measured here (one core; divide by "
+        "the workers for the wall time)",
+        flush=True,
+    )
+    return 1 if invalid else 0

@@ -147,10 +147,11 @@ def __getattr__(name: str):
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
-def _print_work_left(jobs) -> list:
+def _print_work_left(jobs, prefix: str = "utube sweep") -> list:
     """Per reading: runs finished of all, the grain-steps left (an unfinished run's file
     counts what it has done) and the core time they take at the speed measured here
-    (``utube.sweeps.cost.work_left``). Returns the rows printed."""
+    (``utube.sweeps.cost.work_left``), then the total on a line that starts with
+    ``prefix``. Returns the rows printed (``ReadingCost``, in the table's order)."""
     from ..sweeps.cost import format_core_time, work_left
 
     rows = work_left(jobs)
@@ -178,7 +179,7 @@ def _print_work_left(jobs) -> list:
         if fallback:
             how += ("; " if speeds else ": ") + "; ".join(sorted(fallback))
     print(
-        f"utube sweep: {left:.3g} grain-steps left, about {format_core_time(seconds)} {how}",
+        f"{prefix}: {left:.3g} grain-steps left, about {format_core_time(seconds)} {how}",
         flush=True,
     )
     return rows

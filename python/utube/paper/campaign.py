@@ -16,6 +16,12 @@ each a set of sweep files whose summaries join into one table (docs/reproduction
 writes ``<name>_summary.csv`` (one row per setting, the columns of ``COLUMNS[name]``)
 and ``<name>_figure.png``; ``utube campaign NAME`` is its command. A setting whose sweep
 has not finished is a row with ``runs = 0`` and its estimated cost.
+
+The sweep files are kept in docs/campaign/ of the source tree and installed with the
+package (CMakeLists.txt copies them to ``utube/paper/campaigns/``), so a campaign runs
+from any folder: ``sweep_files`` finds them (in ``directory`` when it holds them, else
+in ``campaign_sources()``), and ``campaign_specs`` points each file's outputs and run
+files into ``directory``, never into the folder the file was read from.
 """
 
 from __future__ import annotations
@@ -31,6 +37,10 @@ __all__ = [
     "Setting",
     "CAMPAIGNS",
     "COLUMNS",
+    "CampaignFilesError",
+    "campaign_sources",
+    "sweep_files",
+    "campaign_specs",
     "campaign_rows",
     "figure_verdicts",
     "paper_curve",
@@ -446,16 +456,71 @@ def write_campaign(name: str, directory: str) -> dict[str, str]:
     return paths
 
 
-def run_campaign(name: str, directory: str, *, workers=None, progress: bool = True) -> dict:
-    """Run (or resume: finished runs are kept) every sweep file of campaign ``name`` in
-    ``directory``, in order, then write its summary (``write_campaign``). A sweep file
-    that is not there is skipped with a warning (its settings stay rows with runs = 0)."""
-    from ..sweeps import load_spec, run_sweep, write_sweep
+class CampaignFilesError(FileNotFoundError):
+    """A campaign's sweep files are nowhere this package looks: the message names
+    every folder it looked in."""
 
-    for stem in dict.fromkeys(s.sweep for s in CAMPAIGNS[name]):
-        path = os.path.join(directory, f"{stem}.toml")
-        if not os.path.exists(path):
-            print(f"utube campaign: warning: {path} is not there: its settings are not run")
+
+def campaign_sources() -> list[str]:
+    """The folders the campaigns' sweep files are looked for in, in order: the copy
+    installed with the package (``utube/paper/campaigns/``) and the source tree's
+    ``docs/campaign/`` (utube imported from a checkout's ``python/`` folder)."""
+    here = os.path.dirname(os.path.abspath(__file__))
+    return [
+        os.path.join(here, "campaigns"),
+        os.path.normpath(os.path.join(here, "..", "..", "..", "docs", "campaign")),
+    ]
+
+
+def _stems(name: str) -> list[str]:
+    if name not in CAMPAIGNS:
+        raise ValueError(f"unknown campaign {name!r}; the campaigns are " + ", ".join(CAMPAIGNS))
+    return list(dict.fromkeys(s.sweep for s in CAMPAIGNS[name]))
+
+
+def sweep_files(name: str, directory: str | None = None) -> dict[str, str | None]:
+    """``{stem: path}`` of each sweep file of campaign ``name``: from ``directory`` when
+    it holds any of them (your own edited copies, or docs/campaign/ of the source tree;
+    a file it lacks is None, skipped with a warning), else from the first folder of
+    ``campaign_sources()`` that holds them all. CampaignFilesError, naming every folder
+    looked in, when none does."""
+    stems = _stems(name)
+    looked = []
+    if directory is not None:
+        found = {st: os.path.join(directory, f"{st}.toml") for st in stems}
+        if any(os.path.isfile(p) for p in found.values()):
+            return {st: p if os.path.isfile(p) else None for st, p in found.items()}
+        looked.append(os.path.abspath(directory))
+    for folder in campaign_sources():
+        found = {st: os.path.join(folder, f"{st}.toml") for st in stems}
+        if all(os.path.isfile(p) for p in found.values()):
+            return found
+        looked.append(folder)
+    raise CampaignFilesError(
+        f"campaign {name!r}: its sweep files ("
+        + ", ".join(f"{st}.toml" for st in stems)
+        + ") are in none of the folders looked in: "
+        + ", ".join(dict.fromkeys(looked))
+        + " (they are installed with utube in utube/paper/campaigns/, and kept in the "
+        "source tree's docs/campaign/: reinstall utube, or copy them into the results "
+        "folder)"
+    )
+
+
+def campaign_specs(name: str, directory: str) -> list[tuple[str, str | None, object]]:
+    """``(stem, path, spec)`` per sweep file of campaign ``name``, in order, each spec
+    writing into ``directory``: its ``output`` and ``runs`` folders, which a sweep file
+    gives relative to its own folder, are taken relative to ``directory`` instead (the
+    same folders when the file is in ``directory``; an installed file never writes
+    beside itself). ``path`` and ``spec`` are None for a file ``directory`` lacks."""
+    import dataclasses
+
+    from ..sweeps import load_spec
+
+    out = []
+    for stem, path in sweep_files(name, directory).items():
+        if path is None:
+            out.append((stem, None, None))
             continue
         spec = load_spec(path)
         if spec.prefix != PREFIXES.get(stem, stem):
@@ -463,8 +528,38 @@ def run_campaign(name: str, directory: str, *, workers=None, progress: bool = Tr
                 f"{path}: prefix = {spec.prefix!r}; campaign {name!r} reads "
                 f"{PREFIXES.get(stem, stem)!r}_summary.csv from it"
             )
+        here = os.path.dirname(os.path.abspath(path))
+        root = os.path.abspath(directory)
+
+        def moved(folder, here=here, root=root):
+            return os.path.normpath(os.path.join(root, os.path.relpath(folder, here)))
+
+        spec = dataclasses.replace(spec, output=moved(spec.output), runs=moved(spec.runs))
+        out.append((stem, path, spec))
+    return out
+
+
+def run_campaign(name: str, directory: str, *, workers=None, progress: bool = True) -> dict:
+    """Run (or resume: finished runs are kept) every sweep file of campaign ``name``, in
+    order, writing into ``directory`` (``campaign_specs``: the files from ``directory``
+    when it holds them, else the installed ones), then write its summary
+    (``write_campaign``). A sweep file that ``directory`` lacks is skipped with a
+    warning (its settings stay rows with runs = 0)."""
+    from ..sweeps import run_sweep, write_sweep
+
+    os.makedirs(directory, exist_ok=True)
+    for stem, path, spec in campaign_specs(name, directory):
+        if spec is None:
+            print(
+                f"utube campaign: warning: {os.path.join(directory, stem + '.toml')} is not "
+                "there: its settings are not run"
+            )
+            continue
         jobs = spec.job_table(files=True)
-        print(f"utube campaign {name}: {stem}.toml, {len(jobs)} run(s)", flush=True)
+        print(
+            f"utube campaign {name}: {path}, {len(jobs)} run(s); run files in {spec.runs}",
+            flush=True,
+        )
         write_sweep(spec, jobs, run_sweep(jobs, workers=workers, progress=progress))
     return write_campaign(name, directory)
 
