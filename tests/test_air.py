@@ -470,6 +470,16 @@ def test_the_pressure_is_a_view_with_its_grid():
     assert {11.0, 24.7}.issubset(set(np.round(air.edges_x, 12)))
     assert 11.0 in set(np.round(air.edges_y, 12))
     assert utube.Simulation(small_utube().replace(air={"model": "none"})).air is None
+    assert f"shape (ny, nx) = {p.shape} cells" in repr(air)  # the order of .shape
+    # p = P / P0, NaN outside the gas; pressure_pa in Pa; and the README says so
+    np.testing.assert_allclose(air.pressure_pa, p * sim.scene.air.pressure)
+    assert np.isnan(p[air.open_fraction == 0]).all() and np.isfinite(p[air.open_fraction > 0]).all()
+    import pathlib
+    import re
+
+    readme = re.sub(r"\s+", " ", (pathlib.Path(__file__).parents[1] / "README.md").read_text())
+    said = readme[readme.index("`sim.air.pressure` is") :][:400]
+    assert "P/P0" in said and "NaN" in said and "`sim.air.pressure_pa`" in said
 
 
 def test_run_files_record_the_pressure_at_each_snapshot(tmp_path):

@@ -80,8 +80,12 @@ def test_unequal_utube_arms():
     assert abs(sim.height_difference()) < 0.5
     cfg = sim.engine_config.arms
     assert (cfg.left_x1, cfg.right_x0) == (8.0, 35.7 - 14.0)
-    with pytest.raises(utube.SceneError, match="container.d_left"):
+    with pytest.raises(utube.SceneError) as err:
         utube.scenes.paper("fig2a").replace(container={"d_left": 20.0, "d_right": 20.0})
+    assert str(err.value) == (
+        "container.d_left = 20.0 and container.d_right = 20.0 are invalid: each must be > 0 "
+        "and d_left + d_right = 40 must be < L_x = 35.7 (the partition needs a width)"
+    )
     # shaken, no disc escapes or ends inside a wall
     small = utube.scenes.paper("fig2a").replace(
         container={"L_x": 20.0, "L_y": 30.0, "d_t": 6.0, "d_left": 4.0, "d_right": 8.0, "h_b": 4.0},

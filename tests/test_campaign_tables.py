@@ -66,3 +66,37 @@ def test_campaign_tables_are_recomputed_from_their_series_files(prefix):
         assert float(published["dy_surface_late_stderr"]) == pytest.approx(
             surf.stderr, rel=1e-9, nan_ok=True
         )
+
+
+def test_a_note_with_commas_is_quoted_not_rewritten(tmp_path, monkeypatch):
+    """summary.csv keeps a fit's note as the fit says it, commas and all: the csv writer
+    quotes the field, and the readers (csv.DictReader here, the campaign's tables) get
+    it back whole."""
+    import textwrap
+
+    import utube
+    from utube import cli
+    from utube.analysis import FitError, fits
+
+    def refuse(t, dy, **kw):
+        raise FitError("no fit, for a reason, here; and more")
+
+    monkeypatch.setattr(fits, "fit_relaxation", refuse)
+    utube.scenes.paper("fig2a").replace(
+        container={"L_x": 12.0, "L_y": 16.0, "d_t": 4.0, "h_b": 3.0}, grains={"fill_height": 9.0}
+    ).to_toml(tmp_path / "tiny.toml")
+    (tmp_path / "sw.toml").write_text(
+        textwrap.dedent("""
+        base = "tiny.toml"
+        seeds = 1
+        duration = 2.0
+        sample_interval = 0.5
+        output = "out"
+        workers = 1
+        [variants.plain]
+    """)
+    )
+    assert cli.main(["sweep", str(tmp_path / "sw.toml"), "--no-progress"]) == 0
+    (row,) = _csv(tmp_path / "out" / "summary.csv")
+    assert row["fit_note"].endswith("no fit, for a reason, here; and more")
+    assert '"' + row["fit_note"] + '"' in (tmp_path / "out" / "summary.csv").read_text()

@@ -310,3 +310,47 @@ def test_resume_of_the_wrong_file(scene_file, reference, tmp_path, capsys):
     before = reference.read_bytes()
     assert main(["run", "--resume", str(reference), "--no-progress"]) == 0
     assert reference.read_bytes() == before
+
+
+def test_a_refused_resume_never_says_resuming(reference, capsys):
+    """The checks of --resume come before any word of resuming: a wrong seed is refused
+    in one line with nothing on stdout."""
+    assert main(["run", "--resume", str(reference), "--seed", "3", "--no-progress"]) == 2
+    captured = capsys.readouterr()
+    assert "resuming" not in captured.out and captured.out == ""
+    assert "seed 7, not 3" in captured.err and captured.err.count("\n") == 1
+
+
+def test_resuming_a_finished_run_says_it_is_finished(reference, capsys):
+    before = reference.read_bytes()
+    assert main(["run", "--resume", str(reference), "--no-progress"]) == 0
+    out = capsys.readouterr().out
+    assert "resuming" not in out and "done:" not in out
+    assert f"utube run: {reference} is finished (t = {DURATION} t0, its whole duration)" in out
+    assert "a longer --duration extends it" in out
+    assert reference.read_bytes() == before
+
+
+def test_missing_sweep_and_scene_files_are_one_line_errors(tmp_path, capsys, monkeypatch):
+    """No raw "[Errno 2] No such file or directory" from `utube sweep` or `utube scenes`."""
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "dir.toml").mkdir()
+    for argv, said in (
+        (["sweep", "nosuch.toml"], "utube sweep: error: sweep file nosuch.toml does not exist"),
+        (["scenes", "nosuch.toml"], "utube scenes: error: scene file nosuch.toml does not exist"),
+        (["sweep", "dir.toml"], "utube sweep: error: sweep file dir.toml is a folder"),
+        (["scenes", "dir.toml"], "utube scenes: error: scene file dir.toml is a folder"),
+    ):
+        assert main(argv) == 2
+        err = capsys.readouterr().err
+        assert err.startswith(said) and err.count("\n") == 1 and "Errno" not in err, err
+
+
+def test_an_os_error_on_a_file_reads_as_the_path_and_what():
+    from utube.cli import _said
+
+    assert _said(FileNotFoundError(2, "No such file or directory", "a.toml")) == (
+        "a.toml: no such file or folder"
+    )
+    assert _said(PermissionError(13, "Permission denied", "b")) == "b: permission denied"
+    assert _said(FileNotFoundError("a message of its own")) == "a message of its own"

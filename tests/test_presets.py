@@ -67,6 +67,23 @@ def test_presets_exist_and_differ_where_the_paper_says():
     assert utube.scenes.paper_point("fig5", 0.05).walls.e_w == 0.05
 
 
+def test_a_preset_that_is_not_the_paper_s_points_to_scenes_get():
+    """Every preset `utube scenes` lists is either one of the paper's (scenes.paper) or
+    named by paper's error with the call that gives it (scenes.get)."""
+    for name in utube.scenes.names():
+        if name in utube.scenes.PRESETS:
+            continue
+        with pytest.raises(ValueError) as err:
+            utube.scenes.paper(name)
+        msg = str(err.value)
+        assert f"utube.scenes.get({name!r})" in msg and "fig2a" in msg
+        assert utube.scenes.get(name) == getattr(utube.scenes, name)()
+    with pytest.raises(ValueError) as err:
+        utube.scenes.paper("fig9")
+    assert all(n in str(err.value) for n in utube.scenes.names())
+    assert "utube.scenes.get" in str(err.value)
+
+
 def test_n_given_fills_both_arms_evenly():
     scene = utube.scenes.paper("fig2a").replace(grains={"n": 1000})
     sim = utube.Simulation(scene, seed=0)

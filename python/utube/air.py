@@ -184,4 +184,7 @@ class AirField:
 
     def __repr__(self) -> str:
         ny, nx = self.shape
-        return f"<utube.AirField {nx} x {ny} cells ({self.cells} with gas), step {self.step}>"
+        return (
+            f"<utube.AirField shape (ny, nx) = ({ny}, {nx}) cells ({self.cells} with gas), "
+            f"step {self.step}>"
+        )

@@ -226,11 +226,18 @@ class Container(_Section):
         if self.kind != "box":
             left, right = self.arm_widths
             if not (left > 0 and right > 0 and left + right < self.L_x):
-                _fail(
-                    f"{s}.d_left",
-                    left,
-                    f"and d_right = {right!r}: each must be > 0 and "
-                    f"d_left + d_right < L_x = {self.L_x:g} (the partition needs a width)",
+                given = [n for n in ("d_left", "d_right") if getattr(self, n) is not None]
+                implied = (
+                    ""
+                    if len(given) == 2
+                    else " (the arms' widths: d_left and d_right as given, else "
+                    + ("d_t" if self.kind == "utube" else "from L_x and the partition")
+                    + ")"
+                )
+                raise SceneError(
+                    f"{s}.d_left = {left!r} and {s}.d_right = {right!r} are invalid"
+                    f"{implied}: each must be > 0 and d_left + d_right = {left + right:g} "
+                    f"must be < L_x = {self.L_x:g} (the partition needs a width)"
                 )
 
     @property

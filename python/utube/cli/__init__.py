@@ -52,7 +52,7 @@ def main(argv: list[str] | None = None) -> int:
         PermissionError,
         IsADirectoryError,
     ) as exc:
-        print(f"utube {args.command}: error: {exc}", file=sys.stderr)
+        print(f"utube {args.command}: error: {_said(exc)}", file=sys.stderr)
         return 2
     except SimulationError as exc:
         print(f"utube {args.command}: simulation failed: {exc}", file=sys.stderr)
@@ -63,3 +63,20 @@ def main(argv: list[str] | None = None) -> int:
     except BrokenPipeError:  # `utube scenes | head`: the reader has what it wanted
         sys.stdout = open(os.devnull, "w")  # noqa: SIM115 - no flush error at exit
         return 0
+
+
+_OS_ERRORS = (
+    (FileNotFoundError, "no such file or folder"),
+    (IsADirectoryError, "is a folder, not a file"),
+    (NotADirectoryError, "not a folder"),
+    (PermissionError, "permission denied"),
+)
+
+
+def _said(exc: Exception) -> str:
+    """An error in words: an operating system's error on a file as "PATH: what" (not
+    Python's "[Errno 2] No such file or directory: 'PATH'"), any other as its message."""
+    if isinstance(exc, OSError) and exc.filename is not None:
+        what = next((w for t, w in _OS_ERRORS if isinstance(exc, t)), exc.strerror)
+        return f"{exc.filename}: {what or exc}"
+    return str(exc)

@@ -203,7 +203,30 @@ def _resume(args, caught) -> int:
     scene = _load_scene(args.scene) if args.scene is not None else None
     if not os.path.exists(path):
         raise CLIError(f"run file {path} does not exist")
-    _announce_resume(path)
+    said = []
+
+    def announce(what: str, t: float, t_end: float) -> None:
+        # after resume's checks: a refused resume never says "resuming"
+        said.append(what)
+        if what == "finished":
+            print(
+                f"utube run: {path} is finished (t = {t:.6g} t0, its whole duration): "
+                "nothing to run; a longer --duration extends it",
+                flush=True,
+            )
+        elif what == "restart":
+            print(
+                f"utube run: {path} was stopped before shaking began: settling it again "
+                f"and shaking {t_end:g} t0",
+                flush=True,
+            )
+        else:
+            print(
+                f"utube run: resuming {path} from its checkpoint at t = {t:.6g} t0 "
+                f"(to t = {t_end:.6g} t0)",
+                flush=True,
+            )
+
     wall = time.perf_counter()
     try:
         sim, series = io.resume(
@@ -213,6 +236,7 @@ def _resume(args, caught) -> int:
             scene=scene,
             seed=args.seed,
             checkpoint_every=args.checkpoint_every,
+            announce=announce,
         )
     except _simulation_error() as exc:
         raise _failed(exc, path) from None
@@ -220,21 +244,9 @@ def _resume(args, caught) -> int:
         if isinstance(exc, io.RunFileError):
             raise
         raise CLIError(str(exc)) from None
-    _summary(sim, path, wall, None)
+    if said != ["finished"]:
+        _summary(sim, path, wall, None)
     return 0
-
-
-def _announce_resume(path: str) -> None:
-    import h5py
-
-    from .. import io
-
-    try:
-        with h5py.File(io.checkpoint_path(path), "r") as f:
-            t = float(f["state"].attrs["time"])
-    except (OSError, KeyError):
-        return  # resume itself says what is wrong with the checkpoint
-    print(f"utube run: resuming {path} from its checkpoint at t = {t:.6g} t0", flush=True)
 
 
 def _simulation_error():

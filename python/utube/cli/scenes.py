@@ -45,8 +45,16 @@ def run(args) -> int:
         raise CLIError("--pictures goes with --write DIR")
     if args.name is not None:
         if args.name.endswith(".toml"):
+            import os
+
             from ..scene import Scene
 
+            if not os.path.exists(args.name):
+                raise CLIError(
+                    f"scene file {args.name} does not exist (the presets: `utube scenes`)"
+                )
+            if os.path.isdir(args.name):
+                raise CLIError(f"scene file {args.name} is a folder, not a TOML file")
             scene = Scene.from_toml(args.name)
         else:
             try:

@@ -71,6 +71,10 @@ def run(args) -> int:
     from ..sweeps import InvalidJob, load_spec, run_sweep, write_sweep
     from . import CLIError
 
+    if not os.path.exists(args.file):
+        raise CLIError(f"sweep file {args.file} does not exist")
+    if os.path.isdir(args.file):
+        raise CLIError(f"sweep file {args.file} is a folder, not a TOML file")
     spec = load_spec(args.file)
     if args.output is not None:
         spec = spec.with_output(os.path.abspath(args.output))

@@ -320,6 +320,7 @@ def resume(
     checkpoint_every: float | None = None,
     checkpoint_wall: float = CHECKPOINT_WALL,
     flush_interval: float = FLUSH_INTERVAL,
+    announce=None,
 ):
     """Continue the run in ``path`` from its checkpoint (``path + ".ckpt"``) to a total
     shaking time ``duration`` (t0 from the run's start; default the one it was started
@@ -327,11 +328,17 @@ def resume(
     checkpoint are dropped and redone, so the file ends up as if the run had never
     stopped; a run stopped while settling settles again. ``scene``/``seed``, when given,
     must be the run's. Everything is checked before the file is touched. Returns
-    ``(sim, series)``: the simulation at the end and the whole time series."""
+    ``(sim, series)``: the simulation at the end and the whole time series.
+    ``announce``: called once the checks have passed, before any work, as
+    ``announce(what, t, t_end)`` with ``what`` "resume" (from the checkpoint at ``t``),
+    "finished" (the file holds the run to ``t_end`` already: nothing is done) or
+    "restart" (stopped before shaking: settled again); ``t``, ``t_end`` in t0."""
     path = os.fspath(path)
     r = _check_resumable(path, duration, scene, seed, checkpoint_every)
     if isinstance(r, tuple):  # stopped before shaking began: settle again, in the same file
         _, file_scene, file_seed, p = r
+        if announce is not None:
+            announce("restart", 0.0, float(p["duration"]))
         sim, _ = new_run(
             path,
             file_scene,
@@ -346,7 +353,11 @@ def resume(
         )
         return sim, read_series(path)
     if r.grid.end == r.sim.step_count and r.status == "complete":
+        if announce is not None:
+            announce("finished", r.sim.t, r.t_start + r.duration)
         return r.sim, read_series(path)  # nothing left to do
+    if announce is not None:
+        announce("resume", r.sim.t, r.t_start + r.duration)
     rf = RunFile.reopen(
         path, flush_interval, None if checkpoint_every is not None else checkpoint_wall
     )

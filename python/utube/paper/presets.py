@@ -64,9 +64,22 @@ def _base() -> Scene:
 
 
 def paper(name: str) -> Scene:
-    """The paper's scene for a figure: fig2a, fig2b, fig3, fig4, fig5."""
+    """The paper's scene for a figure: fig2a, fig2b, fig3, fig4, fig5. Every other
+    preset (the demo, the neighbours' containers) is ``utube.scenes.get(name)``: the
+    error for one of them says so."""
     if name not in PRESETS:
-        raise ValueError(f"unknown preset {name!r}; the presets are " + ", ".join(PRESETS))
+        from ..catalogue import names
+
+        others = [n for n in names() if n not in PRESETS]
+        if name in others:
+            raise ValueError(
+                f"{name!r} is not one of the paper's figures (" + ", ".join(PRESETS) + "): "
+                f"it is a preset of the catalogue, utube.scenes.get({name!r})"
+            )
+        raise ValueError(
+            f"unknown preset {name!r}; the paper's are " + ", ".join(PRESETS) + "; the "
+            "others, utube.scenes.get(name): " + ", ".join(others)
+        )
     base = _base()
     if name == "fig2b":
         return base.replace(grains={"height_difference": 20.86})

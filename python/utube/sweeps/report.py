@@ -129,7 +129,7 @@ def _fit_columns(results: list[JobResult], observable: str) -> dict:
     try:
         fit = fit_relaxation(t - t[0], mean)
     except FitError as exc:
-        return {"note": str(exc).replace(",", ";")}
+        return {"note": str(exc)}  # quoted by the csv writer where it has commas
     p, e = fit.params, fit.errors
     return {
         "sat": p["dy_sat"],
