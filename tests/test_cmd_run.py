@@ -354,3 +354,29 @@ def test_an_os_error_on_a_file_reads_as_the_path_and_what():
     )
     assert _said(PermissionError(13, "Permission denied", "b")) == "b: permission denied"
     assert _said(FileNotFoundError("a message of its own")) == "a message of its own"
+
+
+def test_a_long_run_without_a_terminal_says_so_once_and_logs_its_end(
+    scene_file, tmp_path, capsys, monkeypatch
+):
+    """No terminal (stderr captured), progress on: a run expected to take long says so
+    in one line with the expected duration once its pace is known, and says when it
+    ends; a short one prints neither. Through `utube run` and `Simulation.run`."""
+    from utube import Scene, Simulation
+    from utube.writers import ProgressWriter
+
+    sim = Simulation(Scene.from_toml(scene_file), seed=0)
+    sim.run(2.0, sample_interval=0.5)  # short: silent
+    assert capsys.readouterr().err == ""
+    monkeypatch.setattr(ProgressWriter, "LOG_AFTER", 0.0)
+    monkeypatch.setattr(ProgressWriter, "LONG", 0.0)  # every run counts as long
+    sim.run(2.0, sample_interval=0.5)
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 2, err
+    assert err[0].startswith(
+        f"utube: shaking 2 t0 ({sim.n_grains} grains), expected to take about "
+    )
+    assert err[1].startswith("utube: complete at t = 4 t0 after ")
+    assert main(["run", str(scene_file), "-o", str(tmp_path / "r.h5"), "--duration", "2"]) == 0
+    err = capsys.readouterr().err
+    assert err.count("expected to take about") == 1 and err.count("complete at t = 2 t0") == 1

@@ -150,3 +150,19 @@ def test_figure_dry_run_counts_the_paper_protocol(capsys):
     n = [int(r[1]) for r in rows]
     assert n == sorted(n) and 500 < n[0] < n[-1] < 4000  # wider arms hold more grains
     assert "core-hours" in out
+
+
+def test_figure_help_says_values_default_to_the_preset_s(capsys):
+    """`--values`' default is the preset's: the paper's whole axis, or the quick
+    preset's 5 of it, as utube.paper.figures plans them."""
+    import re
+
+    from utube.paper import figures
+
+    with pytest.raises(SystemExit):
+        cli.main(["figure", "--help"])
+    help_text = re.sub(r"\s+", " ", capsys.readouterr().out)
+    assert "default: the preset's: --preset paper runs every value of the paper's axis" in help_text
+    assert "(9 for figs. 3 and 4, 11 for fig. 5), --preset quick 5 of them)" in help_text
+    assert [len(figures.plan(f, "paper").values) for f in (3, 4, 5)] == [9, 9, 11]
+    assert {len(figures.plan(f, "quick").values) for f in (3, 4, 5)} == {5}

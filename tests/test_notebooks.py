@@ -51,3 +51,30 @@ def test_notebook_runs(path, tmp_path, monkeypatch):
         assert (tmp_path / "freud_run.gsd").exists() and (tmp_path / "freud_hexatic.png").exists()
     else:
         assert (tmp_path / "explore.gif").exists()
+
+
+def test_the_readme_s_notebook_command_names_the_extras_it_needs():
+    """The README's command runs the notebooks with `[notebooks]`, which holds what
+    `jupyter nbconvert --execute` needs (nbconvert, ipykernel); a notebook that imports
+    gsd or freud is named with `[viz]`, which holds them."""
+    import re
+
+    try:
+        import tomllib
+    except ModuleNotFoundError:  # Python 3.10
+        import tomli as tomllib
+
+    root = pathlib.Path(__file__).parent.parent
+    readme = re.sub(r"\s+", " ", (root / "README.md").read_text())
+    extras = tomllib.loads((root / "pyproject.toml").read_text())["project"][
+        "optional-dependencies"
+    ]
+    assert 'pip install ".[notebooks]" && jupyter nbconvert --to notebook --execute' in readme
+    names = {re.split(r"[<>=\[;]", d)[0] for d in extras["notebooks"]}
+    assert {"nbconvert", "ipykernel"} <= names
+    for path in NOTEBOOKS:
+        text = path.read_text()
+        if '"import gsd' in text or '"import freud' in text:
+            assert f"`notebooks/{path.name}` also needs the `[viz]` extra" in readme
+            viz = {re.split(r"[<>=\[;]", d)[0] for d in extras["viz"]}
+            assert {"gsd", "freud-analysis"} <= viz

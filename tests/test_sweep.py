@@ -324,3 +324,26 @@ def test_a_dry_run_with_an_invalid_variant_exits_as_the_run_would(tiny_scene, tm
     assert "skipped (invalid scene)" in out and "walls.e_w = 2.0" in out
     assert "1 run(s) of invalid scenes would fail" in out
     assert not os.path.exists(tmp_path / "out")
+
+
+def test_a_sweep_without_a_terminal_says_what_is_coming_and_when_it_ends(
+    tiny_scene, tmp_path, capsys
+):
+    path = _dry_sweep(tmp_path, tiny_scene)
+    assert cli.main(["sweep", str(path), "--workers", "1"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    start = [line for line in out if "expected to take about" in line]
+    assert len(start) == 1 and "on 1 worker(s)" in start[0] and "measured here" in start[0]
+    assert out[-1].startswith("2 run(s) (0 kept from earlier, 0 failed) in ")
+    assert cli.main(["sweep", str(path), "--workers", "1"]) == 0  # all kept: nothing to say
+    assert "expected to take" not in capsys.readouterr().out
+
+
+def test_docs_sweeps_base_names_every_preset():
+    import pathlib
+
+    import utube
+
+    page = (pathlib.Path(__file__).parents[1] / "docs" / "sweeps.md").read_text()
+    said = page[page.index('base = "fig2b"') :].split("description =")[0]
+    assert all(name in said for name in utube.scenes.names()), said

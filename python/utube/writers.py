@@ -115,23 +115,46 @@ def rows_to_series(rows) -> TimeSeries:
     )
 
 
+def wall_words(seconds: float) -> str:
+    """A wall time as a reader takes it in: "40 s", "3.5 min", "2.1 h"."""
+    if seconds < 100:
+        return f"{seconds:.0f} s"
+    if seconds < 6000:
+        return f"{seconds / 60:.1f} min"
+    return f"{seconds / 3600:.1f} h"
+
+
 class ProgressWriter(Writer):
     """A tqdm bar over simulated time: t0 done of the total, elapsed and remaining wall
     time, steps per second and the current Delta y. ``enabled=False`` gives no bar;
-    ``enabled=True`` still lets tqdm switch itself off when stderr is not a terminal."""
+    ``enabled=True`` still lets tqdm switch itself off when stderr is not a terminal.
 
-    def __init__(self, enabled: bool, desc: str = "utube"):
+    Without a terminal (the bar off, ``enabled=True``) a long run is not silent: once
+    ``LOG_AFTER`` s of wall time have shown its pace, a run expected to take more than
+    ``LONG`` s says so on ``stream`` (default stderr, the bar's) in one line, with the
+    expected wall time, and says when it ends in another."""
+
+    LOG_AFTER = 2.0  # s of wall time whose pace gives the expected duration
+    LONG = 10.0  # s: runs expected to take longer are announced
+
+    def __init__(self, enabled: bool, desc: str = "utube", stream=None):
         self.enabled = enabled
         self.desc = desc
+        self.stream = stream
         self.bar = None
         self._rate = math.nan
         self._last = (time.perf_counter(), 0)
         self._dy = math.nan
+        self._log = False
+        self._decided = self._announced = False
 
     def begin(self, sim, info: RunInfo) -> None:
         self.t_start = info.t_start
         self._last = (time.perf_counter(), sim.step_count)
         total = info.duration
+        self.total = total
+        self._log = False
+        self._decided = self._announced = False
         if not self.enabled or total <= 0:
             return
         from tqdm.auto import tqdm
@@ -146,6 +169,16 @@ class ProgressWriter(Writer):
             bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.1f}/{total:.1f} t0 "
             "[{elapsed}<{remaining}{postfix}]",
         )
+        if self.bar.disable:  # no terminal: a line at the start and one at the end
+            self.bar = None
+            self._log = True
+            self._began = (time.perf_counter(), sim.t)
+            self._n = sim.n_grains
+
+    def _print(self, text: str) -> None:
+        import sys
+
+        print(f"{self.desc}: {text}", file=self.stream or sys.stderr, flush=True)
 
     def sample(self, sim, row: Sample) -> None:
         self._dy = row.dy
@@ -154,6 +187,19 @@ class ProgressWriter(Writer):
         now, step = time.perf_counter(), sim.step_count
         wall, k = now - self._last[0], step - self._last[1]
         self._last = (now, step)
+        if self._log and not self._decided:
+            spent, done = now - self._began[0], sim.t - self._began[1]
+            if spent >= self.LOG_AFTER and done > 0:
+                left = self.t_start + self.total - sim.t
+                expected = spent + left * spent / done
+                self._decided = True
+                if expected > self.LONG:
+                    self._announced = True
+                    self._print(
+                        f"shaking {self.total:g} t0 ({self._n} grains), expected to take "
+                        f"about {wall_words(expected)} (the pace of its first "
+                        f"{spent:.0f} s; no terminal, so no bar: a line when it ends)"
+                    )
         if self.bar is None:
             return
         if k > 0 and wall > 0:
@@ -163,6 +209,13 @@ class ProgressWriter(Writer):
         self.bar.update(min(sim.t - self.t_start, self.bar.total) - self.bar.n)
 
     def end(self, sim, status: str, error=None) -> None:
+        if self._log and self._announced:
+            spent = time.perf_counter() - self._began[0]
+            self._print(
+                f"{status} at t = {sim.t:.6g} t0 after {wall_words(spent)}"
+                + (f", Delta y = {self._dy:+.3f} d" if math.isfinite(self._dy) else "")
+            )
+        self._log = False
         if self.bar is not None:
             self.bar.close()
             self.bar = None

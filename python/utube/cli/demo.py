@@ -116,6 +116,7 @@ def run(args) -> int:
         f"{steps} steps of {sim.n_grains} grains in {wall:.1f} s "
         f"({steps * sim.n_grains / wall:.3g} particle-steps/s)"
     )
+    print(answer(series))
 
     plt = _pyplot()
     fig, axes = plt.subplots(1, 3, figsize=(15, 5.8), gridspec_kw={"width_ratios": [1, 1.15, 1.9]})
@@ -155,3 +156,44 @@ def run(args) -> int:
         f"mean |Delta y| over the last third: {np.mean(np.abs(series.dy[2 * len(series) // 3 :])):.2f} d"
     )
     return 0
+
+
+def answer(series) -> str:
+    """The demo's answer to its question, in words and numbers: the relaxation fit of
+    Delta y(t) (``utube.fit_relaxation``: Delta y_0 -> Delta y_sat with time scale tau)
+    when the data constrain it, else the plain statement that the run is too short to
+    tell, with the start, the late mean and why the fit refuses."""
+    from ..analysis import FitError, fit_relaxation, saturation
+
+    if len(series) < 8:
+        return (
+            f"Answer: {series.t[-1]:g} t0 is too short to tell (fewer than 8 samples); "
+            "the default 300 t0 gives a first look"
+        )
+    start = float(series.dy[0])
+    late = saturation(series, 1.0 / 3.0)
+    said = (
+        f"Delta y went from {start:+.2f} d to {late.value:+.2f} ± {late.stderr:.2f} d "
+        f"(the mean of the last third, t >= {late.t_from:g} t0)"
+    )
+    try:
+        fit = fit_relaxation(series.t - series.t[0], series.dy)
+    except FitError as exc:
+        return (
+            f"Answer: {series.t[-1] - series.t[0]:g} t0 is too short to tell how fast it "
+            f"relaxes: {said}; the relaxation fit refuses ({exc}). A longer run tells "
+            "more: utube demo --duration 3000"
+        )
+    p, e = fit.params, fit.errors
+    sat, sat_err = p["dy_sat"], e["dy_sat"]
+    where = (
+        "to zero, within its error"
+        if abs(sat) <= 2 * sat_err
+        else f"but not to zero: it levels off at Delta y_sat = {sat:+.2f} ± {sat_err:.2f} d"
+    )
+    way = "falls" if abs(sat) < abs(p["dy_0"]) else "moves"
+    return (
+        f"Answer: {said}. The relaxation fit (utube.fit_relaxation) says it {way} "
+        f"{where}, with the time scale tau = {p['tau']:.3g} ± {e['tau']:.2g} t0 "
+        f"(R^2 = {fit.r2:.2f} over {fit.n} samples)"
+    )

@@ -119,6 +119,11 @@ def run(args) -> int:
             raise CLIError(
                 "--replot draws the stored runs: --duration, --runs and --values do not apply"
             )
+    if args.replot is None and not args.no_progress and args.scheduler is None:
+        import sys
+
+        if not sys.stdout.isatty():
+            _print_expected(p, args.workers)
     start = time.perf_counter()
     res = figures.make(
         args.number,
@@ -142,27 +147,56 @@ def run(args) -> int:
     return 0
 
 
-def _print_cost(p) -> None:
+def _cost(p):
+    """(rows of (value, N, runs, t0 each, particle-steps), total, Rate) of a plan, the
+    speed measured here on its first run's scene (``utube.sweeps.cost.rate_of``)."""
     import numpy as np
 
     from ..fill import make_fill
     from ..paper.figures import jobs_for
-    from ..sweeps.cost import format_core_time, rate_of
+    from ..sweeps.cost import rate_of
 
-    total = 0.0
-    print(f"{p.parameter:>18} {'N':>6} {'runs':>5} {'t0 each':>9} {'particle-steps':>15}")
+    rows, total = [], 0.0
     for v in p.values:
         job = [j for j in jobs_for(p) if j.tag_dict[p.parameter] == v][0]
         n = len(make_fill(job.scene, np.random.default_rng(0)).positions)
         cost = n * p.runs * (job.duration + job.scene.settle.max_time) / job.scene.dt
         total += cost
-        print(f"{v:18g} {n:6d} {p.runs:5d} {job.duration:9g} {cost:15.3g}")
-    rate = rate_of(jobs_for(p)[0].scene)
+        rows.append((v, n, p.runs, job.duration, cost))
+    return rows, total, rate_of(jobs_for(p)[0].scene)
+
+
+def _print_cost(p) -> None:
+    from ..sweeps.cost import format_core_time
+
+    rows, total, rate = _cost(p)
+    print(f"{p.parameter:>18} {'N':>6} {'runs':>5} {'t0 each':>9} {'particle-steps':>15}")
+    for v, n, runs, duration, cost in rows:
+        print(f"{v:18g} {n:6d} {runs:5d} {duration:9g} {cost:15.3g}")
     speed = rate.describe("the first run's scene")
     print(
         f"total {total:.3g} particle-steps (settling counted at its maximum, "
         f"settle.max_time): about {format_core_time(total / rate.per_second)} at "
         f"{speed}"
+    )
+
+
+def _print_expected(p, workers) -> None:
+    """The start line of a figure run without a terminal: its expected duration."""
+    from ..sweeps import default_workers
+    from ..sweeps.cost import format_core_time
+    from ..writers import wall_words
+
+    rows, total, rate = _cost(p)
+    core = total / rate.per_second
+    w = max(1, min(workers or default_workers(), sum(r[2] for r in rows)))
+    print(
+        f"utube figure {p.figure}: {total:.3g} particle-steps, expected to take at most "
+        f"about {wall_words(core / w)} on {w} worker(s) ({format_core_time(core)} at "
+        f"{rate.describe(_FIRST)}; settling counted at its "
+        "maximum, runs already in the output folder kept); no terminal, so no bar: a "
+        "line per finished run and one at the end",
+        flush=True,
     )
 
 
@@ -173,3 +207,6 @@ def __getattr__(name: str):
 
         return measured_rate
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+_FIRST = "the first run's scene"

@@ -10,6 +10,7 @@ with the same summary as a sweep never stopped.
 from __future__ import annotations
 
 import os
+import sys
 import time
 
 
@@ -118,6 +119,16 @@ def run(args) -> int:
         return 0
     if args.report_only:
         return _report_only(spec, jobs, args.file)
+    if not args.no_progress and not sys.stdout.isatty():  # no bar: say what is coming
+        from ..sweeps.cost import expected
+
+        said = expected(jobs, None if scheduler or args.local_cluster else workers)
+        if said:
+            print(
+                f"utube sweep: {said}; no terminal, so no bar: a line per finished run, "
+                "a status line every 5 min and one at the end",
+                flush=True,
+            )
     start = time.perf_counter()
     results = run_sweep(
         jobs,

@@ -29,6 +29,7 @@ from __future__ import annotations
 import csv
 import math
 import os
+import sys
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -560,6 +561,12 @@ def run_campaign(name: str, directory: str, *, workers=None, progress: bool = Tr
             f"utube campaign {name}: {path}, {len(jobs)} run(s); run files in {spec.runs}",
             flush=True,
         )
+        if progress and not sys.stdout.isatty():  # no bar: say what is coming
+            from ..sweeps.cost import expected
+
+            said = expected(jobs, workers)
+            if said:
+                print(f"utube campaign {name}: {path}: {said}", flush=True)
         write_sweep(spec, jobs, run_sweep(jobs, workers=workers, progress=progress))
     return write_campaign(name, directory)
 

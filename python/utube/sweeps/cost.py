@@ -25,6 +25,7 @@ __all__ = [
     "rate_of",
     "format_core_time",
     "work_left",
+    "expected",
 ]
 
 # The fixed fallback, used only where a scene cannot be measured here: one core of the
@@ -153,3 +154,29 @@ def work_left(jobs, *, measure: bool = True, seconds: float = 0.5) -> list[Readi
         if name in first:
             row.rate = rate_of(first[name], seconds, cache) if measure else fallback
     return list(table.values())
+
+
+def expected(jobs, workers: int | None = None) -> str | None:
+    """What a sweep's runs left will take, in one phrase for a start line without a
+    terminal: the grain-steps left, the wall time on ``workers`` (default one per
+    core) and the core time at the speed measured here on the first run left's scene.
+    None when nothing is left."""
+    from ..writers import wall_words
+    from .executor import default_workers
+    from .jobs import InvalidJob, is_finished
+
+    rows = work_left(jobs, measure=False)
+    left = sum(r.grain_steps_left for r in rows)
+    todo = [j for j in jobs if not isinstance(j, InvalidJob) and not is_finished(j)]
+    if not left or not todo:
+        return None
+    rate = rate_of(todo[0].scene)
+    w = max(1, min(workers or default_workers(), len(todo)))
+    core = left / rate.per_second
+    return (
+        f"{left:.3g} grain-steps to run, expected to take about {wall_words(core / w)} on "
+        f"{w} worker(s) ({format_core_time(core)} at {rate.describe(_FIRST)})"
+    )
+
+
+_FIRST = "the first run's scene"
