@@ -127,3 +127,19 @@ def test_the_document_prints_this_table():
     for me, cells in rows.items():
         allowed = {order[k] for k, c in enumerate(cells[: len(order)]) if c == "yes"}
         assert allowed == ALLOWED[me], f"row {me}: {sorted(allowed)} vs {sorted(ALLOWED[me])}"
+
+
+MAX_FUNCTION_LINES = 120  # docs/architecture.md: a function longer is split
+
+
+def test_no_function_of_the_package_is_longer_than_the_layout_allows():
+    """Every function and method of python/utube, decorators excluded, is at most
+    MAX_FUNCTION_LINES long (an AST walk)."""
+    long = []
+    for path in sorted((REPO / "python" / "utube").rglob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                n = node.end_lineno - node.lineno + 1
+                if n > MAX_FUNCTION_LINES:
+                    long.append(f"{path.relative_to(REPO)}:{node.lineno} {node.name}: {n} lines")
+    assert not long, "\n".join(long)

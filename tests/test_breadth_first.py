@@ -65,9 +65,7 @@ def test_the_order_is_by_rounds_of_seeds(tmp_path, tiny_scene):
 
 
 @pytest.mark.parametrize("k", [1, 4, 5])
-def test_a_sweep_stopped_after_k_runs_holds_as_many_seeds_of_each_setting(
-    tmp_path, tiny_scene, k
-):
+def test_a_sweep_stopped_after_k_runs_holds_as_many_seeds_of_each_setting(tmp_path, tiny_scene, k):
     """Stopped after k of the 9 runs of 3 settings: each setting holds floor(k/3) or
     ceil(k/3) finished runs; the report (--report-only) marks the settings with fewer
     seeds than asked; the full sweep then keeps every finished run."""

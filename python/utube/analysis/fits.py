@@ -237,8 +237,6 @@ def _fit(
     min_points: int = 8,
     tau_symbol: str = "tau",
 ) -> FitResult:
-    from scipy.optimize import curve_fit
-
     func, names = _MODELS[model]
     n = len(t)
     if n < max(min_points, len(names) + 2):
@@ -263,34 +261,7 @@ def _fit(
     upper[itau] = 100.0 * span
     p0 = list(p0)
     p0[itau] = float(np.clip(p0[itau], 2 * lower[itau], 0.5 * upper[itau]))
-    # Scale time so the optimiser sees tau of order one.
-    scale = span
-    ts = t / scale
-    p0s = list(p0)
-    p0s[itau] /= scale
-    bounds = (
-        lower[:itau] + [lower[itau] / scale] + lower[itau + 1 :],
-        upper[:itau] + [upper[itau] / scale] + upper[itau + 1 :],
-    )
-    try:
-        popt, pcov = curve_fit(
-            func,
-            ts,
-            dy,
-            p0=p0s,
-            sigma=sigma,
-            absolute_sigma=sigma is not None,
-            bounds=bounds,
-            method="trf",
-            max_nfev=2000 * len(names),
-        )
-    except (RuntimeError, ValueError) as exc:
-        raise FitError(f"{model} fit did not converge: {exc}") from None
-    popt = np.array(popt, dtype=float)
-    popt[itau] *= scale
-    jac = np.ones(len(names))
-    jac[itau] = scale
-    pcov = np.asarray(pcov, dtype=float) * np.outer(jac, jac)
+    popt, pcov = _curve_fit_scaled(model, func, t, dy, p0, sigma, lower, upper, itau, span)
     resid = dy - func(t, *popt)
     g = 1.0 if sigma is not None else statistical_inefficiency(resid)
     pcov = pcov * g
@@ -322,17 +293,7 @@ def _fit(
             f"{amp_err:.2g} d, is within 2 standard errors of zero{hint}"
         )
 
-    if tau >= 0.99 * upper[itau]:
-        raise FitError(
-            f"{model} fit: tau ran to the fit's upper bound ({upper[itau]:.4g} t0, 100 x "
-            "the span of the data): it is not an estimate; the data show no "
-            "saturation"
-        )
-    if tau <= 1.01 * lower[itau] or not (tau_err < tau):
-        raise FitError(
-            f"{model} fit: tau is not resolved: tau = {tau:.4g} ± {tau_err:.2g} t0 "
-            f"with samples every {dt_min:.4g} t0 over {span:.4g} t0"
-        )
+    _check_tau_resolved(model, tau, tau_err, lower[itau], upper[itau], dt_min, span)
     noise = float(np.sqrt(np.mean(sigma**2))) if sigma is not None else _noise_from_differences(dy)
     w = sigma if sigma is not None else noise
     dof = n - len(names)
@@ -352,6 +313,55 @@ def _fit(
         inefficiency=g,
         tau_symbol=tau_symbol,
     )
+
+
+def _curve_fit_scaled(model, func, t, dy, p0, sigma, lower, upper, itau, span):
+    """scipy's curve_fit on time scaled by the span (so the optimiser sees tau of order
+    one), bounded; the parameters and their covariance back in t0."""
+    from scipy.optimize import curve_fit
+
+    scale = span
+    ts = t / scale
+    p0s = list(p0)
+    p0s[itau] /= scale
+    bounds = (
+        lower[:itau] + [lower[itau] / scale] + lower[itau + 1 :],
+        upper[:itau] + [upper[itau] / scale] + upper[itau + 1 :],
+    )
+    try:
+        popt, pcov = curve_fit(
+            func,
+            ts,
+            dy,
+            p0=p0s,
+            sigma=sigma,
+            absolute_sigma=sigma is not None,
+            bounds=bounds,
+            method="trf",
+            max_nfev=2000 * len(p0),
+        )
+    except (RuntimeError, ValueError) as exc:
+        raise FitError(f"{model} fit did not converge: {exc}") from None
+    popt = np.array(popt, dtype=float)
+    popt[itau] *= scale
+    jac = np.ones(len(p0))
+    jac[itau] = scale
+    return popt, np.asarray(pcov, dtype=float) * np.outer(jac, jac)
+
+
+def _check_tau_resolved(model, tau, tau_err, lower, upper, dt_min, span) -> None:
+    """A FitError where tau sits on a bound of the fit or is no larger than its error."""
+    if tau >= 0.99 * upper:
+        raise FitError(
+            f"{model} fit: tau ran to the fit's upper bound ({upper:.4g} t0, 100 x "
+            "the span of the data): it is not an estimate; the data show no "
+            "saturation"
+        )
+    if tau <= 1.01 * lower or not (tau_err < tau):
+        raise FitError(
+            f"{model} fit: tau is not resolved: tau = {tau:.4g} ± {tau_err:.2g} t0 "
+            f"with samples every {dt_min:.4g} t0 over {span:.4g} t0"
+        )
 
 
 def _amplitude(model, popt, pcov, names):
