@@ -110,3 +110,23 @@ def test_dask_starts_the_items_in_the_order_given():
     out = execute(_started, items, local_cluster=1)
     started = [x for _, x in sorted(out)]
     assert started == items
+
+
+def test_the_dry_run_prints_the_rounds_of_seeds(tmp_path, tiny_scene, capsys):
+    """--dry-run prints the breadth-first order: one line per round of seeds with the
+    runs of it left and their core time; a finished run leaves its round."""
+    path, spec = _spec(tmp_path, tiny_scene)
+    jobs = spec.job_table(files=True)
+    with pytest.raises(KeyboardInterrupt):
+        run_sweep(jobs, executor=_StopAfter(2), progress=False)
+    capsys.readouterr()
+    assert cli.main(["sweep", str(path), "--dry-run"]) == 0
+    out = capsys.readouterr().out
+    assert "order: breadth-first" in out
+    lines = [line.strip() for line in out.splitlines() if line.strip().startswith("round ")]
+    assert [line.split(" run(s)")[0] for line in lines] == [
+        "round 1 (seed 0): 1",
+        "round 2 (seed 1): 3",
+        "round 3 (seed 2): 3",
+    ]
+    assert all("core-" in line for line in lines)

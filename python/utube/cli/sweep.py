@@ -197,7 +197,25 @@ def _print_work_left(jobs, prefix: str = "utube sweep") -> list:
         f"{prefix}: {left:.3g} grain-steps left, about {format_core_time(seconds)} {how}",
         flush=True,
     )
+    _print_rounds(rows, jobs)
     return rows
+
+
+def _print_rounds(rows, jobs) -> None:
+    """The order the runs start in (breadth-first: a seed of every reading before the
+    next seed of any) and the core time of each round of seeds."""
+    from ..sweeps.cost import format_core_time, rounds
+
+    todo = [r for r in rounds(rows, jobs) if r.runs_left]
+    if len(rows) < 2 or not todo:
+        return
+    print("order: breadth-first, readings in the table's order within each round of seeds")
+    for r in todo:
+        seeds = " ".join(str(s) for s in r.seeds)
+        print(
+            f"  round {r.index} (seed {seeds}): {r.runs_left} run(s) left, "
+            f"{format_core_time(r.seconds)}"
+        )
 
 
 def _report_only(spec, jobs, file: str) -> int:

@@ -114,6 +114,7 @@ class ReadingCost:
     grain_steps_left: float = 0.0
     rate: Rate | None = None
     jobs: list = field(default_factory=list)
+    left: dict = field(default_factory=dict)  # job index -> its grain-steps left
 
     @property
     def seconds(self) -> float:
@@ -146,7 +147,8 @@ def work_left(jobs, *, measure: bool = True, seconds: float = 0.5) -> list[Readi
         if is_finished(j):  # its status only: a dry run reads no series
             row.finished += 1
         else:
-            row.grain_steps_left += bar.total[k] - bar.done_steps.get(k, 0)
+            row.left[k] = bar.total[k] - bar.done_steps.get(k, 0)
+            row.grain_steps_left += row.left[k]
             first.setdefault(name, j.scene)
     cache: dict = {}
     fallback = Rate(1e9 / FALLBACK_NS_PER_GRAIN_STEP, False, "measure=False")
@@ -154,6 +156,32 @@ def work_left(jobs, *, measure: bool = True, seconds: float = 0.5) -> list[Readi
         if name in first:
             row.rate = rate_of(first[name], seconds, cache) if measure else fallback
     return list(table.values())
+
+
+@dataclass
+class Round:
+    """One round of a breadth-first sweep (``executor.breadth_first``): the r-th seed of
+    every reading, with the runs of it left and the core time they take."""
+
+    index: int
+    seeds: tuple
+    runs_left: int = 0
+    seconds: float = 0.0
+
+
+def rounds(rows: list[ReadingCost], jobs) -> list[Round]:
+    """The rounds of seeds a sweep runs in, in order, from ``work_left``'s rows: round r
+    holds the r-th run of every reading (runs of a reading are in seed order)."""
+    out: dict[int, Round] = {}
+    for row in rows:
+        for r, k in enumerate(row.jobs):
+            rd = out.setdefault(r, Round(r + 1, ()))
+            if jobs[k].seed not in rd.seeds:
+                rd.seeds += (jobs[k].seed,)
+            if k in row.left:
+                rd.runs_left += 1
+                rd.seconds += row.left[k] / row.rate.per_second
+    return [out[r] for r in sorted(out)]
 
 
 def expected(jobs, workers: int | None = None) -> str | None:
