@@ -35,7 +35,15 @@ import numpy as np
 
 from ..analysis.fits import FitError, fit_decay, fit_growth, fit_relaxation
 from ..analysis.late import DEFAULT_WINDOW, ensemble
-from ..sweeps import Job, group_by_value, load_results, run_sweep, write_results
+from ..sweeps import (
+    Job,
+    SweepSpec,
+    group_by_value,
+    load_results,
+    load_spec,
+    run_sweep,
+    write_sweep,
+)
 from ..timing import steps_near
 from . import presets as scenes
 
@@ -58,7 +66,7 @@ FIGURES = (2, 3, 4, 5)
 _QUICK_VALUES = {
     "fig3": (5.5, 8.5, 11.0, 14.0, 16.67),
     "fig4": (0.32, 0.75, 1.27, 2.0, 3.16),
-    "fig5": (0.05, 0.3, 0.6, 0.8, 1.0),
+    "fig5": (0.05, 0.3, 0.6, 0.9, 1.0),  # 0.9: the fig. 2 scene, where the paper gives 11 d
 }
 _PAPER_DURATION = 30000.0
 _QUICK_DURATION = {2: 500.0, 3: 200.0, 4: 200.0, 5: 200.0}
@@ -68,6 +76,34 @@ _PAPER_SAYS = {
     4: "decreases with increasing density (d_t = 11, ten runs per point)",
     5: "small for low e_w, almost constant above e_w ~ 0.6",
 }
+
+# What the paper's text gives as numbers (its figures' images are missing: only the
+# captions and the text remain, /work/shared/paper). Delta y_sat ~ 11 d is fig. 2's,
+# for the scene d_t = 11, rho = 1.27, e_w = 0.9, which is a point of each sweep;
+# "practically no unbalance" at d_t = 5.5 and 16.7 is fig. 3's. Nothing else has a
+# number: every other point reads "the paper gives no number".
+PAPER_DY_SAT = 11.0
+# The paper gives its numbers as "~" and "practically no", without errors: we take
+# them to +- a fifth of its 11 d (2.2 d), the tolerance of every value test below.
+TOLERANCE = 0.2 * PAPER_DY_SAT
+_FIG2_SCENE = "fig. 2's scene (text: Delta y_sat ~ 11 d)"
+_PAPER_POINTS = {
+    3: {
+        5.5: (0.0, "~ 0 (practically no unbalance)"),
+        11.0: (PAPER_DY_SAT, "~ 11 d, " + _FIG2_SCENE),
+        16.67: (0.0, "~ 0 (practically no unbalance; text: d_t = 16.7)"),
+    },
+    4: {1.27: (PAPER_DY_SAT, "~ 11 d, " + _FIG2_SCENE)},
+    5: {0.9: (PAPER_DY_SAT, "~ 11 d, " + _FIG2_SCENE)},
+}
+_NO_NUMBER = "the paper gives no number"
+VALUE_TEST = (
+    f"value test: reproduced when |ours - paper| <= {TOLERANCE:g} d (a fifth of the "
+    "paper's 11 d: it gives '~' without errors) and 2 s.e. <= that; not reproduced when "
+    "|ours - paper| - 2 s.e. > it; undetermined otherwise"
+)
+REPRODUCED, NOT_REPRODUCED, UNDETERMINED = "reproduced", "not reproduced", "undetermined"
+NO_TEST = "no test"
 _XLABEL = {
     "d_t": r"tube width $d_t$ / $d$",
     "density": r"grain density $\rho$ / $\rho_0$",
@@ -173,24 +209,55 @@ def _scene(figure: int, value: float):
     return scenes.paper_point(f"fig{figure}", value)
 
 
-def jobs_for(p: Plan, run_dir: str | None = None) -> list[Job]:
-    """The runs of a figure's plan; with ``run_dir`` each writes its run file there
-    (``<parameter>=<value>/seed<k>.h5``), so a stopped figure resumes (docs/sweeps.md)."""
-    return [
-        Job(
-            _scene(p.figure, v),
-            seed=s,
-            duration=p.duration,
-            sample_interval=p.sample_interval,
-            window=p.window,
-            tags=((p.parameter, v),),
-            path=None
-            if run_dir is None
-            else os.path.join(run_dir, f"{p.parameter}={v!r}", f"seed{s}.h5"),
-        )
-        for v in p.values
-        for s in range(p.runs)
+# The sweep file of each figure: its base preset and, for fig. 3, the outer width rule
+# (utube.scenes.paper_point is this sweep's point; tests/test_figures.py checks it).
+_SWEEP_BASE = {2: ("fig2a", "keep"), 3: ("fig3", "paper"), 4: ("fig4", "keep"), 5: ("fig5", "keep")}
+
+
+def sweep_text(p: Plan) -> str:
+    """The plan as a sweep file (docs/sweeps.md): ``utube sweep`` on it runs the same
+    runs into the same files (``figN_summary.csv``, ``figN_runs.csv``,
+    ``figN_series.h5`` beside it, run files under ``figN_runs/``). The figure writes it
+    as ``figN_sweep.toml`` and stores it in ``figN_series.h5``."""
+    base, outer = _SWEEP_BASE[p.figure]
+    lines = [
+        f"# utube figure {p.figure}: {p.describe()}",
+        f'description = "utube figure {p.figure}, {p.preset} preset (the paper, fig. {p.figure})"',
+        f'base = "{base}"',
+        f'parameter = "{p.parameter}"',
+        "values = [" + ", ".join(repr(float(v)) for v in p.values) + "]",
     ]
+    if outer != "keep":
+        lines.append(f'outer_width = "{outer}"')
+    lines += [
+        f"seeds = {p.runs}",
+        f"duration = {float(p.duration)!r}",
+        f"sample_interval = {float(p.sample_interval)!r}",
+        f"window = {float(p.window)!r}",
+        'output = "."',
+        f'prefix = "fig{p.figure}"',
+        f'runs = "fig{p.figure}_runs"',
+    ]
+    return "\n".join(lines) + "\n"
+
+
+def sweep_spec(p: Plan, outdir: str = ".") -> SweepSpec:
+    """The plan as the sweep ``sweep_text(p)`` describes, read as if it were the file
+    ``outdir/figN_sweep.toml`` (so its output is ``outdir``)."""
+    path = os.path.join(os.fspath(outdir), f"fig{p.figure}_sweep.toml")
+    return load_spec(path, text=sweep_text(p))
+
+
+def jobs_for(p: Plan, run_dir: str | None = None) -> list[Job]:
+    """The runs of a figure's plan, the jobs of its sweep (``sweep_spec``); with
+    ``run_dir`` each writes its run file there (``<parameter>=<value>/seed<k>.h5``), so
+    a stopped figure resumes (docs/sweeps.md)."""
+    import dataclasses
+
+    spec = sweep_spec(p)
+    if run_dir is not None:
+        spec = dataclasses.replace(spec, runs=os.fspath(run_dir))
+    return spec.jobs(files=run_dir is not None)
 
 
 @dataclass
@@ -198,7 +265,9 @@ class FigureResult:
     """What a figure function made: ``figure`` (the matplotlib Figure), ``paths`` of
     the files written, ``lines`` (name -> (x, y, yerr) arrays, exactly what was
     plotted and written to ``figN_data.csv``), ``comparison`` rows (statement, paper,
-    ours), the ``results`` of the runs and, for fig. 2, the ``fits``."""
+    ours, verdict), the figure's ``verdict`` ("reproduced", "not reproduced" or
+    "undetermined", then why) and the ``tests`` it used, the ``results`` of the runs and, for fig. 2, the
+    ``fits``."""
 
     plan: Plan
     figure: object
@@ -207,13 +276,20 @@ class FigureResult:
     comparison: list
     results: list
     fits: dict = field(default_factory=dict)
+    verdict: str = ""
+    tests: str = ""
 
     def table(self) -> str:
-        w0 = max(len(r[0]) for r in self.comparison)
-        w1 = max(len(r[1]) for r in self.comparison)
-        head = f"{'statement':<{w0}}  {'paper':<{w1}}  ours"
-        rows = [f"{a:<{w0}}  {b:<{w1}}  {c}" for a, b, c in self.comparison]
-        return "\n".join([head, "-" * len(head)] + rows)
+        rows = [tuple(r) + ("",) * (4 - len(r)) for r in self.comparison]
+        w = [max(len(r[k]) for r in rows + [("statement", "paper", "ours", "")]) for k in (0, 1, 2)]
+        head = f"{'statement':<{w[0]}}  {'paper':<{w[1]}}  {'ours':<{w[2]}}  verdict"
+        out = [head, "-" * len(head)]
+        out += [f"{a:<{w[0]}}  {b:<{w[1]}}  {c:<{w[2]}}  {d}" for a, b, c, d in rows]
+        if self.tests:
+            out += ["", "tests: " + self.tests]
+        if self.verdict:
+            out += ["", f"fig. {self.plan.figure}: {self.verdict}"]
+        return "\n".join(out)
 
 
 # ---- output helpers ------------------------------------------------------------------
@@ -258,11 +334,78 @@ def read_lines(path) -> dict:
     return {k: tuple(np.array(c) for c in zip(*v)) for k, v in out.items()}
 
 
-def _write_comparison(path, rows):
+def _write_comparison(path, rows, verdict):
+    """``figN_comparison.csv``: statement, paper, ours, verdict; the last two rows the
+    tests used and the figure's verdict."""
+    verdict, tests = verdict
     with open(path, "w", newline="") as fh:
         w = csv.writer(fh)
-        w.writerow(("statement", "paper", "ours"))
+        w.writerow(("statement", "paper", "ours", "verdict"))
         w.writerows(rows)
+        w.writerow(("tests", "", "", tests))
+        w.writerow(("figure verdict", "", "", verdict))
+
+
+# ---- the tests against the paper's numbers ------------------------------------------------
+def value_verdict(ours: float, err: float, paper: float, tol: float = TOLERANCE) -> str:
+    """Ours +- err (one standard error) against the paper's ``paper`` (read to
+    +- ``tol``): see VALUE_TEST."""
+    if not np.isfinite(ours):
+        return f"{UNDETERMINED} (no value)"
+    if not (np.isfinite(err) and err >= 0):
+        return f"{UNDETERMINED} (no error estimate)"
+    diff = abs(ours - paper)
+    if diff - 2 * err > tol:
+        return NOT_REPRODUCED
+    if diff <= tol and 2 * err <= tol:
+        return REPRODUCED
+    return UNDETERMINED
+
+
+def _shortfall(ours: float, paper: float) -> str:
+    if paper > 0 and np.isfinite(ours) and abs(ours) < paper:
+        ratio = paper / max(abs(ours), 1e-300)
+        return f" ({ratio:.0f}x below)" if ratio >= 2 else ""
+    return ""
+
+
+def combine(verdicts) -> str:
+    """The figure's verdict from its tests' (rows without a test left out): not
+    reproduced when one test fails; reproduced when every test passes; else
+    undetermined."""
+    tested = [v.split(" (")[0] for v in verdicts if v and not v.startswith(NO_TEST)]
+    if not tested:
+        return UNDETERMINED
+    if NOT_REPRODUCED in tested:
+        return NOT_REPRODUCED
+    if all(v == REPRODUCED for v in tested):
+        return REPRODUCED
+    return UNDETERMINED
+
+
+def _figure_verdict(rows, p: Plan) -> str:
+    """One line: the verdict, the tests that failed (or were not decided) and, when the
+    runs are not the paper's protocol, a word on what that means."""
+    tested = [r for r in rows if r[3] and not r[3].startswith(NO_TEST)]
+    v = combine(r[3] for r in rows)
+    if not tested:
+        text = f"{v}: no statement of the paper with a number was tested here"
+    else:
+        bad = [r for r in tested if r[3].startswith(NOT_REPRODUCED)]
+        open_ = [r for r in tested if r[3].startswith(UNDETERMINED)]
+        show = bad if v == NOT_REPRODUCED else open_ if v == UNDETERMINED else tested
+        text = (
+            f"{v}: {len(tested) - len(bad) - len(open_)} of {len(tested)} test(s) pass"
+            + "; "
+            + "; ".join(f"{r[0]}: ours {r[2]}, paper {r[1].split(' (')[0]}" for r in show[:3])
+        )
+    if not p.is_paper:
+        text += (
+            f" — with {p.describe().split(' — ')[0]}, not the paper's protocol "
+            f"({_PAPER_DURATION:g} t0, ten runs per point): this tests what these runs "
+            "reach, the paper's runs decide"
+        )
+    return text
 
 
 def _pm(v, e, unit=""):
@@ -280,16 +423,21 @@ def _annotate(fig, p: Plan):
     fig.suptitle(p.describe(), fontsize="small", color=color)
 
 
-def _finish(fig, p: Plan, outdir, name, lines, comparison, results, spec_text=None):
+def _finish(fig, p: Plan, outdir, name, lines, comparison, verdict, results):
     os.makedirs(outdir, exist_ok=True)
-    paths = write_results(results, outdir, p.parameter, spec_text=spec_text, basename=name)
+    # The runs' files through the sweep's one writer, in the sweep's format.
+    spec = sweep_spec(p, outdir)
+    paths = write_sweep(spec, [r.job for r in results], results, outdir, figure=False)
+    paths["sweep"] = os.path.join(outdir, f"{name}_sweep.toml")
+    with open(paths["sweep"], "w") as fh:
+        fh.write(spec.text)
     paths["png"] = os.path.join(outdir, f"{name}.png")
     paths["data"] = os.path.join(outdir, f"{name}_data.csv")
     paths["comparison"] = os.path.join(outdir, f"{name}_comparison.csv")
     _annotate(fig, p)
     fig.savefig(paths["png"], dpi=120)
     _write_lines(paths["data"], lines)
-    _write_comparison(paths["comparison"], comparison)
+    _write_comparison(paths["comparison"], comparison, verdict)
     return paths
 
 
@@ -396,6 +544,13 @@ def figure2(
                 ha="left",
             )
         ax.axhline(0.0, color="0.6", lw=0.5)
+        ax.axhline(
+            PAPER_DY_SAT,
+            color="firebrick",
+            lw=0.8,
+            ls=":",
+            label=r"paper's text: $\Delta y_{sat}$ ~ 11 d",
+        )
         ax.set_xlabel(r"$t$ / $t_0$")
         ax.set_ylabel(r"$\Delta y$ / $d$")
         ax.set_title(
@@ -408,8 +563,8 @@ def figure2(
             fontsize="medium",
         )
         ax.legend(loc="upper right", fontsize="x-small")
-    comparison = _fig2_comparison(groups, fits, p)
-    paths = _finish(fig, p, outdir, "fig2", lines, comparison, results)
+    comparison, verdict, tests = _fig2_comparison(groups, fits, p)
+    paths = _finish(fig, p, outdir, "fig2", lines, comparison, (verdict, tests), results)
     paths["fits"] = os.path.join(outdir, "fig2_fits.csv")
     _write_fits(paths["fits"], fits)
     return FigureResult(
@@ -420,6 +575,8 @@ def figure2(
         comparison=comparison,
         results=results,
         fits=fits,
+        verdict=verdict,
+        tests=tests,
     )
 
 
@@ -471,69 +628,140 @@ def _write_fits(path, fits):
             )
 
 
+def order_verdict(value: float, err: float, paper: float, factor: float = 3.0) -> str:
+    """An order of magnitude ("~ 1e4 t0"): reproduced when ours is within ``factor`` of
+    the paper's and resolved (2 s.e. < ours); not reproduced when ours +- 2 s.e. lies
+    wholly outside [paper / factor, paper x factor]; undetermined otherwise."""
+    if not (np.isfinite(value) and np.isfinite(err)):
+        return f"{UNDETERMINED} (no value)"
+    lo, hi = value - 2 * err, value + 2 * err
+    if hi < paper / factor or lo > paper * factor:
+        return NOT_REPRODUCED
+    if paper / factor <= value <= paper * factor and 2 * err < value:
+        return REPRODUCED
+    return UNDETERMINED
+
+
+ORDER_TEST = (
+    "order test (tau): reproduced when ours is within a factor 3 of the paper's order of "
+    "magnitude and 2 s.e. < ours; not reproduced when ours +- 2 s.e. lies outside that"
+)
+
+
 def _fig2_comparison(groups, fits, p: Plan):
     rows = []
-    sat = {}
     for panel, start in (("a", _FIG2_STARTS[0]), ("b", _FIG2_STARTS[1])):
         rs = groups[float(start)]
         e = ensemble(rs)
-        sat[panel] = e
         s0 = rs[0].saturation
         rows.append(
             (
                 f"({panel}) Delta y at t = 0 (after settling)",
                 "0 d" if panel == "a" else "20.86 d",
                 ", ".join(f"{r.series.dy[0]:.2f}" for r in rs) + " d",
+                NO_TEST,
             )
         )
         rows.append(
             (
-                f"({panel}) late-time mean |Delta y| (t >= {s0.t_from:.0f} t0)",
-                "~ 11 d (saturation)",
-                _pm(e.mean, e.stderr, "d"),
+                f"({panel}) |mean Delta y| over t >= {s0.t_from:.0f} t0"
+                + (f", mean of {len(rs)} runs" if len(rs) > 1 else ""),
+                "~ 11 d (Delta y_sat)",
+                _pm(e.mean, e.stderr, "d") + _shortfall(e.mean, PAPER_DY_SAT),
+                value_verdict(e.mean, e.stderr, PAPER_DY_SAT),
             )
         )
     ga = fits.get("a/growth")
     db = fits.get("b/decay")
     rb = fits.get("b/relaxation")
 
-    def fit_txt(res, key="dy_sat", unit="d", absval=False):
-        if isinstance(res, str):
-            return "fit refused: " + res
-        v, er = res.params[key], res.errors[key]
-        return _pm(abs(v) if absval else v, er, unit)
+    def refused(res):
+        return res is None or isinstance(res, str)
 
-    rows.append(("(a) growth fit |Delta y_sat|", "~ 11 d", fit_txt(ga, absval=True)))
-    rows.append(("(b) paper-form decay fit Delta y_sat", "~ 11 d", fit_txt(db)))
-    rows.append(("(b) general relaxation fit Delta y_sat", "~ 11 d (same as (a))", fit_txt(rb)))
-    rows.append(("(a) tau_1", "~ 1e4 t0 (d/tau_1 ~ 1e-4)", fit_txt(ga, "tau", "t0")))
-    rows.append(("(b) tau_2 (paper form)", "~ 1e3 t0 (d/tau_2 ~ 1e-3)", fit_txt(db, "tau", "t0")))
-    rows.append(("(b) tau (general relaxation fit)", "~ 1e3 t0", fit_txt(rb, "tau", "t0")))
-    for name, res, paper in (("d/tau_1", ga, "~ 1e-4 / t0"), ("d/tau_2", db, "~ 1e-3 / t0")):
-        if isinstance(res, str) or res is None:
-            rows.append((name, paper, "no fit"))
+    def fit_row(name, res, paper, key="dy_sat", unit="d", absval=False, test="value"):
+        if refused(res):
+            return (name, paper, "fit refused: " + str(res), f"{UNDETERMINED} (no fit)")
+        v, er = res.params[key], res.errors[key]
+        v = abs(v) if absval else v
+        if test == "value":
+            verdict = value_verdict(v, er, PAPER_DY_SAT)
+            extra = _shortfall(v, PAPER_DY_SAT)
+        elif test is None:
+            verdict, extra = NO_TEST, ""
         else:
-            rows.append((name, paper, _pm(1 / res.tau, res.tau_err / res.tau**2, "/ t0")))
-    if isinstance(ga, str) or isinstance(db, str) or ga is None or db is None:
-        rows.append(("tau_1 > tau_2", "yes", "undetermined (a fit was refused)"))
+            verdict, extra = order_verdict(v, er, test), ""
+        return (name, paper, _pm(v, er, unit) + extra, verdict)
+
+    rows.append(fit_row("(a) growth fit |Delta y_sat|", ga, "~ 11 d", absval=True))
+    decay = fit_row("(b) paper-form decay fit Delta y_sat", db, "~ 11 d", test=None)
+    if not refused(db):
+        # That form ties Delta y_sat to half the start, whatever the run does after.
+        decay = decay[:3] + (
+            NO_TEST + " (its form sets Delta y_sat near Delta y(0) / 2 = 10.4 d; the "
+            "general fit below is the test)",
+        )
+    rows.append(decay)
+    rows.append(fit_row("(b) general relaxation fit Delta y_sat", rb, "~ 11 d (same as (a))"))
+    rows.append(fit_row("(a) tau_1", ga, "~ 1e4 t0 (d/tau_1 ~ 1e-4)", "tau", "t0", test=1e4))
+    rows.append(
+        fit_row("(b) tau_2 (paper form)", db, "~ 1e3 t0 (d/tau_2 ~ 1e-3)", "tau", "t0", test=1e3)
+    )
+    rows.append(fit_row("(b) tau (general relaxation fit)", rb, "~ 1e3 t0", "tau", "t0", test=1e3))
+    for name, res, paper in (("d/tau_1", ga, "~ 1e-4 / t0"), ("d/tau_2", db, "~ 1e-3 / t0")):
+        if refused(res):
+            rows.append((name, paper, "no fit", NO_TEST))
+        else:
+            rows.append(
+                (
+                    name,
+                    paper,
+                    _pm(1 / res.tau, res.tau_err / res.tau**2, "/ t0"),
+                    NO_TEST + " (tau above)",
+                )
+            )
+    if refused(ga) or refused(db):
+        rows.append(
+            ("tau_1 > tau_2", "yes", "undetermined (a fit was refused)", f"{UNDETERMINED} (no fit)")
+        )
     else:
         diff = ga.tau - db.tau
         err = math.hypot(ga.tau_err, db.tau_err)
+        verdict = (
+            REPRODUCED
+            if diff - 2 * err > 0
+            else NOT_REPRODUCED
+            if diff + 2 * err < 0
+            else UNDETERMINED
+        )
         rows.append(
             (
                 "tau_1 > tau_2",
                 "yes",
                 f"{'yes' if diff > 0 else 'no'}: tau_1 - tau_2 = " + _pm(diff, err, "t0"),
+                verdict,
             )
         )
-    if isinstance(ga, str) or ga is None:
-        rows.append(("saturated by (3 tau_1, 95 %)", "t ~ 23400 t0", "no fit"))
+    if refused(ga):
+        rows.append(("saturated by (3 tau_1, 95 %)", "t ~ 23400 t0", "no fit", NO_TEST))
     else:
         rows.append(
-            ("saturated by (3 tau_1, 95 %)", "t ~ 23400 t0", _pm(3 * ga.tau, 3 * ga.tau_err, "t0"))
+            (
+                "saturated by (3 tau_1, 95 %)",
+                "t ~ 23400 t0",
+                _pm(3 * ga.tau, 3 * ga.tau_err, "t0"),
+                NO_TEST + " (tau_1 above)",
+            )
         )
-    rows.append(("run length", f"{_PAPER_DURATION:g} t0 (our paper preset)", f"{p.duration:g} t0"))
-    return rows
+    rows.append(
+        (
+            "run length",
+            f"{_PAPER_DURATION:g} t0 (our paper preset)",
+            f"{p.duration:g} t0",
+            NO_TEST,
+        )
+    )
+    tests = VALUE_TEST + "; " + ORDER_TEST + "; tau_1 > tau_2: reproduced when by 2 s.e."
+    return rows, _figure_verdict(rows, p), tests
 
 
 # ---- figs. 3-5 ------------------------------------------------------------------------------
@@ -615,11 +843,27 @@ def _sweep_figure(
         yerr=err,
         capsize=3,
         lw=1,
-        label=rf"mean $|\Delta y|$ over the last {p.window:.0%} of each run",
+        label=(
+            rf"ours: $|$mean $\Delta y|$ over the last {p.window:.0%} of each run"
+            + (r", mean over runs $\pm$ s.e." if p.runs > 1 else r" $\pm$ its s.e. (one run)")
+        ),
+    )
+    px = sorted(_PAPER_POINTS[figure])
+    _plot(
+        ax,
+        lines,
+        "paper",
+        px,
+        [_PAPER_POINTS[figure][v][0] for v in px],
+        "x",
+        color="firebrick",
+        ms=8,
+        mew=2,
+        label=r"paper's text ($\Delta y_{sat}$ ~ 11 d in fig. 2's scene; ~0: practically none)",
     )
     ax.axhline(0.0, color="0.6", lw=0.5)
     ax.set_xlabel(_XLABEL[p.parameter])
-    ax.set_ylabel(r"$|\Delta y_{sat}|$ / $d$")
+    ax.set_ylabel(r"$|\Delta y_{sat}|$ / $d$ (ours: late $|$mean $\Delta y|$)")
     ax.set_title(
         f"Fig. {figure}: "
         + {
@@ -640,7 +884,7 @@ def _sweep_figure(
         color="0.3",
     )
     ax.legend(loc="best", fontsize="x-small")
-    comparison = _sweep_comparison(figure, x, mean, err, p)
+    comparison, verdict, tests = _sweep_comparison(figure, x, mean, err, p)
     dy0 = np.array([abs(float(r.series.dy[0])) for r in results])
     k = int(np.argmax(dy0))
     comparison.insert(
@@ -649,11 +893,19 @@ def _sweep_figure(
             "|Delta y| at t = 0 (leveled start, after settling)",
             "0",
             f"up to {dy0[k]:.2f} d (at {p.parameter} = {rx[k]:g})",
+            NO_TEST,
         ),
     )
-    paths = _finish(fig, p, outdir, f"fig{figure}", lines, comparison, results)
+    paths = _finish(fig, p, outdir, f"fig{figure}", lines, comparison, (verdict, tests), results)
     return FigureResult(
-        plan=p, figure=fig, paths=paths, lines=lines, comparison=comparison, results=results
+        plan=p,
+        figure=fig,
+        paths=paths,
+        lines=lines,
+        comparison=comparison,
+        results=results,
+        verdict=verdict,
+        tests=tests,
     )
 
 
@@ -668,54 +920,154 @@ def _slope(x, y, e):
     return float(coef[0]), float(math.sqrt(cov[0, 0]))
 
 
-def _sweep_comparison(figure, x, mean, err, p: Plan):
-    def at(v):
-        k = int(np.argmin(np.abs(x - v)))
-        return f"{_pm(mean[k], err[k], 'd')} at {x[k]:g}"
+def _change_over(x, y, e, lo=-math.inf):
+    """(change of the least-squares line of y over the range of x >= lo, its standard
+    error, the range), or None with fewer than 3 points."""
+    sel = np.asarray(x) >= lo - 1e-9
+    xs = np.asarray(x)[sel]
+    if len(xs) < 3:
+        return None
+    sl, se = _slope(xs, np.asarray(y)[sel], np.asarray(e)[sel])
+    span = float(xs.max() - xs.min())
+    return sl * span, se * span, span
 
+
+_NAME = {"d_t": "d_t", "density": "rho", "e_w": "e_w"}
+_UNIT = {"d_t": " d", "density": " rho0", "e_w": ""}
+
+
+def _sweep_comparison(figure, x, mean, err, p: Plan):
+    """Rows (statement, paper, ours, verdict) and the figure's verdict: the paper's
+    number at each point of the plan (or "the paper gives no number"), ours beside it
+    with its standard error, each number tested (VALUE_TEST); the paper's trend, tested
+    on the change of a straight line over the range; where our maximum lies (reported,
+    not a test)."""
+    name, unit = _NAME[p.parameter], _UNIT[p.parameter]
+    known = _PAPER_POINTS[figure]
     rows = []
+    tests = [VALUE_TEST]
+    for xv, m, e in zip(x, mean, err):
+        match = [v for v in known if abs(v - xv) < 1e-6]
+        ours = _pm(m, e, "d")
+        if match:
+            paper, text = known[match[0]]
+            rows.append(
+                (
+                    f"Delta y_sat at {name} = {xv:g}{unit}",
+                    text,
+                    ours + _shortfall(m, paper),
+                    value_verdict(m, e, paper),
+                )
+            )
+        else:
+            rows.append((f"Delta y_sat at {name} = {xv:g}{unit}", _NO_NUMBER, ours, NO_TEST))
+    for v, (_paper, text) in known.items():
+        if not np.any(np.abs(x - v) < 1e-6):
+            rows.append(
+                (
+                    f"Delta y_sat at {name} = {v:g}{unit}",
+                    text,
+                    "not run (no point there)",
+                    f"{UNDETERMINED} (not run)",
+                )
+            )
+    k = int(np.argmax(mean))
     if figure == 3:
-        k = int(np.argmax(mean))
         rows.append(
             (
-                "peak of Delta y_sat",
-                "near d_t = 11 d",
+                "where our largest value lies",
+                "near d_t = 11 d (a peak)",
                 f"at d_t = {x[k]:g} ({_pm(mean[k], err[k], 'd')})",
+                NO_TEST + " (a location only; the heights are tested above)",
             )
         )
-        rows.append(("Delta y_sat at d_t = 5.5", "~ 0 (practically no unbalance)", at(5.5)))
-        rows.append(("Delta y_sat at d_t = 16.7", "~ 0 (practically no unbalance)", at(16.67)))
     elif figure == 4:
-        s, se = _slope(x, mean, err)
-        rows.append(
-            (
-                "trend with density",
-                "decreases",
-                f"slope {_pm(s, se, 'd per rho0')}" if np.isfinite(s) else "needs >= 3 points",
-            )
+        ch = _change_over(x, mean, err)
+        tests.append(
+            f"trend test: the change of a straight line over the range, reproduced when "
+            f"it falls by more than 2 s.e., not reproduced when it rises by more than 2 s.e. "
+            f"or when its size + 2 s.e. < {TOLERANCE:g} d (flat)"
         )
-        rows.append(("Delta y_sat at lowest density", "largest", at(x.min())))
-        rows.append(("Delta y_sat at highest density", "smallest", at(x.max())))
+        if ch is None:
+            rows.append(("trend with density", "decreases", "needs >= 3 points", NO_TEST))
+        else:
+            c, ce, span = ch
+            verdict = (
+                REPRODUCED
+                if c + 2 * ce < 0
+                else NOT_REPRODUCED
+                if c - 2 * ce > 0 or abs(c) + 2 * ce < TOLERANCE
+                else UNDETERMINED
+            )
+            rows.append(
+                (
+                    "trend with density (change of a line over the range)",
+                    "decreases (no number)",
+                    f"{_pm(c, ce, 'd')} over {span:g} rho0",
+                    verdict,
+                )
+            )
     else:
-        sel = x >= 0.6 - 1e-9
-        s, se = _slope(x[sel], mean[sel], err[sel])
-        rows.append(("Delta y_sat at low e_w", "small (accumulation frustrated)", at(x.min())))
-        rows.append(("Delta y_sat at high e_w", "plateau", at(x.max())))
-        rows.append(
-            (
-                "slope for e_w >= 0.6",
-                "~ 0 (flat)",
-                f"{_pm(s, se, 'd')}" if np.isfinite(s) else "needs >= 3 points at e_w >= 0.6",
-            )
+        ch = _change_over(x, mean, err, lo=0.6)
+        plateau = np.asarray(x) >= 0.6 - 1e-9
+        tests.append(
+            f"plateau test: the change of a straight line over e_w >= 0.6, reproduced when "
+            f"its size + 2 s.e. <= {TOLERANCE:g} d, not reproduced when its size - 2 s.e. > "
+            f"{TOLERANCE:g} d; drop test: the plateau's mean minus the lowest e_w's value, "
+            f"reproduced when it exceeds {TOLERANCE:g} d by 2 s.e., not reproduced when it "
+            f"stays below {TOLERANCE:g} d by 2 s.e."
         )
+        if ch is None:
+            rows.append(
+                ("flat for e_w >= 0.6", "almost constant (no number)", "needs >= 3 points", NO_TEST)
+            )
+        else:
+            c, ce, span = ch
+            verdict = (
+                NOT_REPRODUCED
+                if abs(c) - 2 * ce > TOLERANCE
+                else REPRODUCED
+                if abs(c) + 2 * ce <= TOLERANCE
+                else UNDETERMINED
+            )
+            rows.append(
+                (
+                    "flat for e_w >= 0.6 (change of a line over them)",
+                    "almost constant (no number)",
+                    f"{_pm(c, ce, 'd')} over {span:g}",
+                    verdict,
+                )
+            )
+        low = int(np.argmin(x))
+        if plateau.sum() >= 1 and not plateau[low]:
+            pm_ = float(np.mean(mean[plateau]))
+            pe = float(np.sqrt(np.sum(err[plateau] ** 2)) / plateau.sum())
+            drop = pm_ - mean[low]
+            de = math.hypot(pe, err[low])
+            verdict = (
+                REPRODUCED
+                if drop - 2 * de > TOLERANCE
+                else NOT_REPRODUCED
+                if drop + 2 * de < TOLERANCE
+                else UNDETERMINED
+            )
+            rows.append(
+                (
+                    f"small at low e_w: plateau mean minus e_w = {x[low]:g}",
+                    "large (falls rapidly as e_w -> 0; no number)",
+                    _pm(drop, de, "d"),
+                    verdict,
+                )
+            )
     rows.append(
         (
             "points x runs x duration",
-            "ten runs per point",
+            "ten runs per point (fig. 2 saturates by t ~ 23400 t0)",
             f"{len(x)} x {p.runs} x {p.duration:g} t0",
+            NO_TEST,
         )
     )
-    return rows
+    return rows, _figure_verdict(rows, p), "; ".join(tests)
 
 
 def figure3(

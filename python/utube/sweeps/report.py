@@ -26,7 +26,6 @@ import numpy as np
 from .. import io
 from ..analysis.late import ensemble
 from .jobs import Job, JobResult
-from .results import write_series_file
 from .spec import SweepSpec
 
 __all__ = [
@@ -266,6 +265,8 @@ def write_sweep(
     """Write ``summary.csv``, ``runs.csv``, ``series.h5`` (and ``figure.png``) of a
     sweep into ``directory`` (default the spec's output), each name prefixed by the
     spec's ``prefix``. Returns the paths written."""
+
+    from .results import write_series_file  # results imports this module
 
     directory = os.fspath(directory or spec.output)
     os.makedirs(directory, exist_ok=True)

@@ -1,23 +1,29 @@
 """A sweep's files: ``series.h5`` (every run's series with its scene and seed) and the
-per-value tables that the paper figures write (docs/sweeps.md, docs/analysis.md).
+per-value tables (docs/sweeps.md, docs/analysis.md).
 
-``write_series_file`` is the one writer of ``series.h5`` (the sweep report uses it too),
-``read_results`` / ``load_results`` read one back.
+One format, one writer: ``utube.sweeps.write_sweep`` (``sweeps.report``) writes
+``summary.csv``, ``runs.csv`` and ``series.h5`` for ``utube sweep`` and, through its
+sweep file, for ``utube figure``; ``write_results`` writes tagged runs through it.
+``write_series_file`` writes the ``series.h5`` layout, ``read_results`` /
+``load_results`` read one back.
 """
 
 from __future__ import annotations
 
-import csv
 import os
 import time
 from collections.abc import Sequence
 
 from .. import io
 from .._core import __version__
-from ..analysis.late import ensemble
 from ..scene import Scene
 from ..series import TimeSeries
 from .jobs import Job, JobResult
+from .report import RUN_COLUMNS, SUMMARY_COLUMNS, write_sweep
+from .spec import SweepSpec
+
+# The one format's columns (its writer's, sweeps.report); RUNS_COLUMNS, the old name.
+RUNS_COLUMNS = RUN_COLUMNS
 
 __all__ = [
     "write_series_file",
@@ -52,35 +58,6 @@ def write_series_file(path, entries, *, parameter: str = "", spec_text: str | No
     io.files.atomic_h5(path, write)
 
 
-SUMMARY_COLUMNS = (
-    "value",
-    "runs",
-    "dy_sat_mean_abs",
-    "dy_sat_stderr",
-    "dy_sat_std",
-    "dy_sat_signed",
-    "n_grains",
-    "duration",
-    "window_from",
-)
-RUNS_COLUMNS = (
-    "run",
-    "value",
-    "seed",
-    "n_grains",
-    "duration",
-    "dy_sat",
-    "dy_sat_stderr",
-    "window_from",
-    "window_to",
-    "dy_initial",
-    "dy_final",
-    "settle_time",
-    "settle_converged",
-    "wall_time",
-)
-
-
 def group_by_value(
     results: Sequence[JobResult], parameter: str
 ) -> list[tuple[float, list[JobResult]]]:
@@ -101,63 +78,46 @@ def write_results(
     spec_text: str | None = None,
     basename: str = "",
 ) -> dict[str, str]:
-    """Write a sweep's results into ``directory``: ``summary.csv`` (one row per value
-    of ``parameter``), ``runs.csv`` (one row per run) and ``series.h5`` (every run's
-    time series with its scene and seed; layout in docs/sweeps.md). ``basename``
-    prefixes the file names. Returns the paths written."""
-
-    os.makedirs(directory, exist_ok=True)
-    pre = f"{basename}_" if basename else ""
-    paths = {
-        k: os.path.join(os.fspath(directory), f"{pre}{k}.{ext}")
-        for k, ext in (("summary", "csv"), ("runs", "csv"), ("series", "h5"))
-    }
-    groups = group_by_value(results, parameter)
-    with io.files.replacing(paths["summary"]) as fh:
-        w = csv.writer(fh)
-        w.writerow((parameter,) + SUMMARY_COLUMNS[1:])
-        for value, rs in groups:
-            e = ensemble(rs)
-            w.writerow(
-                [
-                    repr(value),
-                    e.n,
-                    repr(e.mean),
-                    repr(e.stderr),
-                    repr(e.std),
-                    " ".join(repr(v) for v in e.values),
-                    " ".join(str(r.n_grains) for r in rs),
-                    repr(rs[0].job.duration),
-                    repr(rs[0].saturation.t_from),
-                ]
+    """Write runs tagged with ``parameter`` into ``directory`` as a sweep does:
+    ``summary.csv``, ``runs.csv`` and ``series.h5`` with the columns and attributes of
+    ``utube sweep`` (docs/sweeps.md), through its one writer,
+    :func:`utube.sweeps.write_sweep`, on a sweep of those runs (their first scene as
+    base, one unnamed reading). The runs must share their duration, sampling and late
+    window. ``basename`` prefixes the file names; ``spec_text`` is stored as the
+    sweep's text. Returns the paths written."""
+    if not results:
+        raise ValueError("write_results: no runs")
+    first = results[0].job
+    for r in results:
+        j = r.job
+        if parameter not in j.tag_dict:
+            raise ValueError(f"job has no tag {parameter!r} (its tags: {sorted(j.tag_dict)})")
+        got = (j.duration, j.sample_interval, j.window, j.window_time)
+        want = (first.duration, first.sample_interval, first.window, first.window_time)
+        if got != want:
+            raise ValueError(
+                "write_results: the runs differ in (duration, sample_interval, window, "
+                f"window_time): {want} and {got}"
             )
-    with io.files.replacing(paths["runs"]) as fh:
-        w = csv.writer(fh)
-        w.writerow(("run", parameter) + RUNS_COLUMNS[2:])
-        for k, r in enumerate(results):
-            s = r.saturation
-            w.writerow(
-                [
-                    k,
-                    repr(float(r.job.tag_dict[parameter])),
-                    r.job.seed,
-                    r.n_grains,
-                    repr(r.job.duration),
-                    repr(s.value),
-                    repr(s.stderr),
-                    repr(s.t_from),
-                    repr(s.t_to),
-                    repr(float(r.series.dy[0])),
-                    repr(float(r.series.dy[-1])),
-                    repr(r.settle_time),
-                    int(r.settle_converged),
-                    f"{r.wall_time:.3f}",
-                ]
-            )
-
-    entries = [(r.series, _run_attrs(r, parameter)) for r in results]
-    write_series_file(paths["series"], entries, parameter=parameter, spec_text=spec_text)
-    return paths
+    directory = os.fspath(directory)
+    spec = SweepSpec(
+        base=first.scene,
+        base_name="",
+        parameter=parameter,
+        values=tuple(v for v, _ in group_by_value(results, parameter)),
+        seeds=tuple(sorted({r.job.seed for r in results})),
+        duration=first.duration,
+        sample_interval=first.sample_interval,
+        window=first.window,
+        window_time=first.window_time,
+        output=directory,
+        workers=None,
+        scheduler=None,
+        outer_width="keep",
+        text=spec_text or "",
+        prefix=basename,
+    )
+    return write_sweep(spec, [r.job for r in results], list(results), directory, figure=False)
 
 
 def load_results(path: str | os.PathLike) -> list[JobResult]:
@@ -221,24 +181,3 @@ def read_results(path: str | os.PathLike) -> list[dict]:
             )
             out.append(rec)
     return out
-
-
-def _run_attrs(r: JobResult, parameter: str) -> dict:
-    """The attributes of one run's group in a figure's ``series.h5``."""
-    s = r.saturation
-    return {
-        "value": float(r.job.tag_dict[parameter]),
-        "seed": r.job.seed,
-        "duration": r.job.duration,
-        "sample_interval": r.job.sample_interval,
-        "window": r.job.window,
-        "n_grains": r.n_grains,
-        "dy_sat": s.value,
-        "dy_sat_stderr": s.stderr,
-        "window_from": s.t_from,
-        "settle_time": r.settle_time,
-        "settle_converged": r.settle_converged,
-        "wall_time": r.wall_time,
-        "scene": r.job.scene.to_toml(),
-        "tags": repr(r.job.tags),
-    }

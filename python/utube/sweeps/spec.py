@@ -227,15 +227,17 @@ def _changes_table(path: str, where: str, table) -> dict:
     return out
 
 
-def load_spec(path: str | os.PathLike) -> SweepSpec:
+def load_spec(path: str | os.PathLike, text: str | None = None) -> SweepSpec:
     """Read and check a sweep TOML file; every scene of the sweep is built (and so
     validated) here, before anything runs: a bad key, value or common change is an
     error; a variant whose scene does not validate is kept as an invalid point
     (reported in the summary, the rest still runs). Relative paths are relative to
-    the file."""
+    the file. ``text``: the file's text, read as if it were the file at ``path``
+    (which then need not exist; ``utube figure`` builds its sweep this way)."""
     path = os.fspath(path)
-    with open(path, "rb") as fh:
-        text = fh.read().decode("utf-8")
+    if text is None:
+        with open(path, "rb") as fh:
+            text = fh.read().decode("utf-8")
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
