@@ -155,10 +155,11 @@ def _check_sweep_format(outdir, name, parameter, res):
     assert summary.read_bytes() == before
 
 
-def _made_up(tmp_path, figure, levels, runs=10, noise=0.05, values=None):
+def _made_up(tmp_path, figure, levels, runs=10, noise=0.05, values=None, drift=0.0):
     """A figure's series file holding made-up runs: at each value, ``runs`` series of
     the late level ``levels[k]`` (alternating sign, as accumulation goes either way)
-    plus white noise, written by sweeps.write_results; the figure drawn from it."""
+    plus white noise (and a ``drift``, d per t0, that ends at the level), written by
+    sweeps.write_results; the figure drawn from it."""
     p = figures.plan(figure, "quick", runs=runs, values=values)
     rng = np.random.default_rng(1)
     t = np.arange(0.0, p.duration + 1e-9, p.sample_interval)
@@ -166,7 +167,7 @@ def _made_up(tmp_path, figure, levels, runs=10, noise=0.05, values=None):
     for job in figures.jobs_for(p):
         k = p.values.index(job.tag_dict[p.parameter])
         sign = 1.0 if job.seed % 2 == 0 else -1.0
-        dy = sign * levels[k] * np.ones_like(t) + noise * rng.standard_normal(len(t))
+        dy = sign * (levels[k] + drift * (t - t[-1])) + noise * rng.standard_normal(len(t))
         z = np.zeros_like(t)
         series = TimeSeries(t=t, dy=dy, n_left=z, n_right=z, kinetic_energy=z, dy_surface=2 * dy)
         results.append(
@@ -206,6 +207,10 @@ def test_fig3_a_match_is_reproduced(tmp_path):
     res = _made_up(tmp_path, 3, [0.2, 5.0, 11.3, 6.0, 0.4])
     assert res.verdict.startswith("reproduced"), res.verdict
     assert _rows(res)["Delta y_sat at d_t = 11 d"][3] == "reproduced"
+    # a decay passing through the paper's value is not a plateau at it
+    res = _made_up(tmp_path / "falling", 3, [0.2, 5.0, 11.3, 6.0, 0.4], drift=-0.05)
+    assert _rows(res)["Delta y_sat at d_t = 11 d"][3].startswith("undetermined (still changing")
+    assert res.verdict.startswith("undetermined")
     # and an imprecise one is not called either way
     res = _made_up(tmp_path / "noisy", 3, [0.2, 5.0, 8.0, 6.0, 0.4], runs=2, noise=25.0)
     assert res.verdict.startswith(("undetermined", "not reproduced"))

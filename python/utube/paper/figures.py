@@ -86,6 +86,9 @@ PAPER_DY_SAT = 11.0
 # The paper gives its numbers as "~" and "practically no", without errors: we take
 # them to +- a fifth of its 11 d (2.2 d), the tolerance of every value test below.
 TOLERANCE = 0.2 * PAPER_DY_SAT
+# A late mean that moved by more than this (and 3 s.e.) since the window before it is
+# still changing: a quarter of the tolerance.
+STEADY = TOLERANCE / 4
 _FIG2_SCENE = "fig. 2's scene (text: Delta y_sat ~ 11 d)"
 _PAPER_POINTS = {
     3: {
@@ -99,8 +102,10 @@ _PAPER_POINTS = {
 _NO_NUMBER = "the paper gives no number"
 VALUE_TEST = (
     f"value test: reproduced when |ours - paper| <= {TOLERANCE:g} d (a fifth of the "
-    "paper's 11 d: it gives '~' without errors) and 2 s.e. <= that; not reproduced when "
-    "|ours - paper| - 2 s.e. > it; undetermined otherwise"
+    "paper's 11 d: it gives '~' without errors) and 2 s.e. <= that, and ours is steady "
+    f"(within 3 s.e. or {STEADY:g} d of the same mean over the window before); not "
+    "reproduced when |ours - paper| - 2 s.e. > "
+    f"{TOLERANCE:g} d; undetermined otherwise"
 )
 REPRODUCED, NOT_REPRODUCED, UNDETERMINED = "reproduced", "not reproduced", "undetermined"
 NO_TEST = "no test"
@@ -362,6 +367,45 @@ def value_verdict(ours: float, err: float, paper: float, tol: float = TOLERANCE)
     return UNDETERMINED
 
 
+def _window_before(results) -> tuple[float, float]:
+    """|mean Delta y| over the window just before each run's late window (as long as
+    it), mean over the runs with its standard error (one run: its own): a late mean
+    that differs from it by more than 2 s.e. is still changing."""
+    from ..analysis.late import saturation
+    from ..series import TimeSeries
+
+    vals, errs = [], []
+    for r in results:
+        s0, t = r.saturation, np.asarray(r.series.t)
+        sel = (t >= s0.t_from - (s0.t_to - s0.t_from) - 1e-9) & (t < s0.t_from - 1e-9)
+        if sel.sum() < 2:
+            return math.nan, math.nan
+        part = TimeSeries(
+            **{k: np.asarray(v)[sel] for k, v in r.series.to_dict().items() if k != "t"},
+            t=t[sel],
+        )
+        before = saturation(part, window=1.0)
+        vals.append(abs(before.value))
+        errs.append(before.stderr)
+    if len(vals) > 1:
+        return float(np.mean(vals)), float(np.std(vals, ddof=1) / math.sqrt(len(vals)))
+    return vals[0], errs[0]
+
+
+def _steady(verdict: str, mean: float, err: float, results) -> str:
+    """A "reproduced" late mean counts only where the run has levelled out: one that
+    still differs from the window before it by more than 3 s.e. and more than STEADY
+    is undetermined (a decay passing through the paper's value is not a plateau at
+    it)."""
+    if verdict != REPRODUCED:
+        return verdict
+    m0, e0 = _window_before(results)
+    sigma = math.hypot(err, e0 if np.isfinite(e0) else 0.0)
+    if np.isfinite(m0) and abs(mean - m0) > max(3 * sigma, STEADY):
+        return f"{UNDETERMINED} (still changing: {m0:.2f} d in the window before)"
+    return verdict
+
+
 def _shortfall(ours: float, paper: float) -> str:
     if paper > 0 and np.isfinite(ours) and abs(ours) < paper:
         ratio = paper / max(abs(ours), 1e-300)
@@ -418,9 +462,13 @@ def _pm(v, e, unit=""):
     return pm(v, e) + suffix
 
 
-def _annotate(fig, p: Plan):
+def _annotate(fig, p: Plan, verdict: str = ""):
     color = "0.2" if p.is_paper else "firebrick"
-    fig.suptitle(p.describe(), fontsize="small", color=color)
+    head = verdict.split(":")[0]
+    what = f"\nagainst the paper's numbers: {head} (figN_comparison.csv)" if head else ""
+    fig.suptitle(
+        p.describe() + what.replace("figN", f"fig{p.figure}"), fontsize="small", color=color
+    )
 
 
 def _finish(fig, p: Plan, outdir, name, lines, comparison, verdict, results):
@@ -434,7 +482,7 @@ def _finish(fig, p: Plan, outdir, name, lines, comparison, verdict, results):
     paths["png"] = os.path.join(outdir, f"{name}.png")
     paths["data"] = os.path.join(outdir, f"{name}_data.csv")
     paths["comparison"] = os.path.join(outdir, f"{name}_comparison.csv")
-    _annotate(fig, p)
+    _annotate(fig, p, verdict[0])
     fig.savefig(paths["png"], dpi=120)
     _write_lines(paths["data"], lines)
     _write_comparison(paths["comparison"], comparison, verdict)
@@ -668,7 +716,7 @@ def _fig2_comparison(groups, fits, p: Plan):
                 + (f", mean of {len(rs)} runs" if len(rs) > 1 else ""),
                 "~ 11 d (Delta y_sat)",
                 _pm(e.mean, e.stderr, "d") + _shortfall(e.mean, PAPER_DY_SAT),
-                value_verdict(e.mean, e.stderr, PAPER_DY_SAT),
+                _steady(value_verdict(e.mean, e.stderr, PAPER_DY_SAT), e.mean, e.stderr, rs),
             )
         )
     ga = fits.get("a/growth")
@@ -884,7 +932,7 @@ def _sweep_figure(
         color="0.3",
     )
     ax.legend(loc="best", fontsize="x-small")
-    comparison, verdict, tests = _sweep_comparison(figure, x, mean, err, p)
+    comparison, verdict, tests = _sweep_comparison(figure, x, mean, err, p, [g for _, g in groups])
     dy0 = np.array([abs(float(r.series.dy[0])) for r in results])
     k = int(np.argmax(dy0))
     comparison.insert(
@@ -936,7 +984,7 @@ _NAME = {"d_t": "d_t", "density": "rho", "e_w": "e_w"}
 _UNIT = {"d_t": " d", "density": " rho0", "e_w": ""}
 
 
-def _sweep_comparison(figure, x, mean, err, p: Plan):
+def _sweep_comparison(figure, x, mean, err, p: Plan, groups=None):
     """Rows (statement, paper, ours, verdict) and the figure's verdict: the paper's
     number at each point of the plan (or "the paper gives no number"), ours beside it
     with its standard error, each number tested (VALUE_TEST); the paper's trend, tested
@@ -946,7 +994,7 @@ def _sweep_comparison(figure, x, mean, err, p: Plan):
     known = _PAPER_POINTS[figure]
     rows = []
     tests = [VALUE_TEST]
-    for xv, m, e in zip(x, mean, err):
+    for k, (xv, m, e) in enumerate(zip(x, mean, err)):
         match = [v for v in known if abs(v - xv) < 1e-6]
         ours = _pm(m, e, "d")
         if match:
@@ -956,7 +1004,9 @@ def _sweep_comparison(figure, x, mean, err, p: Plan):
                     f"Delta y_sat at {name} = {xv:g}{unit}",
                     text,
                     ours + _shortfall(m, paper),
-                    value_verdict(m, e, paper),
+                    value_verdict(m, e, paper)
+                    if groups is None
+                    else _steady(value_verdict(m, e, paper), m, e, groups[k]),
                 )
             )
         else:
