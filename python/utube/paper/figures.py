@@ -1032,83 +1032,9 @@ def _sweep_comparison(figure, x, mean, err, p: Plan, groups=None):
             )
         )
     elif figure == 4:
-        ch = _change_over(x, mean, err)
-        tests.append(
-            f"trend test: the change of a straight line over the range, reproduced when "
-            f"it falls by more than 2 s.e., not reproduced when it rises by more than 2 s.e. "
-            f"or when its size + 2 s.e. < {TOLERANCE:g} d (flat)"
-        )
-        if ch is None:
-            rows.append(("trend with density", "decreases", "needs >= 3 points", NO_TEST))
-        else:
-            c, ce, span = ch
-            verdict = (
-                REPRODUCED
-                if c + 2 * ce < 0
-                else NOT_REPRODUCED
-                if c - 2 * ce > 0 or abs(c) + 2 * ce < TOLERANCE
-                else UNDETERMINED
-            )
-            rows.append(
-                (
-                    "trend with density (change of a line over the range)",
-                    "decreases (no number)",
-                    f"{_pm(c, ce, 'd')} over {span:g} rho0",
-                    verdict,
-                )
-            )
+        rows += _density_trend_rows(x, mean, err, tests)
     else:
-        ch = _change_over(x, mean, err, lo=0.6)
-        plateau = np.asarray(x) >= 0.6 - 1e-9
-        tests.append(
-            f"plateau test: the change of a straight line over e_w >= 0.6, reproduced when "
-            f"its size + 2 s.e. <= {TOLERANCE:g} d, not reproduced when its size - 2 s.e. > "
-            f"{TOLERANCE:g} d; drop test: the plateau's mean minus the lowest e_w's value, "
-            f"reproduced when it exceeds {TOLERANCE:g} d by 2 s.e., not reproduced when it "
-            f"stays below {TOLERANCE:g} d by 2 s.e."
-        )
-        if ch is None:
-            rows.append(
-                ("flat for e_w >= 0.6", "almost constant (no number)", "needs >= 3 points", NO_TEST)
-            )
-        else:
-            c, ce, span = ch
-            verdict = (
-                NOT_REPRODUCED
-                if abs(c) - 2 * ce > TOLERANCE
-                else REPRODUCED
-                if abs(c) + 2 * ce <= TOLERANCE
-                else UNDETERMINED
-            )
-            rows.append(
-                (
-                    "flat for e_w >= 0.6 (change of a line over them)",
-                    "almost constant (no number)",
-                    f"{_pm(c, ce, 'd')} over {span:g}",
-                    verdict,
-                )
-            )
-        low = int(np.argmin(x))
-        if plateau.sum() >= 1 and not plateau[low]:
-            pm_ = float(np.mean(mean[plateau]))
-            pe = float(np.sqrt(np.sum(err[plateau] ** 2)) / plateau.sum())
-            drop = pm_ - mean[low]
-            de = math.hypot(pe, err[low])
-            verdict = (
-                REPRODUCED
-                if drop - 2 * de > TOLERANCE
-                else NOT_REPRODUCED
-                if drop + 2 * de < TOLERANCE
-                else UNDETERMINED
-            )
-            rows.append(
-                (
-                    f"small at low e_w: plateau mean minus e_w = {x[low]:g}",
-                    "large (falls rapidly as e_w -> 0; no number)",
-                    _pm(drop, de, "d"),
-                    verdict,
-                )
-            )
+        rows += _e_w_trend_rows(x, mean, err, tests)
     rows.append(
         (
             "points x runs x duration",
@@ -1118,6 +1044,96 @@ def _sweep_comparison(figure, x, mean, err, p: Plan, groups=None):
         )
     )
     return rows, _figure_verdict(rows, p), "; ".join(tests)
+
+
+def _density_trend_rows(x, mean, err, tests: list) -> list:
+    """Fig. 4's trend: the change of a straight line over the densities run (appends
+    its test's statement to ``tests``)."""
+    rows = []
+    ch = _change_over(x, mean, err)
+    tests.append(
+        f"trend test: the change of a straight line over the range, reproduced when "
+        f"it falls by more than 2 s.e., not reproduced when it rises by more than 2 s.e. "
+        f"or when its size + 2 s.e. < {TOLERANCE:g} d (flat)"
+    )
+    if ch is None:
+        rows.append(("trend with density", "decreases", "needs >= 3 points", NO_TEST))
+    else:
+        c, ce, span = ch
+        verdict = (
+            REPRODUCED
+            if c + 2 * ce < 0
+            else NOT_REPRODUCED
+            if c - 2 * ce > 0 or abs(c) + 2 * ce < TOLERANCE
+            else UNDETERMINED
+        )
+        rows.append(
+            (
+                "trend with density (change of a line over the range)",
+                "decreases (no number)",
+                f"{_pm(c, ce, 'd')} over {span:g} rho0",
+                verdict,
+            )
+        )
+    return rows
+
+
+def _e_w_trend_rows(x, mean, err, tests: list) -> list:
+    """Fig. 5's trends: flat above e_w = 0.6, and small at low e_w (appends the tests'
+    statements to ``tests``)."""
+    rows = []
+    ch = _change_over(x, mean, err, lo=0.6)
+    plateau = np.asarray(x) >= 0.6 - 1e-9
+    tests.append(
+        f"plateau test: the change of a straight line over e_w >= 0.6, reproduced when "
+        f"its size + 2 s.e. <= {TOLERANCE:g} d, not reproduced when its size - 2 s.e. > "
+        f"{TOLERANCE:g} d; drop test: the plateau's mean minus the lowest e_w's value, "
+        f"reproduced when it exceeds {TOLERANCE:g} d by 2 s.e., not reproduced when it "
+        f"stays below {TOLERANCE:g} d by 2 s.e."
+    )
+    if ch is None:
+        rows.append(
+            ("flat for e_w >= 0.6", "almost constant (no number)", "needs >= 3 points", NO_TEST)
+        )
+    else:
+        c, ce, span = ch
+        verdict = (
+            NOT_REPRODUCED
+            if abs(c) - 2 * ce > TOLERANCE
+            else REPRODUCED
+            if abs(c) + 2 * ce <= TOLERANCE
+            else UNDETERMINED
+        )
+        rows.append(
+            (
+                "flat for e_w >= 0.6 (change of a line over them)",
+                "almost constant (no number)",
+                f"{_pm(c, ce, 'd')} over {span:g}",
+                verdict,
+            )
+        )
+    low = int(np.argmin(x))
+    if plateau.sum() >= 1 and not plateau[low]:
+        pm_ = float(np.mean(mean[plateau]))
+        pe = float(np.sqrt(np.sum(err[plateau] ** 2)) / plateau.sum())
+        drop = pm_ - mean[low]
+        de = math.hypot(pe, err[low])
+        verdict = (
+            REPRODUCED
+            if drop - 2 * de > TOLERANCE
+            else NOT_REPRODUCED
+            if drop + 2 * de < TOLERANCE
+            else UNDETERMINED
+        )
+        rows.append(
+            (
+                f"small at low e_w: plateau mean minus e_w = {x[low]:g}",
+                "large (falls rapidly as e_w -> 0; no number)",
+                _pm(drop, de, "d"),
+                verdict,
+            )
+        )
+    return rows
 
 
 def figure3(
