@@ -18,16 +18,18 @@ SOURCE_TREE_DIR = os.path.join("docs", "campaign")
 def add_parser(sub) -> None:
     p = sub.add_parser(
         "campaign",
-        help="run a campaign's sweep files and join their summaries (mechanisms, figures, air)",
+        help="run a campaign's sweep files and join their summaries (mechanisms, figures, air, "
+        "arms)",
         description="Run (or resume: finished runs are kept) every sweep file of a campaign "
         "(installed with utube; kept in docs/campaign/ of the source tree) and write "
         "NAME_summary.csv (one row per setting) and NAME_figure.png into the results "
         "folder (--dir). 'mechanisms': what makes grains accumulate without air "
         "(unequal chambers, symmetric boxes, a tilted drive); 'figures': the paper's "
         "figs. 3-5 screened; 'air': the U-tube and Akiyama's box with and without "
-        "interstitial air. docs/reproduction.md has the answers.",
+        "interstitial air; 'arms': the U-tube with unequal arms (the law in the asymmetry, "
+        "the ingredients, the saturation). docs/reproduction.md has the answers.",
     )
-    p.add_argument("name", help="the campaign: mechanisms, figures or air")
+    p.add_argument("name", help="the campaign: mechanisms, figures, air or arms")
     p.add_argument(
         "--dir",
         default=None,
@@ -114,13 +116,100 @@ def run(args) -> int:
             f"|Delta y| = {float(r['abs_dy_late_mean']):.3f} ± "
             f"{float(r['abs_dy_late_stderr']):.3f} d"
         )
-    if args.name == "mechanisms":
-        for key in ("drive_tilt", "gravity_tilt"):
-            angle = campaign.smallest_resolved_tilt(rows, key)
-            said = f"{angle:g} degrees" if angle is not None else "none of the angles run"
-            print(f"smallest {key.replace('_', ' ')} with late Delta y beyond 3 s.e.: {said}")
+    {"mechanisms": _print_tilts, "figures": _print_verdicts, "air": _print_failed}.get(
+        args.name, _print_arms
+    )(rows)
     print("wrote " + ", ".join(paths.values()))
     return 0
+
+
+def _print_tilts(rows) -> None:
+    """Each tilt against its sweep's plumb control (Welch), the smallest resolved, and
+    the tilt's law (tilt_law.csv)."""
+    from ..paper import campaign
+
+    for key in ("drive_tilt", "gravity_tilt"):
+        for t in campaign.tilt_tests(rows, key):
+            print(
+                f"{t['setting']:<24} against {t['control']}: {t['diff']:+.3f} ± "
+                f"{t['stderr']:.3f} d, Welch dof {t['dof']:.3g}, p = {t['p']:.2g}"
+            )
+        angle = campaign.smallest_resolved_tilt(rows, key)
+        said = f"{angle:g} degrees" if angle is not None else "none of the angles run"
+        print(
+            f"smallest {key.replace('_', ' ')} resolved from the plumb control (Welch, "
+            f"p < {campaign.ALPHA:g} two-sided): {said}"
+        )
+    print("the tilt's law (Delta y_sat towards the tilted side, tilt_law.csv):")
+    for w in campaign.tilt_law(rows):
+        pars = f"a = {w['a']:.3g} ± {w['a_err']:.2g}, " + (
+            f"b = {w['b']:.3g} ± {w['b_err']:.2g}"
+            if w["form"].startswith("sat")
+            else f"p = {w['p']:.3g} ± {w['p_err']:.2g}"
+        )
+        mark = "" if w["primary"] else " (alternative)"
+        print(
+            f"  {w['tilt']} tilt, {w['form']}{mark}: {pars}, chi2 = {w['chi2']:.3g} / "
+            f"{w['dof']:g} dof; 11 d: "
+            + (
+                f"{w['angle_11d']:.3g} ± {w['angle_11d_err']:.2g} degrees, tau_1 there "
+                f"{w['tau_at_11d']:.3g} ± {w['tau_at_11d_err']:.2g} t0 ({w['tau_note']})"
+                if w["angle_11d"] == w["angle_11d"]
+                else w["angle_11d_note"]
+            )
+        )
+
+
+def _print_verdicts(rows) -> None:
+    from ..paper import campaign
+
+    for v in campaign.figure_verdicts(rows):
+        print(
+            f"fig. {v['figure']}: {v['test'] or '(no test)'} = {v['value']:+.3g} ± "
+            f"{v['stderr']:.2g}"
+            + (f", {v['value_2']:+.3g} ± {v['stderr_2']:.2g}" if v["figure"] == 3 else "")
+            + f"; {v['verdict']}"
+        )
+
+
+def _print_failed(rows) -> None:
+    for r in rows:
+        if r["failed_runs"] not in ("", "0"):
+            print(
+                f"{r['setting']:<24} {r['failed_runs']} failed run(s) at t = {r['failed_at']} "
+                f"t0, last Delta y {r['failed_dy_last']} d: {r['failed_error']}"
+            )
+        if r["settle_unconverged"] not in ("", "0"):
+            print(
+                f"{r['setting']:<24} {r['settle_unconverged']} run(s) whose settle did not converge"
+            )
+
+
+def _print_arms(rows) -> None:
+    """The arms law (arms_law.csv) and part c's growth fit, or that it has not saturated."""
+    from ..paper import campaign
+
+    print("arms: Delta y signed towards the wider (right) arm (positive: the wider arm higher)")
+    for w in campaign.arms_law(rows):
+        if w["c"] != w["c"]:
+            print(f"  {w['observable']}, {w['form']}: no fit ({w['note']})")
+            continue
+        pw = f", p = {w['p']:.3g} ± {w['p_err']:.2g}" if w["p"] == w["p"] else ""
+        print(
+            f"  {w['observable']}, {w['form']}: c = {w['c']:.3g} ± {w['c_err']:.2g} "
+            f"{w['unit']} per d^p{pw}, chi2 = {w['chi2']:.3g} / {w['dof']:g} dof"
+        )
+    for r in rows:
+        if r["part"] != "c" or r["runs"] in ("", "0"):
+            continue
+        if r["fit_note"]:
+            print(f"  c) {r['setting']}: has not saturated by {r['duration']} t0 ({r['fit_note']})")
+        else:
+            print(
+                f"  c) {r['setting']}: Delta y_sat = {float(r['fit_dy_sat']):.3g} ± "
+                f"{float(r['fit_dy_sat_err']):.2g} d, tau_1 = {float(r['fit_tau']):.3g} ± "
+                f"{float(r['fit_tau_err']):.2g} t0"
+            )
 
 
 def _dry_run(name: str, folder: str, how: str) -> int:
