@@ -157,6 +157,7 @@ def _print_tilts(rows) -> None:
                 if w["angle_11d"] == w["angle_11d"]
                 else w["angle_11d_note"]
             )
+            + (f"; {w['note']}" if w["note"] else "")
         )
 
 
@@ -197,7 +198,8 @@ def _print_arms(rows) -> None:
         pw = f", p = {w['p']:.3g} ± {w['p_err']:.2g}" if w["p"] == w["p"] else ""
         print(
             f"  {w['observable']}, {w['form']}: c = {w['c']:.3g} ± {w['c_err']:.2g} "
-            f"{w['unit']} per d^p{pw}, chi2 = {w['chi2']:.3g} / {w['dof']:g} dof"
+            f"{w['unit']} per d{'^p' if pw else ''}{pw}, chi2 = {w['chi2']:.3g} / "
+            f"{w['dof']:g} dof" + (f" ({w['note']})" if w["note"] else "")
         )
     for r in rows:
         if r["part"] != "c" or r["runs"] in ("", "0"):

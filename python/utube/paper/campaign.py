@@ -523,7 +523,9 @@ def _arms_columns(s: Setting, got: dict, records: list[dict]) -> dict:
     out = {
         "side": "right",
         "dy_late_mean": got["dy_side_late_mean"] if right else flip(got["dy_late_mean"]),
-        "dy_late_stderr": got["dy_side_late_stderr"] if right else got["dy_late_stderr"],
+        # the sign does not change the error; one run: the run's own (correlation-
+        # corrected) error, which the side column lacks
+        "dy_late_stderr": got["dy_late_stderr"],
         "fit_dy_sat": _text(-float(got["fit_dy_sat"])),  # the fit is of left minus right
     }
     if s.extra["asymmetry"] > 0 and right:
@@ -816,13 +818,22 @@ def _trend(results: list[tuple], sign: int, pending: str) -> str:
 
 def _weighted_fit(f, x, y, e, p0, bounds=(-np.inf, np.inf)):
     """scipy's curve_fit of f weighted by the standard errors e (absolute_sigma: the
-    errors are the points' own): (params, their errors, covariance, chi^2, dof)."""
+    errors are the points' own): (params, their errors, covariance, chi^2, dof). Where
+    chi^2 / dof > 1 the points scatter more than their errors say, and the covariance is
+    scaled by chi^2 / dof (the Birge ratio squared: ``error_scale`` of the tables)."""
     from scipy.optimize import curve_fit
 
     x, y, e = (np.asarray(v, dtype=float) for v in (x, y, e))
     popt, pcov = curve_fit(f, x, y, p0=p0, sigma=e, absolute_sigma=True, bounds=bounds)
     chi2 = float(np.sum(((y - f(x, *popt)) / e) ** 2))
-    return popt, np.sqrt(np.diag(pcov)), pcov, chi2, len(x) - len(popt)
+    dof = len(x) - len(popt)
+    if dof > 0 and chi2 > dof:
+        pcov = pcov * (chi2 / dof)
+    return popt, np.sqrt(np.diag(pcov)), pcov, chi2, dof
+
+
+def _error_scale(chi2: float, dof: int) -> float:
+    return math.sqrt(chi2 / dof) if dof > 0 and chi2 > dof else 1.0
 
 
 def _propagate(g, popt, pcov) -> tuple[float, float]:
@@ -852,6 +863,7 @@ ARMS_LAW_COLUMNS = (
     "p_err",
     "chi2",
     "dof",
+    "error_scale",
     "points",
     "note",
 )
@@ -885,7 +897,9 @@ def arms_law(rows: list[dict]) -> list[dict]:
             row.update(observable=obs, unit=unit, form=form, points=listed, note=said)
             need = 1 if form == "y = c a" else 3
             if sum(a > 0 for a, _, _ in use) < need:
-                row["note"] = "; ".join(filter(None, [said, f"needs {need} asymmetries > 0"]))
+                row["note"] = "; ".join(
+                    filter(None, [said, f"needs {need} asymmetry(ies) > 0 with an error"])
+                )
                 out.append(row)
                 continue
             a, y, e = (np.array(v) for v in zip(*use))
@@ -898,7 +912,7 @@ def arms_law(rows: list[dict]) -> list[dict]:
                     lambda x, c, p: c * x**p, a, y, e, [c0, 1.0], ([-np.inf, 0.01], [np.inf, 10.0])
                 )
                 row.update(c=popt[0], c_err=perr[0], p=popt[1], p_err=perr[1])
-            row.update(chi2=chi2, dof=dof)
+            row.update(chi2=chi2, dof=dof, error_scale=_error_scale(chi2, dof))
             out.append(row)
     return out
 
@@ -916,7 +930,9 @@ TILT_LAW_COLUMNS = (
     "dy_max",
     "chi2",
     "dof",
+    "error_scale",
     "points",
+    "note",
     "angle_11d",
     "angle_11d_err",
     "angle_11d_note",
@@ -944,7 +960,9 @@ def _tilt_points(rows: list[dict], key: str) -> list[tuple]:
         angle = _ang(r, key)
         sat, err = _num(r, "fit_dy_sat"), _num(r, "fit_dy_sat_err")
         if math.isfinite(sat) and math.isfinite(err):
-            y, e, src = -sat, err, "fit"
+            # the fit's error is that of the seed-mean curve's plateau, blind to the
+            # seeds' spread: the larger of it and the late mean's standard error
+            y, e, src = -sat, max(err, _num(r, "dy_late_stderr")), "fit"
         else:
             y, e, src = -_num(r, "dy_late_mean"), _num(r, "dy_late_stderr"), "late"
         out.append((angle, y, e, src, _num(r, "fit_tau"), _num(r, "fit_tau_err")))
@@ -1040,7 +1058,9 @@ def tilt_law(rows: list[dict]) -> list[dict]:
     * the alternative, a power law a theta^p (theta in degrees, theta > 0): no linear
       response at small angles, for comparison (its chi^2 beside the primary's).
 
-    Each row gives the angle at which the fitted curve reaches the paper's Delta y_sat
+    Each point's error is its own (the fitted Delta y_sat's, at least the late mean's
+    standard error over the seeds); where chi^2 / dof > 1 the parameters' errors are
+    scaled by sqrt(chi^2 / dof) (``error_scale``). Each row gives the angle at which the fitted curve reaches the paper's Delta y_sat
     = 11 d with its error, where that lies within the angles run; beyond them it is NaN
     and the note gives the fit's extrapolation as such; and tau_1 there (``_tau_at``)
     beside the paper's tau_1 ~ 1e4 t0."""
@@ -1051,6 +1071,7 @@ def tilt_law(rows: list[dict]) -> list[dict]:
             row = dict.fromkeys(TILT_LAW_COLUMNS, math.nan)
             row.update(tilt=key.replace("_tilt", ""), form=form, primary=form.startswith("sat"))
             row.update(paper_dy_sat=PAPER_DY_SAT, paper_tau_1=PAPER_TAU_1, angle_11d_note="")
+            row["note"] = ""
             row["tau_note"] = ""
             row["points"] = " ".join(f"{a:g}:{y:.3g}±{e:.2g}({s})" for a, y, e, s, _, _ in pts)
             if sum(p[0] > 0 for p in pts) < 2:
@@ -1058,7 +1079,11 @@ def tilt_law(rows: list[dict]) -> list[dict]:
                 out.append(row)
                 continue
             params, popt, pcov, chi2, dof, reach = _tilt_fit(form, pts)
-            row.update(params, chi2=chi2, dof=dof)
+            row.update(params, chi2=chi2, dof=dof, error_scale=_error_scale(chi2, dof))
+            row["note"] = ""
+            if form.startswith("sat") and params["b"] <= 1e-9 * max(abs(params["a"]), 1.0):
+                row["note"] = "b at its bound 0: no saturation resolved within the angles run"
+                row["dy_max"] = math.inf
             angle, err = _propagate(reach, popt, pcov)
             top = max(p[0] for p in pts)
             if not math.isfinite(angle):
