@@ -15,7 +15,7 @@ bend's height, h_b + 2 to h_b + 4 in each arm; the weight of each arm's bed abov
 the hydrostatic check) goes to benchmarks/results/arms_fields.json, the figure to
 docs/figures/arms_fields.png.
 
-    nice -n 5 python benchmarks/arms_fields.py --workers 2      # the runs, then the report
+    nice -n 5 python benchmarks/arms_fields.py --workers 2   # 4 runs of 4000 t0: ~10 core-min
     python benchmarks/arms_fields.py --replot                   # the report from the cache
 """
 
@@ -380,13 +380,13 @@ def fmt(me, nd=2) -> str:
 
 def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--duration", type=float, default=1500.0, help="t0 of shaking per run")
+    p.add_argument("--duration", type=float, default=4000.0, help="t0 of shaking per run")
     p.add_argument("--window", type=float, default=1000.0, help="last t0 with fields")
     p.add_argument("--blocks", type=int, default=4)
     p.add_argument("--interval", type=float, default=0.4, help="t0 between field samples")
     p.add_argument("--bins", type=int, default=8)
     p.add_argument("--width", type=float, default=1.0, help="Gaussian kernel's w (d)")
-    p.add_argument("--margin", type=float, default=1.0, help="d away from the arms' walls")
+    p.add_argument("--margin", type=float, default=2.0, help="d away from the arms' walls")
     p.add_argument("--seeds", type=int, nargs="+", default=[0, 1])
     p.add_argument("--workers", type=int, default=1)
     p.add_argument("--replot", action="store_true", help="the report from the cache only")
