@@ -146,7 +146,7 @@ class Kernel:
         return (5.0 / (math.pi * c * c)) * (u * u * u) * (4.0 - 3.0 * u)
 
     def line(self, q: np.ndarray, b: np.ndarray) -> np.ndarray:
-        """int_0^1 phi(|q - s b|) ds for rows of q (the field point minus the segment's
+        """``int_0^1 phi(abs(q - s b)) ds`` for rows of q (the field point minus the segment's
         start) and b (the segment): the part of the segment inside the support, exact for
         the Gaussian (erf) and by 8-point Gauss-Legendre on each side of the point's foot
         for Lucy."""
