@@ -37,6 +37,9 @@ option(UTUBE_NATIVE "One engine compiled for the build machine's CPU (-march=nat
 # engine-facing tests (README, "Checking the engine with sanitizers").
 option(UTUBE_SANITIZE "Build with ASan and UBSan (-O1 -g)" OFF)
 option(UTUBE_OPENMP "Threads in the time loop (Simulation(..., threads=))" ON)
+# Cycle counters by phase in the time loop (cpp/profile.hpp; benchmarks/phase_cycles.py):
+# a separate build for measuring; off, the engine's code is that of a build without them.
+option(UTUBE_PROFILE "Per-phase TSC counters in the time loop (x86; for benchmarks)" OFF)
 
 # No link-time optimisation: the per-path translation units must stay apart (an inline
 # function compiled with AVX-512 must never be picked for the portable code). For the
@@ -85,6 +88,9 @@ else()
   target_compile_options(_core PRIVATE -Wno-unknown-pragmas)
 endif()
 target_compile_definitions(_core PRIVATE UTUBE_VERSION="${SKBUILD_PROJECT_VERSION}")
+if(UTUBE_PROFILE)
+  target_compile_definitions(_core PRIVATE UTUBE_PROFILE=1)
+endif()
 
 install(TARGETS _core DESTINATION utube)
 

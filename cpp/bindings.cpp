@@ -28,6 +28,48 @@ EngineMaker make_engine_avx512;
 }  // namespace utube
 
 namespace py = pybind11;
+
+#if UTUBE_PROFILING
+// The profiling build's readings (profile.hpp): Engine.phase_cycles(),
+// Engine.reset_phase_cycles(stride), and _core.tsc() / tsc_empty_interval().
+void add_profile(py::module_& m) {
+  using namespace utube;
+  auto engine = py::reinterpret_borrow<py::class_<EngineApi>>(m.attr("Engine"));
+  engine.def(
+      "phase_cycles",
+      [](const EngineApi& e) {
+        const PhaseCycles& p = e.phase_cycles();
+        const auto interval = [](const Interval& v) {
+          py::dict d;
+          d["sum"] = v.sum;
+          d["n"] = v.n;
+          d["dropped_sum"] = v.dropped_sum;
+          d["dropped_n"] = v.dropped_n;
+          return d;
+        };
+        py::dict coarse, fine, out;
+        for (int k = 0; k < int(Prof::Count); ++k) coarse[kProfNames[k]] = interval(p.coarse[k]);
+        for (int k = 0; k < int(Fine::Count); ++k) fine[kFineNames[k]] = interval(p.fine[k]);
+        out["coarse"] = coarse;
+        out["fine"] = fine;
+        out["samples"] = p.samples;
+        out["sampled_grains"] = p.sampled_grains;
+        out["steps"] = p.steps;
+        out["calls"] = p.calls;
+        out["stride"] = p.stride;
+        return out;
+      },
+      "TSC ticks by phase since the last reset (profiling build; profile.hpp)");
+  engine.def(
+      "reset_phase_cycles",
+      [](EngineApi& e, std::uint64_t stride) { e.reset_phase_cycles(stride); },
+      py::arg("stride") = 61, "zero the counters; sample one pack in `stride` (0: none)");
+  m.def("tsc", [] { return tsc(); }, "the time-stamp counter now (profiling build)");
+  m.def("tsc_empty_interval", &tsc_empty_interval,
+        "TSC ticks between two fenced reads with nothing between (profiling build)");
+  m.attr("profile") = true;
+}
+#endif
 using namespace utube;
 
 namespace {
@@ -755,6 +797,7 @@ PYBIND11_MODULE(_core, m) {
       .def_property_readonly("neighbour_slots", &EngineApi::neighbour_slots)
       .def_property_readonly("wall_collisions", &EngineApi::wall_collisions)
       .def_property_readonly("wall_put_backs", &EngineApi::wall_put_backs);
+  UTUBE_PROF(add_profile(m);)
 
   m.def("air_permeability", &air_permeability, py::arg("s"),
         "the gas's permeability (d^2) at solid fraction s: Carman-Kozeny, capped at the "

@@ -77,6 +77,10 @@ class EngineApi {
   virtual std::size_t neighbour_slots() const = 0;
   virtual std::uint64_t wall_collisions() const = 0;
   virtual std::uint64_t wall_put_backs() const = 0;
+#if UTUBE_PROFILING  // the profiling build's counters (profile.hpp)
+  virtual const PhaseCycles& phase_cycles() const = 0;
+  virtual void reset_phase_cycles(std::uint64_t stride) = 0;
+#endif
 };
 
 // The factory each path's translation unit defines (UTUBE_DEFINE_ENGINE_FACTORY):
@@ -158,6 +162,10 @@ class EngineImpl final : public EngineApi {
   std::size_t neighbour_slots() const override { return s_.neighbours().out_j.size(); }
   std::uint64_t wall_collisions() const override { return s_.wall_stats().collisions; }
   std::uint64_t wall_put_backs() const override { return s_.wall_stats().put_backs; }
+#if UTUBE_PROFILING
+  const PhaseCycles& phase_cycles() const override { return s_.phase_cycles(); }
+  void reset_phase_cycles(std::uint64_t stride) override { s_.reset_phase_cycles(stride); }
+#endif
 
  private:
   Simulation s_;

@@ -20,6 +20,7 @@
 
 #include "contact.hpp"
 #include "neighbour.hpp"
+#include "profile.hpp"
 #include "simd.hpp"
 
 namespace utube {
@@ -257,6 +258,7 @@ inline void finish_pack(const Arrays& a, const NeighbourList& nl, const StepCoef
         if constexpr (K::Rotation) at = at + gather(a.ptq, ev);  // torques add
       }
     }
+    UTUBE_PROF(probe_mark(Fine::PairsIn);)
     if (a.gx != nullptr) {  // the gas, added to the contacts' sum (no torque: at the centre)
       ax = ax + load(a.gx + i0, mi);
       ay = ay + load(a.gy + i0, mi);

@@ -318,8 +318,15 @@ class Simulation {
     dirty_ = false;
   }
 
+#if UTUBE_PROFILING
+  const PhaseCycles& phase_cycles() const { return prof_; }
+  void reset_phase_cycles(std::uint64_t stride) { prof_.reset(stride); }
+#endif
+
   // ---- the time loop -------------------------------------------------------------
   void step(std::uint64_t n_steps) {
+    UTUBE_PROF(const std::uint64_t prof_t0 = tsc(); ++prof_.calls; prof_.steps += n_steps;
+               std::uint64_t prof_t = prof_t0;)
     if (user_changed_state()) {
       dirty_ = true;
       if (sort_) {  // what Python wrote into the views
@@ -339,11 +346,13 @@ class Simulation {
         });
         dirty_ = false;
       }
+      UTUBE_PROF(prof_.add(Prof::Pre, prof_t);)
       if (n_steps > 0) {
         with_kernel([&](auto k) {
           soft_ ? run<decltype(k), true>(n_steps) : run<decltype(k), false>(n_steps);
         });
       }
+      UTUBE_PROF(prof_t = tsc();)
     } catch (...) {  // a run that went bad: the views show where it stopped
       publish();
       remember_state();
@@ -351,6 +360,7 @@ class Simulation {
     }
     publish();
     remember_state();
+    UTUBE_PROF(prof_.add(Prof::Post, prof_t); prof_.add(Prof::Call, prof_t0);)
   }
 
   // ---- observables -----------------------------------------------------------------
@@ -683,9 +693,15 @@ class Simulation {
   void rebuild() {
     if (sort_) {
 #pragma omp single
-      sort_cells(pos_.data(), pos_.data() + n_);
+      {
+        UTUBE_PROF(const std::uint64_t pt = tsc();)
+        sort_cells(pos_.data(), pos_.data() + n_);
+        UTUBE_PROF(prof_.add(Prof::ListSort, pt);)
+      }
     }
+    UTUBE_PROF(const std::uint64_t pt = tsc();)
     rebuild_from(pos_.data(), pos_.data() + n_);
+    UTUBE_PROF(if (omp_thread() == 0) prof_.add(Prof::ListBuild, pt);)
   }
 
   // Calls f(Kernel<friction, predicted, mono, mixed>{}) for this scene's switches.
@@ -818,7 +834,11 @@ class Simulation {
                    const double* dw, std::size_t b, std::size_t sub, simd::VD& ax, simd::VD& ay,
                    simd::VD& at, simd::VD& mr) const {
     pair_pack<K>(a, nl_, pc, dvx, dvy, dw, b, sub, ax, ay, at, mr);
-    if constexpr (Soft) soft_wall_pack<K>(a, dvx, dvy, dw, b, sub, ax, ay, at, mr);
+    UTUBE_PROF(probe_mark(Fine::PairsOut);)
+    if constexpr (Soft) {
+      soft_wall_pack<K>(a, dvx, dvy, dw, b, sub, ax, ay, at, mr);
+      UTUBE_PROF(probe_mark(Fine::SoftWalls);)
+    }
   }
 
   // Soft walls' forces on the pack's grains (eq. 1, the wall an infinitely heavy
@@ -961,17 +981,21 @@ class Simulation {
       part.stats = WallStats{};
       simd::Mask my_bad = 0;
       const simd::VD zero = simd::broadcast(0.0);
+      UTUBE_PROF(std::uint64_t pt = tsc();)
       for (std::size_t b = b0; b < b1; ++b)
         for_packs(b, [&](std::size_t sub) {
           finish_pack<K, Phase::Entry>(a, nl_, sc, b, sub, zero, zero, zero, my_bad);
         });
+      UTUBE_PROF(if (tid == 0) prof_.add(Prof::Entry, pt); pt = tsc();)
       // The walls act after each drift on this range's grains (the candidates are in
       // grain order), with the random stream of the step about to begin.
       if (walls<K, Soft>(g0, g1, step_ + 1, part)) my_bad = 1;
+      UTUBE_PROF(if (tid == 0) prof_.add(Prof::HardWalls, pt);)
       slot.bad = my_bad;
       sync.wait();
       for (std::uint64_t s = 0; s < n_steps; ++s) {
         if (tid == 0) {  // the serial part of a step
+          UTUBE_PROF(const std::uint64_t ps = tsc();)
           bad = 0;
           for (const Slot& o : slots) {
             bad |= o.bad;
@@ -987,6 +1011,7 @@ class Simulation {
             sc = step_coeffs();
             min_ratio = 1.0;
           }
+          UTUBE_PROF(prof_.add(Prof::Serial, ps);)
         }
         sync.wait();
         if (error) break;
@@ -998,6 +1023,7 @@ class Simulation {
         const bool last = s + 1 == n_steps;
         simd::VD mr = simd::broadcast(1.0);
         my_bad = 0;
+        UTUBE_PROF(std::uint64_t pt = tsc();)
         if (n_threads > 1) {
           for (std::size_t b = b0; b < b1; ++b)
             if (nl_.reach[b] >= b1)
@@ -1023,27 +1049,34 @@ class Simulation {
               ay = simd::load(a.fy + i0, mi);
               if constexpr (K::Rotation) at = simd::load(a.tq + i0, mi);
             } else {
+              UTUBE_PROF(if (n_threads == 1) prof_.begin_pack(
+                  std::min<std::size_t>(simd::P, n_ - (b * simd::W + sub)));)
               pack_forces<K, Soft>(a, pc, dvx, dvy, dw, b, sub, ax, ay, at, mr);
             }
             if (last)
               finish_pack<K, Phase::Final>(a, nl_, sc, b, sub, ax, ay, at, my_bad);
             else
               finish_pack<K, Phase::Drift>(a, nl_, sc, b, sub, ax, ay, at, my_bad);
+            UTUBE_PROF(if (n_threads == 1) prof_.end_pack();)
           });
         }
+        UTUBE_PROF(if (tid == 0) prof_.add(Prof::Sweep, pt); pt = tsc();)
         if (!last && walls<K, Soft>(g0, g1, step_ + 1, part)) my_bad = 1;
+        UTUBE_PROF(if (tid == 0) prof_.add(Prof::HardWalls, pt);)
         slot.bad = my_bad;
         slot.min_ratio = simd::reduce_min(mr);
         sync.wait();
       }
     };
     wall_parts_.resize(std::size_t(n_threads));
+    UTUBE_PROF(g_probe = n_threads == 1 ? &prof_ : nullptr;)
     if (n_threads > 1) {
 #pragma omp parallel num_threads(n_threads)
       body(omp_thread());
     } else {
       body(0);
     }
+    UTUBE_PROF(g_probe = nullptr;)
     for (const WallPart& p : wall_parts_) {
       wall_stats_.collisions += p.stats.collisions;
       wall_stats_.put_backs += p.stats.put_backs;
@@ -1254,6 +1287,9 @@ class Simulation {
   std::vector<double> gas_f_, pub_gas_f_;
   bool gas_push_ = false;
   std::uint64_t gas_step_ = 0;
+#if UTUBE_PROFILING
+  PhaseCycles prof_;  // the profiling build's counters (profile.hpp)
+#endif
 };
 
 UTUBE_ARCH_END
