@@ -104,6 +104,63 @@ def lammps(r):
     return "\n".join(out)
 
 
+def lammps_box(r):
+    """benchmarks/lammps_box.py: the same-work box deck, per utube path."""
+    lm = r["lammps"]
+    out = [
+        f"Machine: {machine_line(r['machine'])}",
+        f"Command: `{r['command']}`; deck `{r['deck']}`; {r['rounds']} rounds",
+        "",
+        "| code | p-steps/s (wall) median [min-max] | per CPU second | / LAMMPS (wall) | "
+        "/ LAMMPS (CPU) | list builds |",
+        "|---|---|---|---|---|---|",
+        f"| LAMMPS | {lm['rate_median']:.3g} [{lm['rate_min']:.3g}-{lm['rate_max']:.3g}] | "
+        f"{lm['rate_cpu_median']:.3g} | 1 | 1 | {lm['neighbour_builds']} |",
+    ]
+    for q, u in r["utube"].items():
+        out.append(
+            f"| utube {q} ({u['partner_loads']}) | {u['rate_median']:.3g} [{u['rate_min']:.3g}-"
+            f"{u['rate_max']:.3g}] | {u['rate_cpu_median']:.3g} | {u['ratio']:.2f} | "
+            f"{u['ratio_cpu']:.2f} | {u['neighbour_builds']} |"
+        )
+    return "\n".join(out)
+
+
+PHASES = (
+    ("list", "list build (re-sort + list)"),
+    ("pairs", "pair forces"),
+    ("soft_walls", "soft walls"),
+    ("hard_walls", "hard walls"),
+    ("update", "integration (update)"),
+    ("serial", "serial part of a step"),
+    ("call", "step() entry and exit"),
+    ("sampling", "the loop's sampling"),
+)
+
+
+def phase_cycles(r):
+    """benchmarks/phase_cycles.py: TSC ticks per particle-step by phase, per path."""
+    paths = list(r["paths"])
+    g = r["tsc_ghz"]
+    out = [
+        f"Machine: {machine_line(r['machine'])}; TSC {g:.3f} GHz",
+        f"Command: `{r['command']}`; {r['rounds']} rounds",
+        "",
+        "| phase | " + " | ".join(f"{q}: ticks (ns)" for q in paths) + " |",
+        "|---|" + "---|" * len(paths),
+    ]
+    for key, name in PHASES:
+        row = [r["paths"][q]["ticks_per_particle_step"][key] for q in paths]
+        out.append(f"| {name} | " + " | ".join(f"{x:.2f} ({x / g:.2f})" for x in row) + " |")
+    for key, name in (
+        ("profiled_coarse", "total (profiling build, CPU time)"),
+        ("default_build", "total (default build, CPU time)"),
+    ):
+        row = [r["paths"][q]["totals_ticks_per_particle_step"][key] for q in paths]
+        out.append(f"| **{name}** | " + " | ".join(f"{x:.2f} ({x / g:.2f})" for x in row) + " |")
+    return "\n".join(out)
+
+
 def stability(r):
     out = [
         f"Machine: {machine_line(r['machine'])}",
@@ -129,6 +186,8 @@ def main():
     for name, fn in (
         ("throughput.json", throughput),
         ("lammps.json", lammps),
+        ("lammps_box.json", lammps_box),
+        ("phase_cycles.json", phase_cycles),
         ("stability_limit.json", stability),
     ):
         r = load(d, name)
