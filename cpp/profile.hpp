@@ -3,14 +3,15 @@
 //
 // CMake's UTUBE_PROFILE=ON defines UTUBE_PROFILE=1. Without it (the default, and every
 // shipped build) UTUBE_PROF(...) expands to nothing, UTUBE_PROFILING is 0 and this
-// file declares nothing else: the engine's code, and so its bits, are those of a build without it.
+// file declares nothing else: the engine's code, and so its bits, are those of a build
+// without it (the extension is byte for byte the same).
 //
 // Two kinds of counter, read from the time-stamp counter (TSC):
 // - coarse phases, each timed whole at its boundaries every step with a plain rdtsc
 //   (a few per step against the tens of thousands of cycles a step takes): the
 //   neighbour list (re-sort and build), the fused sweep over the packs (pair forces,
 //   soft walls and the update, pack by pack), the hard walls' pass, the serial part of
-//   a step, the entry pass of a step() call and the call as a whole;
+//   a step, the start, entry pass and end of a step() call, and the call as a whole;
 // - fine phases inside the sweep, which are interleaved pack by pack and too short to
 //   time at every pack (a fenced TSC read costs tens of cycles, a pack a few hundred):
 //   one pack in `stride` is timed at its inner boundaries (lfence-fenced reads), the
