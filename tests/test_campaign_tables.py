@@ -100,3 +100,22 @@ def test_a_note_with_commas_is_quoted_not_rewritten(tmp_path, monkeypatch):
     (row,) = _csv(tmp_path / "out" / "summary.csv")
     assert row["fit_note"].endswith("no fit, for a reason, here; and more")
     assert '"' + row["fit_note"] + '"' in (tmp_path / "out" / "summary.csv").read_text()
+
+
+@pytest.mark.parametrize("name", ["mechanisms", "figures", "air", "arms"])
+def test_a_campaign_rerun_on_its_finished_files_rewrites_its_tables_unchanged(name, tmp_path):
+    """`utube campaign NAME --report-only` on the committed sweep outputs writes the
+    committed joined tables byte for byte (issue 26: a rerun on finished files changes
+    nothing): the tables are what the package computes from what is committed."""
+    import shutil
+
+    from utube.paper.campaign import write_campaign
+
+    for p in CAMPAIGN.iterdir():
+        if p.suffix in (".csv", ".h5", ".toml"):
+            shutil.copy(p, tmp_path / p.name)
+    paths = write_campaign(name, str(tmp_path))
+    for kind, path in paths.items():
+        if path.endswith(".csv"):
+            published = (CAMPAIGN / pathlib.Path(path).name).read_text(encoding="utf-8")
+            assert pathlib.Path(path).read_text(encoding="utf-8") == published, (name, kind)
