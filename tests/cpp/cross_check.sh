@@ -93,9 +93,12 @@ sys.exit(1 if bad else 0)
 PY
 
 if command -v qemu-x86_64 > /dev/null; then
+  # OpenBLAS (NumPy's) is told the emulated CPU: a host may set OPENBLAS_CORETYPE for its
+  # own CPU (Haswell on a Zen 5 here), and Haswell kernels die of an illegal instruction
+  # on an emulated Nehalem, in NumPy's linear algebra, before utube is reached.
   for want in "Haswell avx2" "Nehalem scalar"; do
     set -- $want
-    got="$(qemu-x86_64 -cpu "$1" "$(command -v "$py")" -c "
+    got="$(OPENBLAS_CORETYPE="$1" qemu-x86_64 -cpu "$1" "$(command -v "$py")" -c "
 import utube
 sim = utube.Simulation(utube.scenes.demo())
 sim.step(200)
@@ -103,7 +106,7 @@ print(sim.simd)" 2> /dev/null)"
     echo "a $1 CPU (qemu-x86_64): the default engine runs '$got' (expected '$2')"
     [ "$got" = "$2" ] || exit 1
   done
-  err="$(UTUBE_SIMD=avx512 qemu-x86_64 -cpu Haswell "$(command -v "$py")" -c "
+  err="$(OPENBLAS_CORETYPE=Haswell UTUBE_SIMD=avx512 qemu-x86_64 -cpu Haswell "$(command -v "$py")" -c "
 import utube
 utube.Simulation(utube.scenes.demo())" 2>&1 || true)"
   echo "$err" | grep -q "UTUBE_SIMD='avx512': this CPU lacks avx512 (it runs: avx2, scalar)" ||
