@@ -46,6 +46,12 @@ def test_demo_answers_its_question(tmp_path, capsys):
     slow = answer(series(6.0 - 0.002 * t + 0.05 * rng.normal(size=t.size)))
     assert slow.startswith("Answer: 300 t0 is too short to tell how fast it relaxes: Delta y")
     assert "the relaxation fit refuses (" in slow and "--duration 3000" in slow
+    assert "explains" not in relaxed  # a clean relaxation: R^2 near 1, no caveat
+    # a step of 0.9 d in the first 40 t0, then fluctuations (the demo's own run): the
+    # fit's low R^2 is said, with what the run cannot tell
+    step = series(5.1 + 0.9 * np.exp(-t / 20.0) + 0.35 * rng.normal(size=t.size))
+    stepped = answer(step)
+    assert "of the variance" in stepped and "not where it ends" in stepped, stepped
 
 
 def test_the_readme_states_what_its_snippet_costs_and_on_which_cpu():

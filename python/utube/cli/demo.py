@@ -192,8 +192,18 @@ def answer(series) -> str:
         else f"but not to zero: it levels off at Delta y_sat = {sat:+.2f} ± {sat_err:.2f} d"
     )
     way = "falls" if abs(sat) < abs(p["dy_0"]) else "moves"
+    span = float(series.t[-1] - series.t[0])
+    # A fit that explains little of the series (R^2 < 0.5) describes a step at the start
+    # and fluctuations after it: say so, and what a longer run would tell.
+    caveat = (
+        f"; the fit explains {100 * fit.r2:.0f} % of the variance (the rest is the bed's "
+        f"fluctuation), so this says what happened in {span:g} t0, not where it ends: the "
+        "paper's fig. 2b relaxes over thousands of t0 (utube demo --duration 3000)"
+        if fit.r2 < 0.5
+        else ""
+    )
     return (
         f"Answer: {said}. The relaxation fit (utube.fit_relaxation) says it {way} "
         f"{where}, with the time scale tau = {p['tau']:.3g} ± {e['tau']:.2g} t0 "
-        f"(R^2 = {fit.r2:.2f} over {fit.n} samples)"
+        f"(R^2 = {fit.r2:.2f} over {fit.n} samples){caveat}"
     )
