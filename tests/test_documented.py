@@ -106,3 +106,46 @@ def test_the_triangular_drive_peak_of_docs_model():
     ratio = tri.drive.Gamma / sine.drive.Gamma
     assert ratio == pytest.approx(12 / math.pi**2, rel=1e-12)
     assert_printed("model.md", f"12 A w^2 / pi^2 ({ratio:.2f} times the sine's)")
+
+
+# An all-caps name with an underscore (DEFAULT_TIME): the shape a placeholder for a
+# measured value takes in a draft. A real one (UTUBE_SIMD, ULP_FACTOR) is a name the
+# project's code or build defines or reads; a placeholder is in no file but the pages.
+_CAPS = re.compile(r"(?<![\w-])[A-Z][A-Z0-9]*(?:_[A-Z0-9]+)+\b")  # not -DNAME (CMake)
+_CODE = ("python", "cpp", "tests", "benchmarks", ".ci", "CMakeLists.txt", "pyproject.toml")
+
+
+def _code_text(repo: pathlib.Path) -> str:
+    here = pathlib.Path(__file__).resolve()
+    parts = []
+    for name in _CODE:
+        root = repo / name
+        paths = [root] if root.is_file() else sorted(p for p in root.rglob("*") if p.is_file())
+        for p in paths:
+            if p.resolve() != here and p.suffix not in (".so", ".h5", ".png", ".npz"):
+                parts.append(p.read_text(encoding="utf-8", errors="ignore"))
+    return "\n".join(parts)
+
+
+def placeholders(pages: dict[str, str], code: str) -> list[str]:
+    """The all-caps tokens of ``pages`` (name -> text) that no code file names."""
+    return sorted(
+        {f"{name}: {tok}" for name, text in pages.items() for tok in _CAPS.findall(text)}
+        - {f"{name}: {tok}" for name, text in pages.items() for tok in _CAPS.findall(code)}
+    )
+
+
+def test_no_page_holds_an_unfilled_placeholder():
+    """README.md and every page of docs/ hold no placeholder for a value left to measure
+    (issue 29: "DEFAULT_README", "VALIDATE_TIME" were printed to new users)."""
+    repo = DOCS.parent
+    pages = {"README.md": (repo / "README.md").read_text(encoding="utf-8")}
+    for p in sorted(DOCS.rglob("*.md")):
+        pages[str(p.relative_to(repo))] = p.read_text(encoding="utf-8")
+    assert placeholders(pages, _code_text(repo)) == []
+
+
+def test_the_placeholder_check_finds_one():
+    """The check above can fail: a page with a made-up placeholder beside real names."""
+    page_text = "the suite takes DEFAULT_TIME; set UTUBE_SIMD=scalar"
+    assert placeholders({"p.md": page_text}, "os.environ['UTUBE_SIMD']") == ["p.md: DEFAULT_TIME"]
