@@ -283,3 +283,13 @@ def write_json(path: str, data) -> None:
     os.makedirs(os.path.dirname(path) or ".", exist_ok=True)
     with open(path, "w") as fh:
         json.dump(data, fh, indent=1, default=float)
+
+
+def machine_line(info: dict) -> str:
+    """The header line a benchmark prints: date, CPU (vendor, family, model, stepping,
+    clock) and load, from ``machine()``."""
+    return (
+        f"{info['date']}  {info['cpu']} ({info['cpu_vendor']} family {info['cpu_family']} "
+        f"model {info['cpu_model']} stepping {info['cpu_stepping']}, clock "
+        f"{info['clock_ghz']:.2f} GHz), load {info['load_average']}"
+    )

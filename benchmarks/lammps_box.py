@@ -139,12 +139,7 @@ def main(argv=None):
     args = p.parse_args(argv)
     paths = args.simd.split(",") if args.simd else utube.build_info()["simd_available"]
     info = common.machine()
-    print(
-        f"{info['date']}  {info['cpu']} ({info['cpu_vendor']} family {info['cpu_family']} "
-        f"model {info['cpu_model']} stepping {info['cpu_stepping']}, clock "
-        f"{info['clock_ghz']:.2f} GHz), load {info['load_average']}",
-        flush=True,
-    )
+    print(common.machine_line(info), flush=True)
     scene = box_scene()
     bed = common.settled(scene, "box_1700_36x120")
     snap = Snapshot.take(bed)

@@ -111,11 +111,7 @@ def main(argv=None):
     args = p.parse_args(argv)
     paths = args.simd.split(",") if args.simd else utube.build_info()["simd_available"]
     info = common.machine()
-    print(
-        f"{info['date']}  {info['cpu']} ({info['cpu_vendor']} family {info['cpu_family']} "
-        f"model {info['cpu_model']} stepping {info['cpu_stepping']}, clock "
-        f"{info['clock_ghz']:.2f} GHz), load {info['load_average']}"
-    )
+    print(common.machine_line(info), flush=True)
     scene = common.paper_scene()
     snaps = paper_snapshots()
     start, comp = snaps["period"], snaps["compressed"]

@@ -255,12 +255,7 @@ def main(argv=None) -> None:
 
     info = common.machine()
     paths = args.simd.split(",") if args.simd else info["simd_available"]
-    print(
-        f"{info['date']}  {info['cpu']} ({info['cpu_vendor']} family {info['cpu_family']} "
-        f"model {info['cpu_model']} stepping {info['cpu_stepping']}, clock "
-        f"{info['clock_ghz']:.2f} GHz), load {info['load_average']}",
-        flush=True,
-    )
+    print(common.machine_line(info), flush=True)
     state = window_state(args.t0)
     duration = args.t1 - args.t0
     prof = Worker(os.path.abspath(args.profile_build), state, duration)

@@ -46,6 +46,7 @@ from scipy.spatial import cKDTree
 from scipy.special import erf
 
 from ..io import readers, runfile
+from ..simulation import _positive  # the facade's check of a positive argument, one copy
 from ..writers import Writer
 
 __all__ = [
@@ -92,17 +93,6 @@ _LUCY_SUPPORT = math.sqrt(56.0 / 5.0)
 # is exact).
 _GL_X, _GL_W = np.polynomial.legendre.leggauss(8)
 _CHUNK = 16384  # (contact, point) pairs evaluated at once
-
-
-def _positive(name: str, value, unit: str) -> float:
-    if (
-        isinstance(value, bool)
-        or not isinstance(value, numbers.Real)
-        or not math.isfinite(value)
-        or not value > 0
-    ):
-        raise ValueError(f"{name} = {value!r} is invalid: must be a finite number > 0 ({unit})")
-    return float(value)
 
 
 @dataclass(frozen=True)
