@@ -406,8 +406,9 @@ def test_tilt_law_fits_the_saturating_form_and_finds_the_paper_height():
 
 def test_arms_table_and_law_from_made_up_runs(tmp_path, monkeypatch, capsys):
     """The arms table signs Delta y towards the wider (right) arm, counts the grains
-    moved from the series (late (n_right - n_left)/2 less its start), and fits the law
-    y = c a through the origin and c a^p; `utube campaign arms --report-only` writes
+    moved from the series (late (n_right - n_left)/2 less its start) and the change of
+    Delta y (late right minus left less its start: the start's offset taken out), and
+    fits the law y = c a through the origin and c a^p to each; `utube campaign arms --report-only` writes
     arms_summary.csv and arms_law.csv and prints the law and part c's growth fit."""
     import numpy as np
 
@@ -423,7 +424,10 @@ def test_arms_table_and_law_from_made_up_runs(tmp_path, monkeypatch, capsys):
             moved = 10.0 * a + seed  # grains into the right arm by the late window
             n_r = 800 + 20 * a + np.where(t >= 3000.0, moved, 0.0)
             z = np.zeros_like(t)
-            ts = TimeSeries(t=t, dy=z, n_left=1610 - n_r, n_right=n_r, kinetic_energy=z)
+            # left minus right: an offset of 0.4 a at the start (the wider arm higher),
+            # then the right arm rises by 0.8 a (1 + (seed - 1) / 10) more
+            dy = -0.4 * a - np.where(t >= 3000.0, 0.8 * a * (1 + (seed - 1) / 10), 0.0)
+            ts = TimeSeries(t=t, dy=dy, n_left=1610 - n_r, n_right=n_r, kinetic_energy=z)
             records.append(
                 {"reading": reading, "status": "complete", "series": ts, "window_from": 3000.0}
             )
@@ -454,18 +458,23 @@ def test_arms_table_and_law_from_made_up_runs(tmp_path, monkeypatch, capsys):
     assert float(r["dy_late_mean"]) == 6.0 and float(r["fit_dy_sat"]) == 7.5
     assert float(r["grains_moved"]) == pytest.approx(51.0)  # 50 + the mean of 0, 1, 2
     assert float(r["grains_moved_stderr"]) == pytest.approx(1 / math.sqrt(3))
+    assert float(r["dy_change"]) == pytest.approx(4.0)  # 0.8 a, the offset 0.4 a out
+    assert float(r["dy_change_stderr"]) == pytest.approx(0.4 / math.sqrt(3))
     assert r["wider_higher"] == "3" and rows["symmetric"]["wider_higher"] == ""
     assert rows["specular"]["part"] == "b" and rows["specular"]["runs"] == "0"
     assert rows["long_arms_8p5_13p5"]["part"] == "c"
     with open(tmp_path / "arms_law.csv") as fh:
-        law = {(w["unit"], w["form"]): w for w in csv.DictReader(fh)}
-    lin = law[("d", "y = c a")]
+        law = {(w["observable"].split(",")[0], w["form"]): w for w in csv.DictReader(fh)}
+    change = law[("dy_change", "y = c a")]
+    assert float(change["c"]) == pytest.approx(0.8) and "left out" in change["note"]
+    assert float(law[("dy_change", "y = c a^p")]["p"]) == pytest.approx(1.0, rel=1e-5)
+    lin = law[("dy_late", "y = c a")]
     assert float(lin["c"]) == pytest.approx(1.2) and float(lin["c_err"]) == pytest.approx(
         0.1 / math.sqrt(1 + 4 + 9 + 25 + 64)
     )
-    pw = law[("d", "y = c a^p")]
+    pw = law[("dy_late", "y = c a^p")]
     assert (float(pw["c"]), float(pw["p"])) == pytest.approx((1.2, 1.0), rel=1e-5)
-    assert float(law[("grains", "y = c a")]["c"]) == pytest.approx(10.0, rel=0.05)
+    assert float(law[("grains_moved", "y = c a")]["c"]) == pytest.approx(10.0, rel=0.05)
     assert "towards the wider (right) arm" in out and "y = c a" in out
     assert "has not saturated" in out or "not resolved" in out
 

@@ -324,6 +324,8 @@ COLUMNS = {
         "wider_higher",
         "wider_higher_ci_low",
         "wider_higher_ci_high",
+        "dy_change",
+        "dy_change_stderr",
         "grains_moved",
         "grains_moved_stderr",
         "fit_dy_sat",
@@ -514,6 +516,17 @@ def grains_moved(series, window_from: float) -> float:
     return float(np.mean(half[late]) - half[0]) if late.any() else math.nan
 
 
+def dy_change(series, window_from: float) -> float:
+    """A run's change of Delta y towards the right arm: the late mean (t >= window_from)
+    of right minus left less its value at the first sample. The leveled start of arms of
+    unequal widths is not level in Delta y (the surfaces' heights are measured over
+    discrete grains in arms of different widths), so the late value alone mixes that
+    offset with what the shaking did; the change is what the shaking did."""
+    right = -np.asarray(series.dy, float)  # series.dy is left minus right
+    late = np.asarray(series.t) >= window_from
+    return float(np.mean(right[late]) - right[0]) if late.any() else math.nan
+
+
 def _arms_columns(s: Setting, got: dict, records: list[dict]) -> dict:
     """The arms table's columns of a setting: Delta y signed towards the right (wider)
     arm, the runs with the wider arm higher, the grains moved (mean over the complete
@@ -534,16 +547,18 @@ def _arms_columns(s: Setting, got: dict, records: list[dict]) -> dict:
         out["wider_higher_ci_high"] = got.get("side_higher_ci_high", "")
     for key in ("fit_dy_sat_err", "fit_tau", "fit_tau_err", "fit_note"):
         out[key] = got[key]
-    moved = [
-        grains_moved(r["series"], float(r["window_from"]))
+    done = [
+        r
         for r in records
         if r["reading"] == s.reading and r["status"] == "complete" and len(r["series"])
     ]
-    if moved:
-        out["grains_moved"] = _text(float(np.mean(moved)))
-        out["grains_moved_stderr"] = _text(
-            float(np.std(moved, ddof=1) / math.sqrt(len(moved))) if len(moved) > 1 else math.nan
-        )
+    for col, per_run in (("grains_moved", grains_moved), ("dy_change", dy_change)):
+        v = [per_run(r["series"], float(r["window_from"])) for r in done]
+        if v:
+            out[col] = _text(float(np.mean(v)))
+            out[col + "_stderr"] = _text(
+                float(np.std(v, ddof=1) / math.sqrt(len(v))) if len(v) > 1 else math.nan
+            )
     return out
 
 
@@ -870,8 +885,9 @@ ARMS_LAW_COLUMNS = (
 
 
 def arms_law(rows: list[dict]) -> list[dict]:
-    """Part a of the arms campaign: late Delta y towards the wider arm, and the grains
-    moved into it, against the asymmetry a = d_right - d_left (d), fitted by curve_fit
+    """Part a of the arms campaign: the change of Delta y from the leveled start towards
+    the wider arm (``dy_change``: what the shaking did), the late Delta y itself (the
+    start's offset included) and the grains moved into the wider arm, against the asymmetry a = d_right - d_left (d), fitted by curve_fit
     weighted by the seed means' standard errors, in two forms: y = c a (through the
     origin: a = 0 is the symmetric tube, whose mirror symmetry makes y vanish on
     average; all points) and y = c a^p (the points at a > 0; needs 3). A point without
@@ -879,6 +895,7 @@ def arms_law(rows: list[dict]) -> list[dict]:
     part = [r for r in rows if r.get("part") == "a" and r["runs"] not in ("", "0")]
     out = []
     for obs, col, unit in (
+        ("dy_change, towards the wider arm", "dy_change", "d"),
         ("dy_late, towards the wider arm", "dy_late_mean", "d"),
         ("grains_moved, into the wider arm", "grains_moved", "grains"),
     ):
@@ -1387,24 +1404,32 @@ def _plot_mechanisms(plt, done):
 
 
 def _plot_arms(plt, done):
-    """a) late Delta y towards the wider arm against d_right - d_left, with the fit
-    through the origin; b), c) each ingredient's and the long run's late Delta y."""
+    """a) the change of Delta y from the start towards the wider arm (and the late value,
+    the start's offset included) against d_right - d_left, with the change's fit through
+    the origin; b), c) each ingredient's and the long run's change and late Delta y."""
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(12, 4.5))
     pa = sorted((r for r in done if r["part"] == "a"), key=lambda r: float(r["asymmetry"]))
     if pa:
-        x = [float(r["asymmetry"]) for r in pa]
-        a1.errorbar(
-            x,
-            [float(r["dy_late_mean"]) for r in pa],
-            yerr=[float(r["dy_late_stderr"]) for r in pa],
-            fmt="o",
-            capsize=3,
-            label="late Delta y (towards the wider arm)",
-        )
+        x = np.array([float(r["asymmetry"]) for r in pa])
+        for col, err, shift, label in (
+            ("dy_change", "dy_change_stderr", 0.0, "change of Delta y from the start"),
+            ("dy_late_mean", "dy_late_stderr", 0.08, "late Delta y (start's offset included)"),
+        ):
+            a1.errorbar(
+                x + shift,
+                [_num(r, col) for r in pa],
+                yerr=[_num(r, err) for r in pa],
+                fmt="o" if shift == 0.0 else "s",
+                mfc=None if shift == 0.0 else "none",
+                capsize=3,
+                label=label + " (towards the wider arm)",
+            )
         law = [w for w in arms_law(done) if w["form"] == "y = c a" and w["unit"] == "d"]
         if law and math.isfinite(law[0]["c"]):
             xs = np.linspace(0, max(x) or 1.0, 50)
-            a1.plot(xs, law[0]["c"] * xs, "-", color="0.4", label=f"fit c a, c = {law[0]['c']:.3g}")
+            a1.plot(
+                xs, law[0]["c"] * xs, "-", color="0.4", label=f"change: fit c a, c = {law[0]['c']:.3g}"
+            )
     a1.axhline(0, color="k", lw=0.5)
     a1.set_xlabel("d_right - d_left / d")
     a1.set_ylabel("d")
@@ -1413,15 +1438,26 @@ def _plot_arms(plt, done):
     bc = [r for r in done if r["part"] in ("b", "c")]
     y = np.arange(len(bc))[::-1]
     a2.errorbar(
-        [float(r["dy_late_mean"]) for r in bc],
+        [_num(r, "dy_change") for r in bc],
         y,
-        xerr=[float(r["dy_late_stderr"]) for r in bc],
+        xerr=[_num(r, "dy_change_stderr") for r in bc],
         fmt="o",
         capsize=3,
+        label="change from the start",
     )
+    a2.errorbar(
+        [_num(r, "dy_late_mean") for r in bc],
+        y - 0.15,
+        xerr=[_num(r, "dy_late_stderr") for r in bc],
+        fmt="s",
+        mfc="none",
+        capsize=3,
+        label="late Delta y",
+    )
+    a2.legend(fontsize=7)
     a2.set_yticks(y)
     a2.set_yticklabels([f"{r['part']}) {r['setting']}" for r in bc], fontsize=8)
     a2.axvline(0, color="k", lw=0.5)
-    a2.set_xlabel("late Delta y towards the wider arm / d (arms 8.5 d and 13.5 d)")
+    a2.set_xlabel("Delta y towards the wider arm / d (arms 8.5 d and 13.5 d)")
     a2.set_title("b) the ingredients, c) 12000 t0", fontsize=9)
     return fig
