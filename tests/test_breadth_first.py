@@ -130,3 +130,30 @@ def test_the_dry_run_prints_the_rounds_of_seeds(tmp_path, tiny_scene, capsys):
         "round 3 (seed 2): 3",
     ]
     assert all("core-" in line for line in lines)
+
+
+def test_a_reading_may_ask_for_more_seeds(tmp_path, tiny_scene, capsys):
+    """A reading's own ``seeds`` (more for a point whose verdict needs them) replaces the
+    file's for it alone: its extra seeds run after every reading's first rounds, its
+    report row asks for that many, and a bad value names the reading's key."""
+    from utube import SceneError
+
+    tiny_scene.to_toml(tmp_path / "tiny.toml")
+    text = textwrap.dedent(SWEEP.format(seeds=2)).replace(
+        "walls = { e_w = 0.7 }", "walls = { e_w = 0.7 }\nseeds = 4"
+    )
+    path = tmp_path / "bf.toml"
+    path.write_text(text)
+    spec = load_spec(path)
+    jobs = spec.job_table(files=True)
+    order = [(dict(jobs[k].tags)["variant"], jobs[k].seed) for k in breadth_first(jobs)]
+    assert order == [(v, s) for s in (0, 1) for v in "abc"] + [("c", 2), ("c", 3)]
+    assert cli.main(["sweep", str(path), "--no-progress"]) == 0
+    rows = _summary(tmp_path / "out" / "bf_summary.csv")
+    asked = {r["reading"]: (r["seeds_asked"], r["runs"]) for r in rows}
+    assert asked == {"a": ("2", "2"), "b": ("2", "2"), "c": ("4", "4")}
+    assert "some readings name their own" in capsys.readouterr().out
+
+    path.write_text(text.replace("seeds = 4", "seeds = 0"))
+    with pytest.raises(SceneError, match=r"variants\.c\.seeds = 0 is invalid"):
+        load_spec(path)

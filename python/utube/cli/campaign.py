@@ -234,9 +234,8 @@ def _dry_run(name: str, folder: str, how: str) -> int:
         print(
             f"\n{stem}.toml ({path}): {len(jobs)} run(s) of {spec.duration:g} t0; run files in {spec.runs}"
         )
-        for j in jobs:
-            if isinstance(j, InvalidJob) and j.seed == spec.seeds[0]:
-                print(f"utube campaign: warning: skipped (invalid scene): {j.error}")
+        for j in _first_invalid(jobs):
+            print(f"utube campaign: warning: skipped (invalid scene): {j.error}")
         invalid += sum(isinstance(j, InvalidJob) for j in jobs)
         shared = [j for j in jobs if isinstance(j, Job) and j.path in seen]
         if shared:
@@ -253,3 +252,14 @@ def _dry_run(name: str, folder: str, how: str) -> int:
         flush=True,
     )
     return 1 if invalid else 0
+
+
+def _first_invalid(jobs) -> list:
+    """One InvalidJob per reading (its first seed), in the jobs' order."""
+    from ..sweeps import InvalidJob
+
+    seen = {}
+    for j in jobs:
+        if isinstance(j, InvalidJob):
+            seen.setdefault(j.tags, j)
+    return list(seen.values())

@@ -92,14 +92,15 @@ def run(args) -> int:
     what = (f"{n_var} reading(s)" if spec.named_variants else "1 scene") + (
         f" x {len(spec.values)} value(s) of {spec.parameter}" if spec.parameter else ""
     )
+    more = any(v.seeds is not None for v in spec._variants())
     print(
-        f"utube sweep: {what} x {len(spec.seeds)} seed(s) = {len(jobs)} run(s) of "
+        f"utube sweep: {what} x {len(spec.seeds)} seed(s)"
+        f"{' (some readings name their own)' if more else ''} = {len(jobs)} run(s) of "
         f"{spec.duration:g} t0 on base {spec.base_name!r}; run files in {spec.runs}",
         flush=True,
     )
-    for j in jobs:
-        if isinstance(j, InvalidJob) and j.seed == spec.seeds[0]:
-            print(f"utube sweep: warning: skipped (invalid scene): {j.error}", flush=True)
+    for j in _first_invalid(jobs):
+        print(f"utube sweep: warning: skipped (invalid scene): {j.error}", flush=True)
     finished = _finished(jobs)
     if finished:
         print(
@@ -294,3 +295,14 @@ def _short(row) -> str:
 
 def _pm(a: str, b: str) -> str:
     return f"{float(a):+.3f} ± {float(b):.3f}"
+
+
+def _first_invalid(jobs) -> list:
+    """One InvalidJob per reading (its first seed), in the jobs' order."""
+    from ..sweeps import InvalidJob
+
+    seen = {}
+    for j in jobs:
+        if isinstance(j, InvalidJob):
+            seen.setdefault(j.tags, j)
+    return list(seen.values())

@@ -212,7 +212,7 @@ def summarise(spec: SweepSpec, jobs: list, results: list[JobResult]) -> list[dic
                 "seeds": " ".join(str(r.job.seed) for r in ok),
                 # what the sweep file asks: a report of a stopped sweep shows which
                 # settings have fewer runs than that (runs < seeds_asked)
-                "seeds_asked": str(len(spec.seeds)),
+                "seeds_asked": str(len(spec.seeds_of(variant))),
                 "duration": _r(spec.duration),
                 "window_from": _r(ok[0].saturation.t_from) if ok else "nan",
                 "n_grains": " ".join(sorted({str(r.n_grains) for r in ok})),

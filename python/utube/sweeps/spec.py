@@ -58,6 +58,7 @@ class Variant:
     changes: dict
     description: str = ""
     side: str | None = None
+    seeds: tuple | None = None  # its own seeds (more for a point that needs them), else the sweep's
 
     @property
     def changes_text(self) -> str:
@@ -135,6 +136,10 @@ class SweepSpec:
     def _variants(self) -> tuple:
         return self.variants or (Variant("", {}),)
 
+    def seeds_of(self, variant: Variant) -> tuple:
+        """The seeds a variant runs: its own ``seeds`` if it names them, else the sweep's."""
+        return variant.seeds if variant.seeds is not None else self.seeds
+
     def scene_for(self, value=None, variant: Variant | None = None) -> Scene:
         scene = self.base
         if variant is not None and variant.changes:
@@ -177,9 +182,10 @@ class SweepSpec:
             try:
                 scene = self.scene_for(value, variant)
             except SceneError as exc:
-                out += [InvalidJob(tags=tags, seed=s, error=str(exc)) for s in self.seeds]
+                seeds = self.seeds_of(variant)
+                out += [InvalidJob(tags=tags, seed=s, error=str(exc)) for s in seeds]
                 continue
-            for s in self.seeds:
+            for s in self.seeds_of(variant):
                 out.append(
                     Job(
                         scene,
@@ -367,7 +373,11 @@ def _variants(check: _Checker, table) -> tuple:
         if not isinstance(desc, str):
             check.fail(f"variants.{name}.description", desc, "must be a string")
         side = _side(check, f"variants.{name}.side", body.pop("side", None))
-        out.append(Variant(name, _changes_table(check.path, f"variants.{name}", body), desc, side))
+        seeds = body.pop("seeds", None)
+        if seeds is not None:
+            seeds = _seeds(check, seeds, f"variants.{name}.seeds")
+        changes = _changes_table(check.path, f"variants.{name}", body)
+        out.append(Variant(name, changes, desc, side, seeds))
     return tuple(out)
 
 
@@ -392,16 +402,16 @@ def _reference(check: _Checker, ref) -> tuple | None:
     return (float(ref["value"]), ref["label"])
 
 
-def _seeds(check: _Checker, seeds) -> tuple:
+def _seeds(check: _Checker, seeds, key: str = "seeds") -> tuple:
     if isinstance(seeds, int) and not isinstance(seeds, bool):
         if seeds < 1:
-            check.fail("seeds", seeds, "must be a count >= 1 or a list of seeds")
+            check.fail(key, seeds, "must be a count >= 1 or a list of seeds")
         return tuple(range(seeds))
     if isinstance(seeds, list) and seeds and all(isinstance(s, int) and s >= 0 for s in seeds):
         if len(set(seeds)) != len(seeds):
-            check.fail("seeds", seeds, "must not repeat a seed")
+            check.fail(key, seeds, "must not repeat a seed")
         return tuple(seeds)
-    check.fail("seeds", seeds, "must be a count >= 1 or a non-empty list of integers >= 0")
+    check.fail(key, seeds, "must be a count >= 1 or a non-empty list of integers >= 0")
 
 
 def _times(check: _Checker, data: dict, base: Scene) -> tuple:
