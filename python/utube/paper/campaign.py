@@ -182,9 +182,7 @@ def _air() -> tuple[Setting, ...]:
         ("air_200um_50torr", 200e-6, 6666.0, 0.49),
         ("air_1mm_1atm", 1e-3, 101325.0, 0.49),
         ("air_1mm_50torr", 1e-3, 6666.0, 0.49),
-        ("dry_w025", "", "", 0.25),
-        ("air_200um_1atm_w025", 200e-6, 101325.0, 0.25),
-        ("air_200um_50torr_w025", 200e-6, 6666.0, 0.25),
+        ("dry_w025", "", "", 0.25),  # fails here (grains leave the tube): air_tall.toml
         ("dry_w1", "", "", 1.0),
         ("air_200um_1atm_w1", 200e-6, 101325.0, 1.0),
     ):
