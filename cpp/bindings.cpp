@@ -268,8 +268,12 @@ double clock_ghz() {
 // ---- partner loads: gathers, or grain records -----------------------------------------
 // CPUs whose gathers are slow: Intel's Skylake-family cores (family 6, models 0x4E,
 // 0x5E, 0x55 Skylake-SP/Cascade Lake, 0x8E, 0x9E, 0xA5, 0xA6) and AMD's Zen 1-4 (families
-// 0x17, 0x19), whose gathers are microcoded. On the one machine measured (Intel family
-// 6 model 0xA7) gathers and records tie or gathers win (BENCHMARKS.md).
+// 0x17, 0x19), whose gathers are microcoded; and Zen 5 (family 0x1A), whose gathers are
+// not microcoded but still lose to the records there: on the window of issue 28 the
+// avx512 path ran 1.4x faster with records (its in rows read each pair's force with one
+// 128-bit load instead of two gathers; BENCHMARKS.md, "Issue 28: faster kernels"). On
+// the one machine measured (Intel family 6 model 0xA7) gathers and records tie or
+// gathers win (BENCHMARKS.md).
 bool slow_gathers() {
 #if defined(__x86_64__) || defined(__i386__)
   unsigned a = 0, b = 0, c = 0, d = 0;
@@ -284,7 +288,7 @@ bool slow_gathers() {
   if (intel && family == 6)
     for (unsigned m : {0x4Eu, 0x5Eu, 0x55u, 0x8Eu, 0x9Eu, 0xA5u, 0xA6u})
       if (model == m) return true;
-  return amd && (family == 0x17 || family == 0x19);
+  return amd && (family == 0x17 || family == 0x19 || family == 0x1A);
 #else
   return false;
 #endif

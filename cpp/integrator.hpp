@@ -63,6 +63,9 @@ struct Arrays {
   // [air], two-way: the gas's force on each grain, held between gas steps (air.hpp);
   // null otherwise, and then nothing of it runs.
   const double *gx, *gy;
+  // The portable path's in-pair sums, scattered by the lower grain of each pair
+  // (pair_row, below); zero outside a sweep.
+  double *in_x, *in_y;
 };
 
 // Records are used where the path has them, the engine asked for them, and the kernel
@@ -238,7 +241,6 @@ inline void finish_pack(const Arrays& a, const NeighbourList& nl, const StepCoef
   using namespace simd;
   const std::size_t i0 = b * W + sub;
   const Mask mi = lanes_below(a.n - i0);
-  const VD zero = broadcast(0.0);
   if constexpr (Ph == Phase::Entry) {
     ax = load(a.fx + i0, mi);
     ay = load(a.fy + i0, mi);
@@ -327,6 +329,161 @@ inline void finish_pack(const Arrays& a, const NeighbourList& nl, const StepCoef
   const VD ddx = x - load(a.ref_x + i0, mi), ddy = y - load(a.ref_y + i0, mi);
   const VD d2 = ddx * ddx + ddy * ddy;
   bad = Mask(bad | (mi & Mask(~(d2 <= broadcast(s.lim2)))));
+}
+
+// ---- the portable path (P = 1) --------------------------------------------------------
+// One grain at a time the pack code above is mostly overhead: lane masks that become
+// branches, rows padded to a block's longest, and a grain's update hanging off the
+// long dependency chain of its pair sums, so that out-of-order execution cannot
+// overlap one grain's update with the next grain's pairs. The portable path instead
+// sweeps the pairs of a range of grains (pair_row, one grain's out list: W = P = 1,
+// so a block's rows are exactly its grain's partners), then updates the range in
+// plain loops over the arrays (update_range), which the compiler vectorises with the
+// baseline's own instructions (no intrinsics). Rotation keeps the pack code.
+template <class K>
+constexpr bool portable_sweep() {
+  return simd::P == 1 && !K::Rotation;
+}
+
+// The force on grain i from its out partners, summed in list order, returned in
+// (sx, sy). Each pair's force on the partner j goes where j's in sum will find it:
+// with Scatter (one thread) straight into j's in sum (a.in_x, a.in_y: the pairs'
+// lower grains come first in the sweep, so the sum is complete when j's turn comes,
+// in the order of the pairs' lower grains, the order of j's in rows); otherwise into
+// the pair buffer, for the in rows (another thread may own j). Both give the same
+// bits. m2: Mono, the smallest r_ij^2 of a contact; else the smallest r_ij^2 / d_ij^2.
+template <class K, bool Scatter>
+inline void pair_row(const Arrays& a, const NeighbourList& nl, const PairCoeffs& c,
+                     const double* __restrict vx, const double* __restrict vy, std::size_t i,
+                     double& sx_out, double& sy_out, double& m2) {
+  using R = std::conditional_t<K::Mixed, simd::VF, simd::VD>;
+  using simd::Real;
+  const double* __restrict x = a.x;
+  const double* __restrict y = a.y;
+  const std::int32_t* __restrict out_j = nl.out_j.data();
+  const double xi = x[i], yi = y[i], vxi = vx[i], vyi = vy[i];
+  const double ri = K::Mono ? 0.0 : a.radius[i], mi = K::Mono ? 0.0 : a.mass[i];
+  const R k_n = Real<R>::splat(c.k_n), mu = Real<R>::splat(c.mu);
+  const simd::Lanes all = simd::lanes(simd::lanes_below(1));
+  double sx = 0.0, sy = 0.0, low = m2;
+  for (std::uint32_t e = nl.out_start[i], end = nl.out_start[i + 1]; e < end; ++e) {
+    const std::size_t j = std::size_t(out_j[e]);
+    const double dx = xi - x[j], dy = yi - y[j];
+    const double r2 = dx * dx + dy * dy;  // as the packs' fmadd rounds here: twice
+    const double d_ij = K::Mono ? c.d : ri + a.radius[j];
+    const double d2 = K::Mono ? c.d2 : d_ij * d_ij;
+    // A branch, not a select: the third of the listed pairs out of contact would
+    // otherwise each pay the square root and division (measured 1.9x slower).
+    if (!(r2 < d2)) {
+      if constexpr (!Scatter) a.pfx[e] = a.pfy[e] = 0.0;
+      continue;
+    }
+    double gn_mr = c.gn_mr, gs_mr = c.gs_mr;
+    if constexpr (K::Mono) {
+      low = std::min(r2, low);
+    } else {
+      const double mj = a.mass[j], m_r = mi * mj / (mi + mj);
+      gn_mr = c.gamma_n * m_r;
+      gs_mr = c.gamma_s * m_r;
+      low = std::min(r2 / d2, low);
+    }
+    R fx, fy;
+    const auto one = [](double v) { return Real<R>::from(simd::broadcast(v)); };
+    contact_force<R, K::Friction>(k_n, mu, one(dx), one(dy), one(vxi - vx[j]), one(vyi - vy[j]),
+                                  one(d_ij), one(d2 - r2), one(gn_mr), one(gs_mr), all, fx, fy);
+    const double gx = Real<R>::to_double(fx).v[0], gy = Real<R>::to_double(fy).v[0];
+    sx = sx + gx;
+    sy = sy + gy;
+    if constexpr (Scatter) {
+      a.in_x[j] = a.in_x[j] - gx;
+      a.in_y[j] = a.in_y[j] - gy;
+    } else {
+      a.pfx[e] = gx;
+      a.pfy[e] = gy;
+    }
+  }
+  sx_out = sx;
+  sy_out = sy;
+  m2 = low;
+}
+
+// Grain i's total force from its out sum (sx, sy; soft walls included): plus its in
+// sum, plus the gas's; stored in a.fx, a.fy (the update reads it there).
+template <bool Scatter>
+inline void finish_row(const Arrays& a, const NeighbourList& nl, std::size_t i, double sx,
+                       double sy) {
+  double ix, iy;
+  if constexpr (Scatter) {
+    ix = a.in_x[i];
+    iy = a.in_y[i];
+    a.in_x[i] = a.in_y[i] = 0.0;  // zero again for the next sweep
+  } else {
+    ix = iy = 0.0;
+    for (std::uint32_t r = nl.in_start[i], end = nl.in_start[i + 1]; r < end; ++r) {
+      const std::size_t e = std::size_t(nl.in_entry[r]);
+      ix = ix - a.pfx[e];
+      iy = iy - a.pfy[e];
+    }
+  }
+  double fx = sx + ix, fy = sy + iy;
+  if (a.gx != nullptr) {
+    fx = fx + a.gx[i];
+    fy = fy + a.gy[i];
+  }
+  a.fx[i] = fx;
+  a.fy[i] = fy;
+}
+
+// The update of grains g0 .. g1-1 from their total forces (a.fx, a.fy), as `Ph` says,
+// with finish_pack's arithmetic; true if one moved more than skin/2 from its reference
+// position (or turned non-finite). Written as plain loops over restrict pointers so
+// that the compiler vectorises them.
+template <class K, Phase Ph>
+inline bool update_range(const Arrays& a, const StepCoeffs& s, std::size_t g0, std::size_t g1) {
+  static_assert(Ph != Phase::ForcesOnly, "nothing to update");
+  double* __restrict x = a.x;
+  double* __restrict y = a.y;
+  double* __restrict vx = a.vx;
+  double* __restrict vy = a.vy;
+  double* __restrict px = a.px;
+  double* __restrict py = a.py;
+  const double* __restrict fx = a.fx;
+  const double* __restrict fy = a.fy;
+  const double* __restrict inv_mass = a.inv_mass;
+  const double* __restrict ref_x = a.ref_x;
+  const double* __restrict ref_y = a.ref_y;
+  const double h = s.h, dt = s.dt, g = s.g, lim2 = s.lim2, inv_m = s.inv_m;
+  // Untilted, the x kick is the contact force's alone: two loops, not a test per grain.
+  const double g_x = s.g_x;
+  const bool tilted = s.tilted;
+  int bad = 0;
+  for (std::size_t i = g0; i < g1; ++i) {
+    const double im = K::Mono ? inv_m : inv_mass[i];
+    const double cx = fx[i] * im, cy = fy[i] * im;
+    const double acc_y = cy + g;
+    const double acc_x = tilted ? cx + g_x : cx;
+    double ux = vx[i], uy = vy[i];
+    if constexpr (Ph == Phase::Drift || Ph == Phase::Final) {
+      ux = ux + h * acc_x;
+      uy = uy + h * acc_y;
+    }
+    if constexpr (Ph != Phase::Final) {
+      ux = ux + h * acc_x;
+      uy = uy + h * acc_y;
+      const double nx = x[i] + dt * ux, ny = y[i] + dt * uy;
+      x[i] = nx;
+      y[i] = ny;
+      if constexpr (K::Predicted) {
+        px[i] = ux + h * cx;
+        py[i] = uy + h * cy;
+      }
+      const double ddx = nx - ref_x[i], ddy = ny - ref_y[i];
+      bad |= !(ddx * ddx + ddy * ddy <= lim2);
+    }
+    vx[i] = ux;
+    vy[i] = uy;
+  }
+  return bad != 0;
 }
 
 UTUBE_ARCH_END

@@ -160,13 +160,18 @@ class NeighbourList {
       sorted_.resize(n);
       fill_.assign(cell_start_.begin(), cell_start_.end() - 1);
       for (std::size_t i = 0; i < n; ++i) sorted_[fill_[cell_of_[i]]++] = std::uint32_t(i);
+      // Room for each grain's partners: every grain of its 3 x 3 cells.
+      cand_start_.resize(n + 1);
+      cand_start_[0] = 0;
+      for (std::size_t i = 0; i < n; ++i) cand_start_[i + 1] = cand_start_[i] + candidates(i);
+      cand_.resize(cand_start_[n]);
       count_.assign(n, 0);
       out_start.assign(n_blocks + 1, 0);
     }
-    // Partners of each grain, counted, then written in the same scan order.
+    // Partners of each grain, found once (scan), then laid out in rows.
 #pragma omp for schedule(static)
     for (std::size_t i = 0; i < n; ++i)
-      count_[i] = std::uint32_t(scan(i, x, y, radius, skin, [](std::uint32_t, std::size_t) {}));
+      count_[i] = scan(i, x, y, radius, skin, cand_.data() + cand_start_[i]);
 #pragma omp single
     {
       for (std::size_t b = 0; b < n_blocks; ++b) {
@@ -182,8 +187,8 @@ class NeighbourList {
 #pragma omp for schedule(static)
     for (std::size_t i = 0; i < n; ++i) {
       std::int32_t* row0 = out_j.data() + std::size_t(out_start[i / W]) * W + i % W;
-      scan(i, x, y, radius, skin,
-           [&](std::uint32_t j, std::size_t s) { row0[s * W] = std::int32_t(j); });
+      const std::int32_t* found = cand_.data() + cand_start_[i];
+      for (std::uint32_t s = 0; s < count_[i]; ++s) row0[std::size_t(s) * W] = found[s];
     }
 #pragma omp for schedule(static)
     for (std::size_t b = 0; b < n_blocks; ++b) {
@@ -219,34 +224,45 @@ class NeighbourList {
   std::size_t memory_bytes() const {
     return 4 * (out_start.capacity() + in_start.capacity() + out_j.capacity() + out_rec.capacity() +
                 in_entry.capacity() + reach.capacity() + cell_of_.capacity() +
+                cand_start_.capacity() + cand_.capacity() +
                 cell_start_.capacity() + sorted_.capacity() + fill_.capacity() + count_.capacity() +
                 in_count_.capacity()) +
            8 * ref.capacity();
   }
 
  private:
-  // Visits the partners j > i of grain i within the cutoff, in a fixed order (cells
-  // row by row, grains of a cell by index); returns how many.
-  template <class F>
-  std::size_t scan(std::size_t i, const double* x, const double* y, const double* radius,
-                   double skin, F&& f) const {
+  // The grains of grain i's 3 x 3 cells.
+  std::uint32_t candidates(std::size_t i) const {
     const long ci = long(cell_of_[i]);
     const long cx = ci % nx_, cy = ci / nx_;
-    std::size_t s = 0;
-    for (long oy = -1; oy <= 1; ++oy) {
-      const long yy = cy + oy;
-      if (yy < 0 || yy >= ny_) continue;
-      for (long ox = -1; ox <= 1; ++ox) {
-        const long xx = cx + ox;
-        if (xx < 0 || xx >= nx_) continue;
-        const std::size_t c = std::size_t(yy * nx_ + xx);
-        for (std::uint32_t k = cell_start_[c]; k < cell_start_[c + 1]; ++k) {
-          const std::uint32_t j = sorted_[k];
-          if (j <= i) continue;
-          const double dx = x[i] - x[j], dy = y[i] - y[j];
-          const double cut = radius[i] + radius[j] + skin;
-          if (dx * dx + dy * dy < cut * cut) f(j, s++);
-        }
+    std::uint32_t k = 0;
+    for (long yy = std::max(cy - 1, 0L); yy <= std::min(cy + 1, ny_ - 1); ++yy) {
+      const long x0 = std::max(cx - 1, 0L), x1 = std::min(cx + 1, nx_ - 1);
+      k += cell_start_[std::size_t(yy * nx_ + x1) + 1] - cell_start_[std::size_t(yy * nx_ + x0)];
+    }
+    return k;
+  }
+
+  // Writes the partners j > i of grain i within the cutoff to out, in a fixed order
+  // (cells row by row, grains of a cell by index); returns how many. Branch-free: each
+  // candidate is written and kept only if it qualifies (about half of the candidates
+  // do, in no pattern a branch predictor could learn), so out needs room for all of
+  // them (candidates(i)). A row of cells is one run of sorted_.
+  std::uint32_t scan(std::size_t i, const double* x, const double* y, const double* radius,
+                     double skin, std::int32_t* out) const {
+    const long ci = long(cell_of_[i]);
+    const long cx = ci % nx_, cy = ci / nx_;
+    const double xi = x[i], yi = y[i], ri = radius[i];
+    std::uint32_t s = 0;
+    for (long yy = std::max(cy - 1, 0L); yy <= std::min(cy + 1, ny_ - 1); ++yy) {
+      const long x0 = std::max(cx - 1, 0L), x1 = std::min(cx + 1, nx_ - 1);
+      const std::uint32_t k1 = cell_start_[std::size_t(yy * nx_ + x1) + 1];
+      for (std::uint32_t k = cell_start_[std::size_t(yy * nx_ + x0)]; k < k1; ++k) {
+        const std::uint32_t j = sorted_[k];
+        const double dx = xi - x[j], dy = yi - y[j];
+        const double cut = ri + radius[j] + skin;
+        out[s] = std::int32_t(j);
+        s += std::uint32_t((j > i) & (dx * dx + dy * dy < cut * cut));
       }
     }
     return s;
@@ -281,6 +297,8 @@ class NeighbourList {
   CellGrid grid_;
   long nx_ = 1, ny_ = 1;
   std::vector<std::uint32_t> cell_of_, cell_start_, sorted_, fill_, count_, in_count_;
+  std::vector<std::uint32_t> cand_start_;  // where each grain's partners go in cand_
+  std::vector<std::int32_t> cand_;
 };
 
 UTUBE_ARCH_END

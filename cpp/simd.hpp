@@ -32,8 +32,11 @@ namespace utube {
 UTUBE_ARCH_BEGIN
 namespace simd {
 
-constexpr int W = 8;  // grains per block of the list
 constexpr int P = UTUBE_SIMD_AVX512 ? 8 : (UTUBE_SIMD_AVX2 ? 4 : 1);  // grains per pack
+// Grains per block of the list: 8 on the vector paths (two packs a block on avx2: 4 a
+// block measured 4 % slower there), 1 on the portable path, whose list is then one
+// row per partner of each grain (integrator.hpp, pair_row), with no padding.
+constexpr int W = P == 1 ? 1 : 8;
 using Mask = std::uint8_t;
 
 inline constexpr Mask lanes_below(std::size_t k) {  // lanes 0..k-1 of a pack (k >= P: all)

@@ -152,6 +152,7 @@ class Simulation {
     for (std::size_t i = 0; i < n_; ++i) inv_mass_[i] = 1.0 / mass_[i];
     force_.assign(2 * n_, 0.0);
     pred_.assign(2 * n_, 0.0);
+    if (simd::P == 1) in_f_.assign(2 * n_, 0.0);
     if (records_) {
       rec_.assign(4 * (n_ + 1), 0.0);
       rec_[4 * n_] = rec_[4 * n_ + 1] = 1e100;  // the far record of empty list slots
@@ -564,6 +565,7 @@ class Simulation {
   // Bytes held by the engine (state, neighbour list, buffers), for benchmarks.
   std::size_t memory_bytes() const {
     std::size_t doubles = pos_.capacity() + vel_.capacity() + force_.capacity() + pred_.capacity() +
+                          in_f_.capacity() +
                           radius_.capacity() + mass_.capacity() + inv_mass_.capacity() +
                           pair_fx_.capacity() + pair_fy_.capacity() + last_pos_.capacity() +
                           last_vel_.capacity();
@@ -759,7 +761,9 @@ class Simulation {
             pair_tq_.data(),
             rec_.data(),
             gas_push_ ? gas_f_.data() : nullptr,
-            gas_push_ ? gas_f_.data() + n_ : nullptr};
+            gas_push_ ? gas_f_.data() + n_ : nullptr,
+            in_f_.data(),
+            in_f_.data() + n_};
   }
 
   // ---- the gas (air.hpp) -------------------------------------------------------------
@@ -916,6 +920,12 @@ class Simulation {
     const PairCoeffs pc = pair_coeffs();
     const StepCoeffs sc = step_coeffs();
     simd::VD mr = simd::broadcast(1.0);
+    if constexpr (portable_sweep<K>()) {
+      portable_sweep_range<K, Soft, true>(a, pc, vel_.data(), vel_.data() + n_, omega_.data(), 0,
+                                          n_, n_, mr);
+      after_forces(simd::reduce_min(mr));
+      return;
+    }
     simd::Mask bad = 0;
     for (std::size_t b = 0; b < nl_.n_blocks; ++b)
       for_packs(b, [&](std::size_t sub) {
@@ -925,6 +935,45 @@ class Simulation {
         finish_pack<K, Phase::ForcesOnly>(a, nl_, sc, b, sub, ax, ay, at, bad);
       });
     after_forces(simd::reduce_min(mr));
+  }
+
+  // The portable path's out sum of grain i (pair_row, then the soft walls, as
+  // pack_forces does); the Mono r^2 minimum kept in `low`, the walls' ratios in mr.
+  template <class K, bool Soft, bool Scatter>
+  void portable_out(const Arrays& a, const PairCoeffs& pc, const double* dvx, const double* dvy,
+                    const double* dw, std::size_t i, double& sx, double& sy, double& low,
+                    simd::VD& mr) const {
+    pair_row<K, Scatter>(a, nl_, pc, dvx, dvy, i, sx, sy, low);
+    if constexpr (Soft) {
+      simd::VD ax{{sx}}, ay{{sy}}, at{{0.0}};
+      soft_wall_pack<K>(a, dvx, dvy, dw, i, 0, ax, ay, at, mr);
+      sx = ax.v[0];
+      sy = ay.v[0];
+    }
+  }
+  // The portable path's pair sweep of grains g0 .. g1-1 (blocks are grains): each
+  // one's total force into force_. Grains whose partners reach b1 or beyond (threads
+  // > 1: the tail, whose out sums the tail pass left in force_) are not recomputed.
+  template <class K, bool Soft, bool Scatter>
+  void portable_sweep_range(const Arrays& a, const PairCoeffs& pc, const double* dvx,
+                            const double* dvy, const double* dw, std::size_t g0, std::size_t g1,
+                            std::size_t b1, simd::VD& mr) const {
+    double low = K::Mono ? 1e100 : 1.0;
+    for (std::size_t i = g0; i < g1; ++i) {
+      double sx, sy;
+      if (!Scatter && nl_.reach[i] >= b1) {
+        sx = a.fx[i];
+        sy = a.fy[i];
+      } else {
+        portable_out<K, Soft, Scatter>(a, pc, dvx, dvy, dw, i, sx, sy, low, mr);
+      }
+      finish_row<Scatter>(a, nl_, i, sx, sy);
+    }
+    fold_low<K>(low, pc, mr);
+  }
+  template <class K>
+  static void fold_low(double low, const PairCoeffs& pc, simd::VD& mr) {
+    mr = simd::min(simd::broadcast(K::Mono ? low * pc.inv_d2 : low), mr);
   }
 
   // f(sub) for the packs of block b (one when a pack is a block).
@@ -982,10 +1031,14 @@ class Simulation {
       simd::Mask my_bad = 0;
       const simd::VD zero = simd::broadcast(0.0);
       UTUBE_PROF(std::uint64_t pt = tsc();)
-      for (std::size_t b = b0; b < b1; ++b)
-        for_packs(b, [&](std::size_t sub) {
-          finish_pack<K, Phase::Entry>(a, nl_, sc, b, sub, zero, zero, zero, my_bad);
-        });
+      if constexpr (portable_sweep<K>()) {
+        if (update_range<K, Phase::Entry>(a, sc, g0, g1)) my_bad = 1;
+      } else {
+        for (std::size_t b = b0; b < b1; ++b)
+          for_packs(b, [&](std::size_t sub) {
+            finish_pack<K, Phase::Entry>(a, nl_, sc, b, sub, zero, zero, zero, my_bad);
+          });
+      }
       UTUBE_PROF(if (tid == 0) prof_.add(Prof::Entry, pt); pt = tsc();)
       // The walls act after each drift on this range's grains (the candidates are in
       // grain order), with the random stream of the step about to begin.
@@ -1024,7 +1077,16 @@ class Simulation {
         simd::VD mr = simd::broadcast(1.0);
         my_bad = 0;
         UTUBE_PROF(std::uint64_t pt = tsc();)
-        if (n_threads > 1) {
+        if constexpr (portable_sweep<K>()) {
+          if (n_threads > 1) {
+            double low = K::Mono ? 1e100 : 1.0;
+            for (std::size_t i = g0; i < g1; ++i)
+              if (nl_.reach[i] >= b1)
+                portable_out<K, Soft, false>(a, pc, dvx, dvy, dw, i, a.fx[i], a.fy[i], low, mr);
+            fold_low<K>(low, pc, mr);
+            sync.wait();
+          }
+        } else if (n_threads > 1) {
           for (std::size_t b = b0; b < b1; ++b)
             if (nl_.reach[b] >= b1)
               for_packs(b, [&](std::size_t sub) {
@@ -1038,7 +1100,17 @@ class Simulation {
               });
           sync.wait();
         }
-        for (std::size_t b = b0; b < b1; ++b) {
+        if constexpr (portable_sweep<K>()) {
+          if (n_threads > 1)
+            portable_sweep_range<K, Soft, false>(a, pc, dvx, dvy, dw, g0, g1, b1, mr);
+          else
+            portable_sweep_range<K, Soft, true>(a, pc, dvx, dvy, dw, g0, g1, b1, mr);
+          if (last)
+            update_range<K, Phase::Final>(a, sc, g0, g1);
+          else if (update_range<K, Phase::Drift>(a, sc, g0, g1))
+            my_bad = 1;
+        }
+        for (std::size_t b = portable_sweep<K>() ? b1 : b0; b < b1; ++b) {
           const bool tail = n_threads > 1 && nl_.reach[b] >= b1;
           for_packs(b, [&](std::size_t sub) {
             simd::VD ax, ay, at = zero;
@@ -1256,6 +1328,7 @@ class Simulation {
   std::vector<double> wall_gn_m_, wall_gs_m_;  // soft walls: dashpot coefficients per grain
   std::vector<std::size_t> wall_block_start_;  // soft walls: first candidate of each block
   std::vector<double> pair_fx_, pair_fy_;      // force of each neighbour-list entry
+  std::vector<double> in_f_;  // the portable path's in sums [x..., y...] (integrator.hpp)
   // rotation: spins (1/t0), torques, predicted spins, 1/I, torque on j of each entry
   std::vector<double> omega_, torque_, pred_w_, inv_inertia_, pair_tq_, last_w_;
   std::vector<double> last_pos_, last_vel_;  // to notice writes through the NumPy views
