@@ -186,15 +186,24 @@ def summarise(coarse: list, fine: list, plain: list, tsc_ghz: float, empty: floa
     norm = sum(frac.values())
     frac = {k: v / norm for k, v in frac.items()}
     sweep = med(coarse, c("sweep"))
+    # The portable path of builds since issue 28 updates a range after its pairs
+    # (integrator.hpp, update_range), timed whole as the coarse "update" inside the
+    # sweep: the sampled grains' phases then split the rest of the sweep.
+    update = None
+    if coarse[0]["phases"]["coarse"].get("update", {}).get("n", 0):
+        update = med(coarse, c("update"))
+        rest = sum(v for k, v in frac.items() if k != "update")
+        frac = {k: (0.0 if k == "update" else v / rest) for k, v in frac.items()}
+    pair_sweep = sweep - update if update is not None else sweep
     phases = {
         "list": med(coarse, c("list_sort", "list_build")),
         "list_sort": med(coarse, c("list_sort")),
         "list_build": med(coarse, c("list_build")),
-        "pairs": sweep * (frac["pairs_out"] + frac["pairs_in"]),
-        "pairs_out": sweep * frac["pairs_out"],
-        "pairs_in": sweep * frac["pairs_in"],
-        "soft_walls": sweep * frac["soft_walls"],
-        "update": sweep * frac["update"],
+        "pairs": pair_sweep * (frac["pairs_out"] + frac["pairs_in"]),
+        "pairs_out": pair_sweep * frac["pairs_out"],
+        "pairs_in": pair_sweep * frac["pairs_in"],
+        "soft_walls": pair_sweep * frac["soft_walls"],
+        "update": update if update is not None else sweep * frac["update"],
         "sweep": sweep,
         "hard_walls": med(coarse, c("hard_walls")),
         "serial": med(coarse, c("serial")),

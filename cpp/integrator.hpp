@@ -1,7 +1,7 @@
 // The kernels of one time step, for one pack of grains (simd.hpp): the pair pass
-// (forces) and the velocity Verlet update, over the blocks of W = 8 consecutive
-// grains of the neighbour list (see neighbour.hpp for the layout). simulation.hpp
-// strings them into the time loop.
+// (forces) and the velocity Verlet update, over the blocks of W consecutive grains
+// of the neighbour list (W = 8 on the vector paths, 1 on the portable path; see
+// neighbour.hpp for the layout). simulation.hpp strings them into the time loop.
 //
 // Velocity Verlet in kick-drift-kick form, with the final kick of a step and the
 // first kick of the next done in one pass over the grains:

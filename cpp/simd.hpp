@@ -1,6 +1,6 @@
 // Packs for the inner loops: doubles (VD), floats (VF), int32 indices (VI), 64-bit
 // words (VU) and lane masks (Mask, bit k = lane k). The neighbour list groups grains
-// in blocks of W = 8; a pack holds P of them.
+// in blocks of W (8 on the vector paths, 1 on the portable one); a pack holds P of them.
 //
 // Three paths (arch.hpp says which one a translation unit compiles):
 // - avx512 (F, VL, DQ: x86 CPUs since Skylake-SP): P = 8, a pack is one register and

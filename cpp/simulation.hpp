@@ -944,12 +944,15 @@ class Simulation {
                     const double* dw, std::size_t i, double& sx, double& sy, double& low,
                     simd::VD& mr) const {
     pair_row<K, Scatter>(a, nl_, pc, dvx, dvy, i, sx, sy, low);
-    if constexpr (Soft) {
-      simd::VD ax{{sx}}, ay{{sy}}, at{{0.0}};
-      soft_wall_pack<K>(a, dvx, dvy, dw, i, 0, ax, ay, at, mr);
-      sx = ax.v[0];
-      sy = ay.v[0];
-    }
+    if constexpr (Soft) portable_walls<K>(a, dvx, dvy, dw, i, sx, sy, mr);
+  }
+  template <class K>
+  void portable_walls(const Arrays& a, const double* dvx, const double* dvy, const double* dw,
+                      std::size_t i, double& sx, double& sy, simd::VD& mr) const {
+    simd::VD ax = simd::broadcast(sx), ay = simd::broadcast(sy), at = simd::broadcast(0.0);
+    soft_wall_pack<K>(a, dvx, dvy, dw, i, 0, ax, ay, at, mr);
+    sx = simd::reduce_min(ax);  // the one lane
+    sy = simd::reduce_min(ay);
   }
   // The portable path's pair sweep of grains g0 .. g1-1 (blocks are grains): each
   // one's total force into force_. Grains whose partners reach b1 or beyond (threads
@@ -961,13 +964,20 @@ class Simulation {
     double low = K::Mono ? 1e100 : 1.0;
     for (std::size_t i = g0; i < g1; ++i) {
       double sx, sy;
+      UTUBE_PROF(if (g_probe) g_probe->begin_pack(1);)
       if (!Scatter && nl_.reach[i] >= b1) {
         sx = a.fx[i];
         sy = a.fy[i];
       } else {
-        portable_out<K, Soft, Scatter>(a, pc, dvx, dvy, dw, i, sx, sy, low, mr);
+        pair_row<K, Scatter>(a, nl_, pc, dvx, dvy, i, sx, sy, low);
+        UTUBE_PROF(probe_mark(Fine::PairsOut);)
+        if constexpr (Soft) {
+          portable_walls<K>(a, dvx, dvy, dw, i, sx, sy, mr);
+          UTUBE_PROF(probe_mark(Fine::SoftWalls);)
+        }
       }
       finish_row<Scatter>(a, nl_, i, sx, sy);
+      UTUBE_PROF(probe_mark(Fine::PairsIn); if (g_probe) g_probe->on = false;)
     }
     fold_low<K>(low, pc, mr);
   }
@@ -1105,10 +1115,12 @@ class Simulation {
             portable_sweep_range<K, Soft, false>(a, pc, dvx, dvy, dw, g0, g1, b1, mr);
           else
             portable_sweep_range<K, Soft, true>(a, pc, dvx, dvy, dw, g0, g1, b1, mr);
+          UTUBE_PROF(const std::uint64_t pu = tsc();)
           if (last)
             update_range<K, Phase::Final>(a, sc, g0, g1);
           else if (update_range<K, Phase::Drift>(a, sc, g0, g1))
             my_bad = 1;
+          UTUBE_PROF(if (tid == 0) prof_.add(Prof::Update, pu);)
         }
         for (std::size_t b = portable_sweep<K>() ? b1 : b0; b < b1; ++b) {
           const bool tail = n_threads > 1 && nl_.reach[b] >= b1;

@@ -229,7 +229,7 @@ class Simulation:
     (docs/performance.md). ``partner_loads``: how the vector paths' pair kernel loads
     partners, "gather" or "records" (per-grain records and in-register transposes, for
     CPUs with slow gathers); default ``$UTUBE_LOADS``, else "auto" (records on avx2, and
-    on avx512 for the CPUs known for slow gathers). Both give the same bits.
+    on avx512 for the CPUs known for slow gathers and for Zen 5). Both give the same bits.
 
     ``sort``: "cells" (default, or ``$UTUBE_SORT``) stores the grains in cell order
     inside the engine, renewed at each neighbour-list build, so that the cost per
