@@ -231,6 +231,14 @@ inline void pair_pack(const Arrays& a, const NeighbourList& nl, const PairCoeffs
   min_ratio = mr;
 }
 
+// The start of a pack's in sum: zero with one grain a pack (the in sum is then added
+// to the out sum, as the portable sweep does), else the out sum itself (the in
+// forces subtracted from it one by one: the vector paths' order, kept for their bits).
+inline simd::VD zero_if_portable(simd::VD out) {
+  if constexpr (simd::P == 1) return simd::broadcast(0.0);
+  return out;
+}
+
 // The rest of the pack's step: subtract the forces of its in pairs from (ax, ay),
 // store the total force, and move the grains as `Ph` says. bad collects the lanes
 // that moved more than skin/2 from the reference positions (or turned non-finite).
@@ -246,19 +254,30 @@ inline void finish_pack(const Arrays& a, const NeighbourList& nl, const StepCoef
     ay = load(a.fy + i0, mi);
     if constexpr (K::Rotation) at = load(a.tq + i0, mi);
   } else {
+    // One grain a pack (P = 1), the in sum is taken on its own and then added to the
+    // out sum, as the portable sweep does (finish_row): a rotating scene without
+    // torque then moves as the non-rotating one, which runs that sweep, to the bit.
+    VD ix = zero_if_portable(ax), iy = zero_if_portable(ay);
     for (std::uint32_t row = nl.in_start[b], end = nl.in_start[b + 1]; row < end; ++row) {
       const std::int32_t* const e = nl.in_entry.data() + std::size_t(row) * W + sub;
       if constexpr (uses_records<K>()) {
         VD fx, fy;
         load_pair_forces(a.pfx, e, fx, fy);
-        ax = ax - fx;
-        ay = ay - fy;
+        ix = ix - fx;
+        iy = iy - fy;
       } else {
         const VI ev = load(e);
-        ax = ax - gather(a.pfx, ev);
-        ay = ay - gather(a.pfy, ev);
+        ix = ix - gather(a.pfx, ev);
+        iy = iy - gather(a.pfy, ev);
         if constexpr (K::Rotation) at = at + gather(a.ptq, ev);  // torques add
       }
+    }
+    if constexpr (P == 1) {
+      ax = ax + ix;
+      ay = ay + iy;
+    } else {
+      ax = ix;
+      ay = iy;
     }
     UTUBE_PROF(probe_mark(Fine::PairsIn);)
     if (a.gx != nullptr) {  // the gas, added to the contacts' sum (no torque: at the centre)
