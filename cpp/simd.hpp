@@ -1,6 +1,6 @@
 // Packs for the inner loops: doubles (VD), floats (VF), int32 indices (VI), 64-bit
 // words (VU) and lane masks (Mask, bit k = lane k). The neighbour list groups grains
-// in blocks of W = 8; a pack holds P of them.
+// in blocks of W (8 on the vector paths, 1 on the portable one); a pack holds P of them.
 //
 // Three paths (arch.hpp says which one a translation unit compiles):
 // - avx512 (F, VL, DQ: x86 CPUs since Skylake-SP): P = 8, a pack is one register and
@@ -32,8 +32,11 @@ namespace utube {
 UTUBE_ARCH_BEGIN
 namespace simd {
 
-constexpr int W = 8;  // grains per block of the list
 constexpr int P = UTUBE_SIMD_AVX512 ? 8 : (UTUBE_SIMD_AVX2 ? 4 : 1);  // grains per pack
+// Grains per block of the list: 8 on the vector paths (two packs a block on avx2: 4 a
+// block measured 4 % slower there), 1 on the portable path, whose list is then one
+// row per partner of each grain (integrator.hpp, pair_row), with no padding.
+constexpr int W = P == 1 ? 1 : 8;
 using Mask = std::uint8_t;
 
 inline constexpr Mask lanes_below(std::size_t k) {  // lanes 0..k-1 of a pack (k >= P: all)
