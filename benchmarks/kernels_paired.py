@@ -17,7 +17,6 @@ particle-steps per CPU second), and the median of the per-round ratios old / new
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 
@@ -64,14 +63,20 @@ def main(argv=None) -> None:
     results = {
         "machine": info,
         "command": " ".join(["python", "benchmarks/kernels_paired.py", *sys.argv[1:]]),
-        "window": {"scene": "fig2a, integrator.dt_over_tcol = 0.02", "t0": args.t0,
-                   "t1": args.t1, "sample_interval": 1.0},
+        "window": {
+            "scene": "fig2a, integrator.dt_over_tcol = 0.02",
+            "t0": args.t0,
+            "t1": args.t1,
+            "sample_interval": 1.0,
+        },
         "builds": builds,
         "rounds": args.rounds,
         "paths": {},
     }
     for q in paths:
-        ns = [[o["cpu"] / (o["n"] * o["steps"]) * 1e9 for o in runs[q][k]] for k in range(len(builds))]
+        ns = [
+            [o["cpu"] / (o["n"] * o["steps"]) * 1e9 for o in runs[q][k]] for k in range(len(builds))
+        ]
         ratios = [[a / b for a, b in zip(ns[0], ns[k])] for k in range(len(builds))]
         s = {
             "ns_per_particle_step_median": [float(np.median(x)) for x in ns],

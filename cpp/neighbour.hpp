@@ -224,9 +224,8 @@ class NeighbourList {
   std::size_t memory_bytes() const {
     return 4 * (out_start.capacity() + in_start.capacity() + out_j.capacity() + out_rec.capacity() +
                 in_entry.capacity() + reach.capacity() + cell_of_.capacity() +
-                cand_start_.capacity() + cand_.capacity() +
-                cell_start_.capacity() + sorted_.capacity() + fill_.capacity() + count_.capacity() +
-                in_count_.capacity()) +
+                cand_start_.capacity() + cand_.capacity() + cell_start_.capacity() +
+                sorted_.capacity() + fill_.capacity() + count_.capacity() + in_count_.capacity()) +
            8 * ref.capacity();
   }
 

@@ -59,8 +59,9 @@ enum class Prof : int {
   Update,
   Count
 };
-inline const char* const kProfNames[] = {"pre",        "entry",  "list_sort", "list_build", "sweep",
-                                         "hard_walls", "serial", "post",      "call",       "update"};
+inline const char* const kProfNames[] = {"pre",   "entry",      "list_sort", "list_build",
+                                         "sweep", "hard_walls", "serial",    "post",
+                                         "call",  "update"};
 // Fine phases of a sampled pack: its out pairs (pair_pack), its soft walls, its in pairs
 // (the partners' forces read back, finish_pack) and its update (kicks, drift, records).
 enum class Fine : int { PairsOut, SoftWalls, PairsIn, Update, Count };

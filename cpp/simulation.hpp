@@ -565,10 +565,9 @@ class Simulation {
   // Bytes held by the engine (state, neighbour list, buffers), for benchmarks.
   std::size_t memory_bytes() const {
     std::size_t doubles = pos_.capacity() + vel_.capacity() + force_.capacity() + pred_.capacity() +
-                          in_f_.capacity() +
-                          radius_.capacity() + mass_.capacity() + inv_mass_.capacity() +
-                          pair_fx_.capacity() + pair_fy_.capacity() + last_pos_.capacity() +
-                          last_vel_.capacity();
+                          in_f_.capacity() + radius_.capacity() + mass_.capacity() +
+                          inv_mass_.capacity() + pair_fx_.capacity() + pair_fy_.capacity() +
+                          last_pos_.capacity() + last_vel_.capacity();
     doubles += pub_pos_.capacity() + pub_vel_.capacity() + pub_force_.capacity() +
                radius_id_.capacity() + mass_id_.capacity();
     doubles += gas_f_.capacity() + pub_gas_f_.capacity();

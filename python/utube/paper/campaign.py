@@ -1426,7 +1426,11 @@ def _plot_arms(plt, done):
         if law and math.isfinite(law[0]["c"]):
             xs = np.linspace(0, max(x) or 1.0, 50)
             a1.plot(
-                xs, law[0]["c"] * xs, "-", color="0.4", label=f"change: fit c a, c = {law[0]['c']:.3g}"
+                xs,
+                law[0]["c"] * xs,
+                "-",
+                color="0.4",
+                label=f"change: fit c a, c = {law[0]['c']:.3g}",
             )
     a1.axhline(0, color="k", lw=0.5)
     a1.set_xlabel("d_right - d_left / d")
