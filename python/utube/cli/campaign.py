@@ -221,6 +221,7 @@ def _dry_run(name: str, folder: str, how: str) -> int:
     from ..paper import campaign
     from ..sweeps import InvalidJob, Job
     from ..sweeps.cost import format_core_time
+    from ..sweeps.spec import first_invalid
     from .sweep import _print_work_left
 
     print(f"utube campaign {name}: results in {os.path.abspath(folder)} ({how}); nothing is run")
@@ -234,7 +235,7 @@ def _dry_run(name: str, folder: str, how: str) -> int:
         print(
             f"\n{stem}.toml ({path}): {len(jobs)} run(s) of {spec.duration:g} t0; run files in {spec.runs}"
         )
-        for j in _first_invalid(jobs):
+        for j in first_invalid(jobs):
             print(f"utube campaign: warning: skipped (invalid scene): {j.error}")
         invalid += sum(isinstance(j, InvalidJob) for j in jobs)
         shared = [j for j in jobs if isinstance(j, Job) and j.path in seen]
@@ -252,14 +253,3 @@ def _dry_run(name: str, folder: str, how: str) -> int:
         flush=True,
     )
     return 1 if invalid else 0
-
-
-def _first_invalid(jobs) -> list:
-    """One InvalidJob per reading (its first seed), in the jobs' order."""
-    from ..sweeps import InvalidJob
-
-    seen = {}
-    for j in jobs:
-        if isinstance(j, InvalidJob):
-            seen.setdefault(j.tags, j)
-    return list(seen.values())

@@ -70,6 +70,7 @@ def add_parser(sub) -> None:
 
 def run(args) -> int:
     from ..sweeps import InvalidJob, load_spec, run_sweep, write_sweep
+    from ..sweeps.spec import first_invalid
     from . import CLIError
 
     if not os.path.exists(args.file):
@@ -99,7 +100,7 @@ def run(args) -> int:
         f"{spec.duration:g} t0 on base {spec.base_name!r}; run files in {spec.runs}",
         flush=True,
     )
-    for j in _first_invalid(jobs):
+    for j in first_invalid(jobs):
         print(f"utube sweep: warning: skipped (invalid scene): {j.error}", flush=True)
     finished = _finished(jobs)
     if finished:
@@ -295,14 +296,3 @@ def _short(row) -> str:
 
 def _pm(a: str, b: str) -> str:
     return f"{float(a):+.3f} ± {float(b):.3f}"
-
-
-def _first_invalid(jobs) -> list:
-    """One InvalidJob per reading (its first seed), in the jobs' order."""
-    from ..sweeps import InvalidJob
-
-    seen = {}
-    for j in jobs:
-        if isinstance(j, InvalidJob):
-            seen.setdefault(j.tags, j)
-    return list(seen.values())

@@ -202,6 +202,16 @@ class SweepSpec:
         return out
 
 
+def first_invalid(jobs) -> list:
+    """One InvalidJob per reading (its first seed) of a job table, in the table's order:
+    what a command warns about once per reading."""
+    seen = {}
+    for j in jobs:
+        if isinstance(j, InvalidJob):
+            seen.setdefault(j.tags, j)
+    return list(seen.values())
+
+
 def _point_scene(base: Scene, parameter: str, value, outer_width: str) -> Scene:
     if "." in parameter:
         section, name = parameter.split(".", 1)
