@@ -1,7 +1,9 @@
 """The speed/accuracy trade on the accumulation observable: late Delta y and |Delta y|
 of a setting at dt = t_col/25, t_col/50 and t_col/100 (the sweeps
 docs/campaign/dt_trade_*.toml, 3 seeds each), each against the finest, as a markdown
-table for docs/performance.md.
+table for docs/performance.md; and the trade on the effects themselves: the settings
+of docs/campaign/dt_trade_effects.toml at t_col/50 against the same readings' campaign
+runs at t_col/25 (arms_utube, mechanisms_tilt and air_tall summaries), a second table.
 
     python benchmarks/dy_trade.py [docs/campaign]
 
@@ -23,6 +25,13 @@ SWEEPS = (
     ("dt_trade_dt5", "fig. 3 at d_t = 5.5 (figures d), 6000 t0"),
 )
 READINGS = (("dt25", "t_col/25"), ("dt50", "t_col/50"), ("dt100", "t_col/100"))
+# The effects (issue 26 item 4, issue 27 item 4): reading, its campaign's sweep (t_col/25),
+# label. Their t_col/50 runs are the readings of the same name in dt_trade_effects.
+EFFECTS = (
+    ("arms_8p5_13p5", "arms_utube", "arms of 8.5 and 13.5 d (arms a)"),
+    ("drive_tilt_3", "mechanisms_tilt", "drive tilted 3 degrees (tilt)"),
+    ("air_200um_1atm_w025", "air_tall", "200 um, 1 atm, w = 0.25 / t0, 400 d tube (air a)"),
+)
 
 
 def _rows(path):
@@ -74,6 +83,59 @@ def table(directory: str) -> tuple[str, dict]:
     return "\n".join(lines), verdicts
 
 
+def _holds(coarse: dict, fine: dict) -> tuple[str, str, bool]:
+    """Delta y and |Delta y| of coarse less fine, with combined errors; whether both lie
+    within 2 combined standard errors."""
+    d = float(coarse["dy_late_mean"]) - float(fine["dy_late_mean"])
+    de = math.hypot(float(coarse["dy_late_stderr"]), float(fine["dy_late_stderr"]))
+    ad = float(coarse["dy_late_abs_mean"]) - float(fine["dy_late_abs_mean"])
+    ade = math.hypot(float(coarse["dy_late_abs_stderr"]), float(fine["dy_late_abs_stderr"]))
+    return f"{d:+.2f} ± {de:.2f}", f"{ad:+.2f} ± {ade:.2f}", abs(d) <= 2 * de and abs(ad) <= 2 * ade
+
+
+def _runs(r: dict) -> str:
+    failed = r.get("failed", "0") or "0"
+    return r["runs"] + (f" ({failed} failed)" if failed != "0" else "")
+
+
+def effects_table(directory: str) -> tuple[str, dict]:
+    """t_col/25 (the campaigns) against t_col/50 (dt_trade_effects), per effect."""
+    lines = [
+        "| setting | dt | runs | late Delta y (left - right) / d | late abs(Delta y) / d | "
+        "Delta y - t_col/50 | abs(Delta y) - t_col/50 | holds |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    path = os.path.join(directory, "dt_trade_effects_summary.csv")
+    fine_rows = {r["reading"]: r for r in _rows(path)} if os.path.exists(path) else {}
+    verdicts = {}
+    for reading, stem, label in EFFECTS:
+        cpath = os.path.join(directory, f"{stem}_summary.csv")
+        coarse = (
+            {r["reading"]: r for r in _rows(cpath)}.get(reading) if os.path.exists(cpath) else None
+        )
+        fine = fine_rows.get(reading)
+        if fine is not None and fine["runs"] == "0":
+            fine = None
+        for r, dt in ((coarse, "t_col/25"), (fine, "t_col/50")):
+            if r is None:
+                lines.append(f"| {label} | {dt} | (not run yet) | | | | | |")
+                continue
+            m, e = float(r["dy_late_mean"]), float(r["dy_late_stderr"])
+            am, ae = float(r["dy_late_abs_mean"]), float(r["dy_late_abs_stderr"])
+            diff = adiff = ok = ""
+            if r is coarse and fine is not None:
+                diff, adiff, holds = _holds(coarse, fine)
+                verdicts[reading] = holds
+                ok = "yes" if holds else "no"
+            elif r is fine:
+                diff = adiff = "reference"
+            lines.append(
+                f"| {label} | {dt} | {_runs(r)} | {m:+.2f} ± {e:.2f} | {am:.2f} ± {ae:.2f} | "
+                f"{diff} | {adiff} | {ok} |"
+            )
+    return "\n".join(lines), verdicts
+
+
 if __name__ == "__main__":
     where = sys.argv[1] if len(sys.argv) > 1 else os.path.join("docs", "campaign")
     text, verdicts = table(where)
@@ -82,4 +144,15 @@ if __name__ == "__main__":
     print()
     for stem, label in SWEEPS:
         said = ("holds" if coarse[stem] else "does not hold") if stem in coarse else "not run yet"
+        print(f"{label}: t_col/25 {said}")
+    text, verdicts = effects_table(where)
+    print()
+    print(text)
+    print()
+    for reading, _, label in EFFECTS:
+        said = (
+            ("holds" if verdicts[reading] else "does not hold")
+            if reading in verdicts
+            else "not compared yet"
+        )
         print(f"{label}: t_col/25 {said}")
