@@ -83,6 +83,26 @@ def table(directory: str) -> tuple[str, dict]:
     return "\n".join(lines), verdicts
 
 
+def onset_times(directory: str, stem: str, reading: str, level: float = 10.0) -> dict:
+    """Per seed, the first sampled time at which a run's |Delta y| reaches ``level`` (d),
+    from ``<stem>_series.h5``; None for a run that never does."""
+    import h5py
+    import numpy as np
+
+    out = {}
+    path = os.path.join(directory, f"{stem}_series.h5")
+    if not os.path.exists(path):
+        return out
+    with h5py.File(path, "r") as h:
+        for g in h["runs"].values():
+            if str(g.attrs.get("reading")) != reading:
+                continue
+            t, dy = g["t"][:], np.abs(g["dy"][:])
+            hit = np.flatnonzero(dy >= level)
+            out[int(g.attrs["seed"])] = float(t[hit[0]]) if hit.size else None
+    return dict(sorted(out.items()))
+
+
 def _holds(coarse: dict, fine: dict) -> tuple[str, str, bool]:
     """Delta y and |Delta y| of coarse less fine, with combined errors; whether both lie
     within 2 combined standard errors."""
@@ -156,3 +176,14 @@ if __name__ == "__main__":
             else "not compared yet"
         )
         print(f"{label}: t_col/25 {said}")
+    # The air effect's onset: when each run's |Delta y| first reaches 10 d, at both dt.
+    print()
+    for stem, dt in (("air_tall", "t_col/25"), ("dt_trade_effects", "t_col/50")):
+        times = onset_times(where, stem, "air_200um_1atm_w025")
+        reached = [v for v in times.values() if v is not None]
+        spread = ""
+        if len(reached) > 1:
+            m = sum(reached) / len(reached)
+            se = math.sqrt(sum((v - m) ** 2 for v in reached) / (len(reached) - 1) / len(reached))
+            spread = f": mean {m:.0f} ± {se:.0f} t0 over the {len(reached)} of {len(times)} that reach it"
+        print(f"air_200um_1atm_w025 at {dt}, |Delta y| first >= 10 d at (seed: t0) {times}{spread}")

@@ -48,3 +48,21 @@ def test_effects_table_compares_each_effect_with_its_campaign(tmp_path):
     assert "3 (1 failed)" in text
     # the air setting has neither summary here: two rows that say so, no verdict
     assert text.count("(not run yet)") == 2
+
+
+def test_onset_times_finds_the_first_sample_at_the_level(tmp_path):
+    import h5py
+    import numpy as np
+
+    mod = _module()
+    t = np.arange(0.0, 4001.0, 10.0)
+    with h5py.File(tmp_path / "air_tall_series.h5", "w") as h:
+        for k, (reading, seed, rate) in enumerate(
+            [("air_200um_1atm_w025", 0, 0.005), ("air_200um_1atm_w025", 1, 0.0), ("dry", 0, 1.0)]
+        ):
+            g = h.create_group(f"runs/{k:03d}")
+            g.attrs["reading"], g.attrs["seed"] = reading, seed
+            g["t"] = t
+            g["dy"] = -rate * t  # |Delta y| = rate t: 10 d at t = 10 / rate
+    times = mod.onset_times(str(tmp_path), "air_tall", "air_200um_1atm_w025", level=10.0)
+    assert times == {0: 2000.0, 1: None}
