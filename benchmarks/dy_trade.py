@@ -64,11 +64,7 @@ def table(directory: str) -> tuple[str, dict]:
             am, ae = float(r["dy_late_abs_mean"]), float(r["dy_late_abs_stderr"])
             cost = float(r["particle_steps_per_run"])
             if fine is not None and reading != finest:
-                fm, fe = float(fine["dy_late_mean"]), float(fine["dy_late_stderr"])
-                fam, fae = float(fine["dy_late_abs_mean"]), float(fine["dy_late_abs_stderr"])
-                d, de = m - fm, math.hypot(e, fe)
-                ad, ade = am - fam, math.hypot(ae, fae)
-                holds = abs(d) <= 2 * de and abs(ad) <= 2 * ade
+                d, de, ad, ade, holds = _compare(r, fine)
                 verdicts[(stem, reading)] = holds
                 diff = f"{d:+.2f} ± {de:.2f}" + ("" if finest == "dt100" else f" (vs {finest})")
                 adiff = f"{ad:+.2f} ± {ade:.2f}"
@@ -103,14 +99,14 @@ def onset_times(directory: str, stem: str, reading: str, level: float = 10.0) ->
     return dict(sorted(out.items()))
 
 
-def _holds(coarse: dict, fine: dict) -> tuple[str, str, bool]:
-    """Delta y and |Delta y| of coarse less fine, with combined errors; whether both lie
-    within 2 combined standard errors."""
+def _compare(coarse: dict, fine: dict) -> tuple[float, float, float, float, bool]:
+    """Delta y and |Delta y| of coarse less fine, each with its combined error, and
+    whether both lie within 2 combined standard errors."""
     d = float(coarse["dy_late_mean"]) - float(fine["dy_late_mean"])
     de = math.hypot(float(coarse["dy_late_stderr"]), float(fine["dy_late_stderr"]))
     ad = float(coarse["dy_late_abs_mean"]) - float(fine["dy_late_abs_mean"])
     ade = math.hypot(float(coarse["dy_late_abs_stderr"]), float(fine["dy_late_abs_stderr"]))
-    return f"{d:+.2f} ± {de:.2f}", f"{ad:+.2f} ± {ade:.2f}", abs(d) <= 2 * de and abs(ad) <= 2 * ade
+    return d, de, ad, ade, abs(d) <= 2 * de and abs(ad) <= 2 * ade
 
 
 def _runs(r: dict) -> str:
@@ -144,7 +140,8 @@ def effects_table(directory: str) -> tuple[str, dict]:
             am, ae = float(r["dy_late_abs_mean"]), float(r["dy_late_abs_stderr"])
             diff = adiff = ok = ""
             if r is coarse and fine is not None:
-                diff, adiff, holds = _holds(coarse, fine)
+                d, de, ad, ade, holds = _compare(coarse, fine)
+                diff, adiff = f"{d:+.2f} ± {de:.2f}", f"{ad:+.2f} ± {ade:.2f}"
                 verdicts[reading] = holds
                 ok = "yes" if holds else "no"
             elif r is fine:

@@ -63,12 +63,7 @@ def main(argv=None) -> None:
     results = {
         "machine": info,
         "command": " ".join(["python", "benchmarks/kernels_paired.py", *sys.argv[1:]]),
-        "window": {
-            "scene": "fig2a, integrator.dt_over_tcol = 0.02",
-            "t0": args.t0,
-            "t1": args.t1,
-            "sample_interval": 1.0,
-        },
+        "window": phase_cycles.window_info(args.t0, args.t1),
         "builds": builds,
         "rounds": args.rounds,
         "paths": {},

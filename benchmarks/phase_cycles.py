@@ -144,6 +144,16 @@ def window_state(t0: float) -> str:
     return path
 
 
+def window_info(t0: float, t1: float) -> dict:
+    """The window's description, as the results' JSON records it."""
+    return {
+        "scene": "fig2a, integrator.dt_over_tcol = 0.02",
+        "t0": t0,
+        "t1": t1,
+        "sample_interval": 1.0,
+    }
+
+
 def per_step(x: float, r: dict) -> float:
     return x / (r["n"] * r["steps"])
 
@@ -294,12 +304,7 @@ def main(argv=None) -> None:
     results = {
         "machine": info,
         "command": " ".join(["python", "benchmarks/phase_cycles.py", *sys.argv[1:]]),
-        "window": {
-            "scene": "fig2a, integrator.dt_over_tcol = 0.02",
-            "t0": args.t0,
-            "t1": args.t1,
-            "sample_interval": 1.0,
-        },
+        "window": window_info(args.t0, args.t1),
         "rounds": args.rounds,
         "stride": STRIDE,
         "tsc_ghz": tsc_ghz,
