@@ -36,8 +36,8 @@ UTUBE_ARCH_BEGIN
 // get exactly zero, whatever their inputs. Friction is a template switch so that a
 // scene without it pays nothing per pair.
 //
-// Written branch-free so that every lane runs the same instructions, and with one
-// inverse square root (for 1/r_ij). In 2D the tangential velocity is
+// Written branch-free so that every lane runs the same instructions, with r_ij and
+// 1/r_ij from one simd::root_and_inverse. In 2D the tangential velocity is
 // v_s = v_t t with t = (-n_y, n_x) and v_t = v_ij . t, so |v_s| = |v_t| and
 // s = sign(v_t) t: the friction term of eq. 1 is exactly
 //   -min(gamma_s m_r |v_t|, mu |F_n|) sign(v_t) t = -clamp(gamma_s m_r v_t, -mu|F_n|, mu|F_n|) t,
@@ -81,8 +81,8 @@ inline void contact_force(R k_n, R mu, R dx, R dy, R dvx, R dvy, R d_ij, R gap2,
   using simd::fmadd;
   const R zero = simd::Real<R>::splat(0.0);
   const R r2 = fmadd(dx, dx, dy * dy);
-  const R inv_r = simd::inv_sqrt(r2);
-  const R r = r2 * inv_r;
+  R r, inv_r;
+  simd::root_and_inverse(r2, r, inv_r);
   const R nx = dx * inv_r, ny = dy * inv_r;
   R overlap;
   if constexpr (std::is_same_v<typename simd::Real<R>::scalar, float>)
@@ -112,8 +112,8 @@ inline void contact_force_spin(simd::VD k_n, simd::VD mu, simd::VD dx, simd::VD 
   using VD = simd::VD;
   const VD zero = simd::broadcast(0.0);
   const VD r2 = fmadd(dx, dx, dy * dy);
-  const VD inv_r = simd::inv_sqrt(r2);
-  const VD r = r2 * inv_r;
+  VD r, inv_r;
+  simd::root_and_inverse(r2, r, inv_r);
   const VD nx = dx * inv_r, ny = dy * inv_r;
   const VD scale = r / d_ij;
   const VD l_i = r_i * scale, l_j = r_j * scale;

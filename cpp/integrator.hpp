@@ -1,6 +1,6 @@
 // The kernels of one time step, for one pack of grains (simd.hpp): the pair pass
 // (forces) and the velocity Verlet update, over the blocks of W consecutive grains
-// of the neighbour list (W = 8 on the vector paths, 1 on the portable path; see
+// of the neighbour list (W = P: 8 on avx512, 4 on avx2, 1 on the portable path; see
 // neighbour.hpp for the layout). simulation.hpp strings them into the time loop.
 //
 // Velocity Verlet in kick-drift-kick form, with the final kick of a step and the
@@ -63,8 +63,9 @@ struct Arrays {
   // [air], two-way: the gas's force on each grain, held between gas steps (air.hpp);
   // null otherwise, and then nothing of it runs.
   const double *gx, *gy;
-  // The portable path's in-pair sums, scattered by the lower grain of each pair
-  // (pair_row, below); zero outside a sweep.
+  // The in-pair sums scattered by the lower grain of each pair, zero outside a sweep:
+  // the portable path's (pair_row, below), and avx2's with records (pair_pack with
+  // Scatter; then in_x holds (x, y) side by side and in_y is unused).
   double *in_x, *in_y;
 };
 
@@ -73,6 +74,16 @@ struct Arrays {
 template <class K>
 constexpr bool uses_records() {
   return simd::kRecords && K::Records && !K::Rotation;
+}
+
+// avx2 with records, one thread: each pair's force on its partner is subtracted from
+// the partner's in sum at once (a.in_x), where otherwise it is stored in the pair
+// buffer and read back by the partner's in rows: rows without a contact then store
+// nothing, and an in sum is two loads. The in rows are in the sweep's order
+// (neighbour.hpp) and both start the in sum at zero, so both give the same bits.
+template <class K>
+constexpr bool scatter_in() {
+  return simd::kScatterIn && uses_records<K>();
 }
 
 struct PairCoeffs {
@@ -102,7 +113,7 @@ enum class Phase {
 // for the partner's side. min_ratio: smallest r_ij^2 / d_ij^2 over contacts, for
 // the peak overlap. vx, vy (and ws, the spins, with Rotation): the velocities the
 // dashpot sees. at: with Rotation, the torque on each lane's grain from its out pairs.
-template <class K>
+template <class K, bool Scatter = false>
 inline void pair_pack(const Arrays& a, const NeighbourList& nl, const PairCoeffs& c,
                       const double* vx, const double* vy, const double* ws, std::size_t b,
                       std::size_t sub, simd::VD& ax, simd::VD& ay, simd::VD& at,
@@ -142,7 +153,9 @@ inline void pair_pack(const Arrays& a, const NeighbourList& nl, const PairCoeffs
       listed = non_negative(j);
     }
     VD xj, yj, vxj, vyj;
-    if constexpr (uses_records<K>()) {
+    if constexpr (Scatter) {
+      load_record_pairs(a.rec, out_rec + e, xj, yj);  // the velocities once in contact
+    } else if constexpr (uses_records<K>()) {
       load_records(a.rec, out_rec + e, xj, yj, vxj, vyj);
     } else {
       xj = gather(a.x, j, listed, far);
@@ -168,7 +181,9 @@ inline void pair_pack(const Arrays& a, const NeighbourList& nl, const PairCoeffs
       in_contact = lanes(touch);
     }
     if (!any(touch)) {
-      if constexpr (uses_records<K>()) {
+      if constexpr (Scatter) {
+        continue;
+      } else if constexpr (uses_records<K>()) {
         store(a.pfx + 2 * e, zero);
         store(a.pfx + 2 * e + P, zero);
       } else {
@@ -178,7 +193,9 @@ inline void pair_pack(const Arrays& a, const NeighbourList& nl, const PairCoeffs
       if constexpr (K::Rotation) store(a.ptq + e, zero);
       continue;
     }
-    if constexpr (!uses_records<K>()) {
+    if constexpr (Scatter) {
+      load_record_pairs(a.rec + 2, out_rec + e, vxj, vyj);
+    } else if constexpr (!uses_records<K>()) {
       vxj = gather(vx, j, touch, zero);
       vyj = gather(vy, j, touch, zero);
     }
@@ -216,7 +233,9 @@ inline void pair_pack(const Arrays& a, const NeighbourList& nl, const PairCoeffs
     const VD gx = Real<R>::to_double(fx), gy = Real<R>::to_double(fy);
     sx = sx + gx;
     sy = sy + gy;
-    if constexpr (uses_records<K>()) {
+    if constexpr (Scatter) {
+      scatter_sub_pairs(a.in_x, out_rec + e, gx, gy);
+    } else if constexpr (uses_records<K>()) {
       store_pair_forces(a.pfx + 2 * e, gx, gy);
     } else {
       store(a.pfx + e, gx);
@@ -231,18 +250,101 @@ inline void pair_pack(const Arrays& a, const NeighbourList& nl, const PairCoeffs
   min_ratio = mr;
 }
 
-// The start of a pack's in sum: zero with one grain a pack (the in sum is then added
-// to the out sum, as the portable sweep does), else the out sum itself (the in
-// forces subtracted from it one by one: the vector paths' order, kept for their bits).
-inline simd::VD zero_if_portable(simd::VD out) {
-  if constexpr (simd::P == 1) return simd::broadcast(0.0);
-  return out;
+// ---- contacts in full packs (avx2, one thread) -----------------------------------------
+// A pack's rows hold 4 pairs, 2.5 of them in contact when any is on the paper's window,
+// and which rows hold one changes often enough that the branch skipping the others is
+// mispredicted. So with one diameter the pairs of a run of packs go in two stages:
+//   1. every row's positions and contact test, branch-free; the lanes in contact
+//      appended to a list (their grain's record offset and their partner's);
+//   2. eq. 1 over the list, 4 contacts a pack, each force added to its grain's out sum
+//      (a.in_y) and subtracted from its partner's in sum (a.in_x).
+// A grain's contacts enter its sums in row order, as pair_pack's, so the bits are its.
+template <class K>
+constexpr bool compact_pairs() {
+  return scatter_in<K>() && K::Mono;
 }
+struct ContactList {
+  std::int32_t *ri, *rj;  // record offsets (4 a grain) of the grain and its partner
+  std::size_t n;
+};
+#if UTUBE_SIMD_AVX2
+template <class K>
+inline void list_contacts(const Arrays& a, const NeighbourList& nl, const PairCoeffs& c,
+                          std::size_t b, ContactList& q) {
+  using namespace simd;
+  static_assert(W == P, "a block is one pack");
+  const std::size_t i0 = b * W;
+  const Mask mi = lanes_below(a.n - i0);
+  const VD xi = load(a.x + i0, mi), yi = load(a.y + i0, mi);
+  const VD d2 = broadcast(c.d2);
+  const __m128i own = iota_plus(std::int32_t(4 * i0), 4);
+  const std::int32_t* const out_rec = nl.out_rec.data();
+  std::size_t n = q.n;
+  for (std::uint32_t row = nl.out_start[b], end = nl.out_start[b + 1]; row < end; ++row) {
+    const std::int32_t* const off = out_rec + std::size_t(row) * W;
+    VD xj, yj;
+    load_record_pairs(a.rec, off, xj, yj);
+    const VD dx = xi - xj, dy = yi - yj;
+    const Mask touch = fmadd(dx, dx, dy * dy) < d2;
+    const Compress keep(touch);
+    keep.store(q.ri + n, own);
+    keep.store(q.rj + n, load_i32(off));
+    n += std::size_t(popcount(touch));
+  }
+  q.n = n;
+}
+// The list padded to whole packs by pairs of the far record with itself (r^2 = 0: the
+// padding lanes' forces are NaN, added to and subtracted from the far record's slot,
+// which only the lanes past the last grain read, and their results are never stored);
+// m2 takes the smallest r_ij^2 of the listed contacts.
+template <class K>
+inline void list_forces(const Arrays& a, const PairCoeffs& c, ContactList& q, simd::VD& m2) {
+  using namespace simd;
+  using R = std::conditional_t<K::Mixed, VF, VD>;
+  const std::int32_t far = std::int32_t(4 * a.n);
+  for (std::size_t k = q.n; k % P != 0; ++k) q.ri[k] = q.rj[k] = far;
+  const R k_n = Real<R>::splat(c.k_n), mu = Real<R>::splat(c.mu);
+  const VD d = broadcast(c.d), d2 = broadcast(c.d2), gn = broadcast(c.gn_mr),
+           gs = broadcast(c.gs_mr);
+  const Lanes all = lanes(lanes_below(P));
+  const VD far_r2 = broadcast(1e100);
+  VD low = m2;
+  for (std::size_t k = 0; k < q.n; k += P) {
+    VD xi, yi, vxi, vyi, xj, yj, vxj, vyj;
+    load_records(a.rec, q.ri + k, xi, yi, vxi, vyi);
+    load_records(a.rec, q.rj + k, xj, yj, vxj, vyj);
+    const VD dx = xi - xj, dy = yi - yj;
+    const VD r2 = fmadd(dx, dx, dy * dy);
+    low = min(select(lanes_below(q.n - k), r2, far_r2), low);
+    R fx, fy;
+    contact_force<R, K::Friction>(k_n, mu, Real<R>::from(dx), Real<R>::from(dy),
+                                  Real<R>::from(vxi - vxj), Real<R>::from(vyi - vyj),
+                                  Real<R>::from(d), Real<R>::from(d2 - r2), Real<R>::from(gn),
+                                  Real<R>::from(gs), all, fx, fy);
+    const VD gx = Real<R>::to_double(fx), gy = Real<R>::to_double(fy);
+    scatter_add_pairs(a.in_y, q.ri + k, gx, gy);
+    scatter_sub_pairs(a.in_x, q.rj + k, gx, gy);
+  }
+  m2 = low;
+}
+#else
+template <class K>
+inline void list_contacts(const Arrays&, const NeighbourList&, const PairCoeffs&, std::size_t,
+                          ContactList&) {}
+template <class K>
+inline void list_forces(const Arrays&, const PairCoeffs&, ContactList&, simd::VD&) {}
+#endif
+
+// Whether a pack's in sum starts at zero and is then added to the out sum: with one
+// grain a pack (as the portable sweep does) and on avx2 (as its scattered sums do);
+// on avx512 it starts at the out sum, the in forces subtracted from it one by one
+// (that path's order, kept for its bits).
+constexpr bool kInFromZero = simd::P == 1 || simd::kScatterIn;
 
 // The rest of the pack's step: subtract the forces of its in pairs from (ax, ay),
 // store the total force, and move the grains as `Ph` says. bad collects the lanes
 // that moved more than skin/2 from the reference positions (or turned non-finite).
-template <class K, Phase Ph>
+template <class K, Phase Ph, bool Scatter = false>
 inline void finish_pack(const Arrays& a, const NeighbourList& nl, const StepCoeffs& s,
                         std::size_t b, std::size_t sub, simd::VD ax, simd::VD ay, simd::VD at,
                         simd::Mask& bad) {
@@ -257,8 +359,11 @@ inline void finish_pack(const Arrays& a, const NeighbourList& nl, const StepCoef
     // One grain a pack (P = 1), the in sum is taken on its own and then added to the
     // out sum, as the portable sweep does (finish_row): a rotating scene without
     // torque then moves as the non-rotating one, which runs that sweep, to the bit.
-    VD ix = zero_if_portable(ax), iy = zero_if_portable(ay);
-    for (std::uint32_t row = nl.in_start[b], end = nl.in_start[b + 1]; row < end; ++row) {
+    const VD none = broadcast(0.0);
+    VD ix = kInFromZero ? none : ax, iy = kInFromZero ? none : ay;
+    if constexpr (Scatter) take_pairs(a.in_x + 2 * i0, ix, iy);
+    for (std::uint32_t row = nl.in_start[b], end = Scatter ? row : nl.in_start[b + 1]; row < end;
+         ++row) {
       const std::int32_t* const e = nl.in_entry.data() + std::size_t(row) * W + sub;
       if constexpr (uses_records<K>()) {
         VD fx, fy;
@@ -272,7 +377,7 @@ inline void finish_pack(const Arrays& a, const NeighbourList& nl, const StepCoef
         if constexpr (K::Rotation) at = at + gather(a.ptq, ev);  // torques add
       }
     }
-    if constexpr (P == 1) {
+    if constexpr (kInFromZero) {
       ax = ax + ix;
       ay = ay + iy;
     } else {

@@ -136,6 +136,12 @@ class NeighbourList {
   std::vector<std::int32_t> out_rec;
   std::vector<double> ref;  // reference positions [x..., y...] of the last build
   std::uint64_t builds = 0;
+  // The in rows are built with the list when wanted (the engine says: not by a run
+  // whose sweep scatters its in sums, integrator.hpp), else on demand.
+  bool in_rows_wanted = true;
+  void ensure_in_rows() {
+    if (!in_rows_ready_) build_transpose();
+  }
 
   // Grid covering [lo, hi] with cells no smaller than the largest cutoff.
   void build(const double* x, const double* y, const double* radius, std::size_t n_grains,
@@ -202,7 +208,13 @@ class NeighbourList {
     }
 #pragma omp single
     {
-      build_transpose();
+      if (in_rows_wanted) {
+        build_transpose();
+      } else {
+        in_rows_ready_ = false;
+        pairs = std::size_t(
+            std::count_if(out_j.begin(), out_j.end(), [](std::int32_t j) { return j >= 0; }));
+      }
       ref.resize(2 * n);
       std::copy(x, x + n, ref.begin());
       std::copy(y, y + n, ref.begin() + std::ptrdiff_t(n));
@@ -267,7 +279,10 @@ class NeighbourList {
     return s;
   }
 
-  // The in rows: out entries grouped by their partner j, each group in entry order.
+  // The in rows: out entries grouped by their partner j, each group in entry order,
+  // which is the order the sweep reaches them (block by block, row by row, lane by
+  // lane; a block is one pack): so an in sum read back from the pair buffer adds the
+  // forces in the order of a sweep that scatters them (integrator.hpp), the same bits.
   void build_transpose() {
     in_count_.assign(n, 0);
     pairs = 0;
@@ -291,7 +306,9 @@ class NeighbourList {
       const std::size_t row = in_start[std::size_t(j) / W] + in_count_[std::size_t(j)]++;
       in_entry[row * W + std::size_t(j) % W] = std::int32_t(e);
     }
+    in_rows_ready_ = true;
   }
+  bool in_rows_ready_ = false;
 
   CellGrid grid_;
   long nx_ = 1, ny_ = 1;

@@ -1,18 +1,19 @@
 // Packs for the inner loops: doubles (VD), floats (VF), int32 indices (VI), 64-bit
 // words (VU) and lane masks (Mask, bit k = lane k). The neighbour list groups grains
-// in blocks of W (8 on the vector paths, 1 on the portable one); a pack holds P of them.
+// in blocks of W = P, one pack a block (8 on avx512, 4 on avx2, 1 on the portable path).
 //
 // Three paths (arch.hpp says which one a translation unit compiles):
 // - avx512 (F, VL, DQ: x86 CPUs since Skylake-SP): P = 8, a pack is one register and
 //   masks are the mask registers;
-// - avx2 (AVX2 + FMA: x86 CPUs since Haswell / Zen): P = 4, a block of W = 8 is two
-//   packs, masks are vector compares turned into bits;
+// - avx2 (AVX2 + FMA: x86 CPUs since Haswell / Zen): P = 4, masks are vector compares
+//   turned into bits;
 // - scalar (anything else, and the reference): P = 1, plain C++ one grain at a time,
 //   so the engine builds and gives the same physics on any machine.
 // In the vector paths a row's pack of pairs is computed branch-free; a row with no
-// pair in contact is skipped as a whole (its stored forces set to zero). The paths
-// round 1/sqrt differently (avx512: the 14-bit estimate and two Newton steps, avx2: a
-// float estimate and one fourth-order step, scalar: a division and a square root), so
+// pair in contact is skipped as a whole (its stored forces set to zero, or nothing
+// stored where the in sums are scattered: avx2 with one thread). The paths
+// round 1/sqrt differently (avx512: the 14-bit estimate and two Newton steps, avx2 and
+// scalar: a square root and a division; avx2 sums a grain's in forces on their own), so
 // their last bits differ; each path gives the same bits on every run and any number of
 // threads.
 //
@@ -22,6 +23,8 @@
 #pragma once
 #include <cmath>
 #include <cstdint>
+#include <new>
+#include <vector>
 
 #include "arch.hpp"
 #if UTUBE_SIMD_AVX512 || UTUBE_SIMD_AVX2
@@ -29,14 +32,34 @@
 #endif
 
 namespace utube {
+
+// Storage for arrays the kernels read a record or a pack at a time: 64-byte aligned,
+// so that no 32-byte record or pack straddles two cache lines (a split load costs
+// twice), whatever alignment the heap gives.
+template <class T>
+struct LineAligned {
+  using value_type = T;
+  LineAligned() = default;
+  template <class U>
+  LineAligned(const LineAligned<U>&) {}
+  T* allocate(std::size_t n) {
+    return static_cast<T*>(::operator new(n * sizeof(T), std::align_val_t(64)));
+  }
+  void deallocate(T* p, std::size_t) { ::operator delete(p, std::align_val_t(64)); }
+  friend bool operator==(const LineAligned&, const LineAligned&) { return true; }
+  friend bool operator!=(const LineAligned&, const LineAligned&) { return false; }
+};
+using AlignedDoubles = std::vector<double, LineAligned<double>>;
+
 UTUBE_ARCH_BEGIN
 namespace simd {
 
 constexpr int P = UTUBE_SIMD_AVX512 ? 8 : (UTUBE_SIMD_AVX2 ? 4 : 1);  // grains per pack
-// Grains per block of the list: 8 on the vector paths (two packs a block on avx2: 4 a
-// block measured 4 % slower there), 1 on the portable path, whose list is then one
-// row per partner of each grain (integrator.hpp, pair_row), with no padding.
-constexpr int W = P == 1 ? 1 : 8;
+// Grains per block of the list: one pack. On avx2 blocks of 8 (two packs) were 4 %
+// faster with the one-pass pair loop, 1.4 % slower with its in sums scattered (each
+// pack's rows padded to the longest of 8 lists, not of 4); the portable path's list is
+// one row per partner of each grain (integrator.hpp, pair_row), with no padding.
+constexpr int W = P;
 using Mask = std::uint8_t;
 
 inline constexpr Mask lanes_below(std::size_t k) {  // lanes 0..k-1 of a pack (k >= P: all)
@@ -304,20 +327,15 @@ inline double reduce_min(VD a) {
   const __m128d h = _mm_min_pd(_mm256_castpd256_pd128(a.v), _mm256_extractf128_pd(a.v, 1));
   return _mm_cvtsd_f64(_mm_min_sd(h, _mm_unpackhi_pd(h, h)));
 }
-// 1/sqrt(x) to double precision (a few ulp): AVX2 has no double estimate, so the
-// float one y (relative error below 1.5 2^-12) and one step of the series
-//   1/sqrt(x) = y (1 - e)^(-1/2) = y (1 + e/2 + 3e^2/8 + 5e^3/16 + 35e^4/128 + ...),
-// e = 1 - x y^2, cut after e^4: the rest is below 0.25 e^5 < 2^-58. Seven operations
-// and a shorter chain than the three Newton steps it replaces (24, 48, 53 bits).
-// x must lie in float's normal range (1e-38 .. 1e38): r^2 of listed pairs does; the
-// far lanes, which come out NaN, are discarded by the callers' selects.
-inline VD inv_sqrt(VD x) {
-  const __m256d y = _mm256_cvtps_pd(_mm_rsqrt_ps(_mm256_cvtpd_ps(x.v)));
-  const __m256d e = _mm256_fnmadd_pd(_mm256_mul_pd(x.v, y), y, _mm256_set1_pd(1.0));
-  __m256d p = _mm256_fmadd_pd(_mm256_set1_pd(35.0 / 128), e, _mm256_set1_pd(5.0 / 16));
-  p = _mm256_fmadd_pd(p, e, _mm256_set1_pd(3.0 / 8));
-  p = _mm256_fmadd_pd(p, e, _mm256_set1_pd(0.5));
-  return {_mm256_fmadd_pd(_mm256_mul_pd(y, e), p, y)};
+// sqrt(x) and 1/sqrt(x) by the square root and the division, each correctly rounded.
+// AVX2 has no double estimate; a float estimate and a fourth-order series step (ten
+// multiply-class operations and conversions on the two FMA pipes the rest of eq. 1
+// needs) ran the pair kernel 9 % slower on Zen 5 than these two operations on the
+// divider, which nothing else uses (BENCHMARKS.md, issue 28).
+inline VD inv_sqrt(VD x) { return {_mm256_div_pd(_mm256_set1_pd(1.0), _mm256_sqrt_pd(x.v))}; }
+inline void root_and_inverse(VD x, VD& r, VD& inv_r) {
+  r = {_mm256_sqrt_pd(x.v)};
+  inv_r = {_mm256_div_pd(_mm256_set1_pd(1.0), r.v)};
 }
 
 // ---- floats (4 lanes, the mixed-precision pair arithmetic) ---------------------------
@@ -440,6 +458,88 @@ inline void store_pair_forces(double* pf, VD gx, VD gy) {
   _mm_storeu_pd(pf + 2, _mm256_castpd256_pd128(t1));
   _mm_storeu_pd(pf + 4, _mm256_extractf128_pd(t0, 1));
   _mm_storeu_pd(pf + 6, _mm256_extractf128_pd(t1, 1));
+}
+// Two doubles of each of the records at rec + off[0..3] (rec + 0: x, y; rec + 2: the
+// velocity) as two packs: four 128-bit loads, where the whole record costs four 256-bit
+// loads and a 4 x 4 transpose; a row out of contact needs only the positions.
+inline void load_record_pairs(const double* rec, const std::int32_t* off, VD& a, VD& b) {
+  const __m256d p = _mm256_insertf128_pd(_mm256_castpd128_pd256(_mm_loadu_pd(rec + off[0])),
+                                         _mm_loadu_pd(rec + off[2]), 1);
+  const __m256d q = _mm256_insertf128_pd(_mm256_castpd128_pd256(_mm_loadu_pd(rec + off[1])),
+                                         _mm_loadu_pd(rec + off[3]), 1);
+  a = {_mm256_unpacklo_pd(p, q)};
+  b = {_mm256_unpackhi_pd(p, q)};
+}
+// Scattered in sums (integrator.hpp): lane k's (f_x, f_y) taken from the (x, y) pair at
+// ins + off[k] / 2 (off: record offsets, 4 a grain), lane by lane.
+constexpr bool kScatterIn = true;
+inline void scatter_sub_pairs(double* ins, const std::int32_t* off, VD gx, VD gy) {
+  const __m256d t0 = _mm256_unpacklo_pd(gx.v, gy.v), t1 = _mm256_unpackhi_pd(gx.v, gy.v);
+  const auto sub = [&](int k, __m128d f) {
+    double* p = ins + (off[k] >> 1);
+    _mm_storeu_pd(p, _mm_sub_pd(_mm_loadu_pd(p), f));
+  };
+  sub(0, _mm256_castpd256_pd128(t0));
+  sub(1, _mm256_castpd256_pd128(t1));
+  sub(2, _mm256_extractf128_pd(t0, 1));
+  sub(3, _mm256_extractf128_pd(t1, 1));
+}
+// Compaction (integrator.hpp, "contacts in full packs"): the lanes set in m moved to
+// the front of v, in lane order (the rest are the next row's to overwrite).
+namespace detail {
+struct CompressTable {
+  alignas(32) std::int32_t d[16][8];
+  constexpr CompressTable() : d{} {
+    for (int m = 0; m < 16; ++m) {
+      int k = 0;
+      for (int l = 0; l < 4; ++l)
+        if ((m >> l) & 1) d[m][k++] = l;
+    }
+  }
+};
+inline constexpr CompressTable kCompress{};
+}  // namespace detail
+struct Compress {
+  __m256i perm;
+  explicit Compress(Mask m)
+      : perm(_mm256_load_si256(reinterpret_cast<const __m256i*>(detail::kCompress.d[m & 15]))) {}
+  void store(std::int32_t* out, __m128i v) const {
+    _mm_storeu_si128(
+        reinterpret_cast<__m128i*>(out),
+        _mm256_castsi256_si128(_mm256_permutevar8x32_epi32(_mm256_zextsi128_si256(v), perm)));
+  }
+};
+inline __m128i load_i32(const std::int32_t* p) {
+  return _mm_loadu_si128(reinterpret_cast<const __m128i*>(p));
+}
+inline __m128i iota_plus(std::int32_t a, std::int32_t step) {
+  return _mm_add_epi32(_mm_set1_epi32(a), _mm_setr_epi32(0, step, 2 * step, 3 * step));
+}
+inline int popcount(Mask m) { return __builtin_popcount(unsigned(m)); }
+// Lane k's (f_x, f_y) added to the (x, y) pair at acc + off[k] / 2, lane by lane.
+inline void scatter_add_pairs(double* acc, const std::int32_t* off, VD gx, VD gy) {
+  const __m256d t0 = _mm256_unpacklo_pd(gx.v, gy.v), t1 = _mm256_unpackhi_pd(gx.v, gy.v);
+  const auto add = [&](int k, __m128d f) {
+    double* p = acc + (off[k] >> 1);
+    _mm_storeu_pd(p, _mm_add_pd(_mm_loadu_pd(p), f));
+  };
+  add(0, _mm256_castpd256_pd128(t0));
+  add(1, _mm256_castpd256_pd128(t1));
+  add(2, _mm256_extractf128_pd(t0, 1));
+  add(3, _mm256_extractf128_pd(t1, 1));
+}
+// The (x, y) pairs of 4 consecutive grains as two packs, and zero again.
+inline void take_pairs(double* ins, VD& fx, VD& fy) {
+  // Four 128-bit loads, each the size of the scatter's stores, which may still be in
+  // flight: a wider load over two of them could not take their values forwarded.
+  const __m256d p = _mm256_insertf128_pd(_mm256_castpd128_pd256(_mm_loadu_pd(ins)),
+                                         _mm_loadu_pd(ins + 4), 1);  // grains 0, 2
+  const __m256d q = _mm256_insertf128_pd(_mm256_castpd128_pd256(_mm_loadu_pd(ins + 2)),
+                                         _mm_loadu_pd(ins + 6), 1);  // grains 1, 3
+  fx = {_mm256_unpacklo_pd(p, q)};
+  fy = {_mm256_unpackhi_pd(p, q)};
+  _mm256_storeu_pd(ins, _mm256_setzero_pd());
+  _mm256_storeu_pd(ins + 4, _mm256_setzero_pd());
 }
 inline void load_pair_forces(const double* pf, const std::int32_t* e, VD& fx, VD& fy) {
   const auto two = [&](int k) {  // entries k, k + 2
@@ -566,6 +666,26 @@ inline void load_records(const double*, const std::int32_t*, VD&, VD&, VD&, VD&)
 inline void store_pair_forces(double*, VD, VD) {}
 inline void load_pair_forces(const double*, const std::int32_t*, VD&, VD&) {}
 inline void store_records(double*, VD, VD, VD, VD) {}
+#endif
+// r = sqrt(x) and inv_r = 1/sqrt(x) for eq. 1 (contact.hpp): from the inverse, r = x
+// inv_r, where it is an estimate; avx2's (above) takes the root itself first.
+#if !UTUBE_SIMD_AVX2
+template <class R>
+inline void root_and_inverse(R x, R& r, R& inv_r) {
+  inv_r = inv_sqrt(x);
+  r = x * inv_r;
+}
+#else
+inline void root_and_inverse(VF x, VF& r, VF& inv_r) {
+  inv_r = inv_sqrt(x);
+  r = x * inv_r;
+}
+#endif
+#if !UTUBE_SIMD_AVX2  // the scattered in sums are avx2's (integrator.hpp)
+constexpr bool kScatterIn = false;
+inline void load_record_pairs(const double*, const std::int32_t*, VD&, VD&) {}
+inline void scatter_sub_pairs(double*, const std::int32_t*, VD, VD) {}
+inline void take_pairs(double*, VD&, VD&) {}
 #endif
 
 // The same operations on one double, for code written once over double and VD.

@@ -153,6 +153,7 @@ class Simulation {
     force_.assign(2 * n_, 0.0);
     pred_.assign(2 * n_, 0.0);
     if (simd::P == 1) in_f_.assign(2 * n_, 0.0);
+    if (simd::kScatterIn && records_) in_f_.assign(4 * (n_ + simd::W), 0.0);
     if (records_) {
       rec_.assign(4 * (n_ + 1), 0.0);
       rec_[4 * n_] = rec_[4 * n_ + 1] = 1e100;  // the far record of empty list slots
@@ -669,7 +670,7 @@ class Simulation {
     if (same) return;
     // In place (through one scratch buffer): the time loop holds pointers into these.
     // Arrays of `parts` N-blocks of `stride` doubles a grain; absent ones are empty.
-    const auto move = [&](std::vector<double>& a, std::size_t parts, std::size_t stride) {
+    const auto move = [&](auto& a, std::size_t parts, std::size_t stride) {
       const std::size_t len = stride * n_;
       if (a.size() < parts * len) return;
       scratch_.resize(parts * len);
@@ -762,7 +763,7 @@ class Simulation {
             gas_push_ ? gas_f_.data() : nullptr,
             gas_push_ ? gas_f_.data() + n_ : nullptr,
             in_f_.data(),
-            in_f_.data() + n_};
+            in_f_.data() + (simd::P == 1 ? n_ : 2 * (n_ + simd::W))};
   }
 
   // ---- the gas (air.hpp) -------------------------------------------------------------
@@ -832,11 +833,11 @@ class Simulation {
 
   // The contact force on a pack's grains from their out pairs (pair_pack) and, with
   // soft walls, from the walls; the in pairs follow in finish_pack.
-  template <class K, bool Soft>
+  template <class K, bool Soft, bool Scatter = false>
   void pack_forces(const Arrays& a, const PairCoeffs& pc, const double* dvx, const double* dvy,
                    const double* dw, std::size_t b, std::size_t sub, simd::VD& ax, simd::VD& ay,
                    simd::VD& at, simd::VD& mr) const {
-    pair_pack<K>(a, nl_, pc, dvx, dvy, dw, b, sub, ax, ay, at, mr);
+    pair_pack<K, Scatter>(a, nl_, pc, dvx, dvy, dw, b, sub, ax, ay, at, mr);
     UTUBE_PROF(probe_mark(Fine::PairsOut);)
     if constexpr (Soft) {
       soft_wall_pack<K>(a, dvx, dvy, dw, b, sub, ax, ay, at, mr);
@@ -914,6 +915,7 @@ class Simulation {
 
   template <class K, bool Soft>
   void forces_only() {
+    nl_.ensure_in_rows();
     fill_records<K>(0, n_, vel_.data(), vel_.data() + n_);  // the dashpot sees these here
     const Arrays a = arrays();
     const PairCoeffs pc = pair_coeffs();
@@ -985,6 +987,44 @@ class Simulation {
     mr = simd::min(simd::broadcast(K::Mono ? low * pc.inv_d2 : low), mr);
   }
 
+  // The sweep of one thread with the contacts in full packs (integrator.hpp): runs of
+  // up to kChunk blocks listed, their contacts' forces, then each block's update.
+  static constexpr std::size_t kChunk = 32;
+  template <class K, bool Soft>
+  void compact_sweep(const Arrays& a, const PairCoeffs& pc, const StepCoeffs& sc, const double* dvx,
+                     const double* dvy, bool last, std::vector<std::int32_t>& list, simd::VD& mr,
+                     simd::Mask& bad) const {
+    const simd::VD zero = simd::broadcast(0.0);
+    simd::VD m2 = simd::broadcast(1e100);
+    for (std::size_t b = 0; b < nl_.n_blocks; b += kChunk) {
+      const std::size_t bc = std::min(nl_.n_blocks, b + kChunk);
+      const std::size_t room = std::size_t(nl_.out_start[bc] - nl_.out_start[b]) * simd::W + 8;
+      if (list.size() < 2 * room) list.resize(2 * room);
+      ContactList q{list.data(), list.data() + room, 0};
+      // Profiling: a run of blocks is sampled as a whole (its pairs, then each block's
+      // sums read back and update), as the per-pack sweep samples a pack.
+      UTUBE_PROF(if (g_probe) g_probe->begin_pack(std::min(n_, bc * simd::W) - b * simd::W);)
+      for (std::size_t bb = b; bb < bc; ++bb) list_contacts<K>(a, nl_, pc, bb, q);
+      list_forces<K>(a, pc, q, m2);
+      UTUBE_PROF(probe_mark(Fine::PairsOut);)
+      for (std::size_t bb = b; bb < bc; ++bb) {
+        simd::VD ax, ay, at = zero;
+        simd::take_pairs(a.in_y + 2 * bb * simd::W, ax, ay);
+        if constexpr (Soft) {
+          soft_wall_pack<K>(a, dvx, dvy, nullptr, bb, 0, ax, ay, at, mr);
+          UTUBE_PROF(probe_mark(Fine::SoftWalls);)
+        }
+        if (last)
+          finish_pack<K, Phase::Final, true>(a, nl_, sc, bb, 0, ax, ay, at, bad);
+        else
+          finish_pack<K, Phase::Drift, true>(a, nl_, sc, bb, 0, ax, ay, at, bad);
+        UTUBE_PROF(probe_mark(Fine::Update);)
+      }
+      UTUBE_PROF(if (g_probe) g_probe->on = false;)
+    }
+    mr = simd::min(m2 * simd::broadcast(pc.inv_d2), mr);
+  }
+
   // f(sub) for the packs of block b (one when a pack is a block).
   template <class F>
   void for_packs(std::size_t b, F&& f) const {
@@ -1004,6 +1044,9 @@ class Simulation {
   // number of threads gives the bits of one.
   template <class K, bool Soft>
   void run(std::uint64_t n_steps) {
+    // A sweep that scatters its in sums reads no in rows: its list builds skip them.
+    nl_.in_rows_wanted = !(scatter_in<K>() && threads_ == 1);
+    if (nl_.in_rows_wanted) nl_.ensure_in_rows();
     Arrays a = arrays();
     const PairCoeffs pc = pair_coeffs();
     const double* dvx = dashpot_v<K>(0);
@@ -1035,6 +1078,7 @@ class Simulation {
       const std::size_t b1 = nb * std::size_t(tid + 1) / std::size_t(n_threads);
       const std::size_t g0 = std::min(n_, b0 * simd::W), g1 = std::min(n_, b1 * simd::W);
       WallPart& part = wall_parts_[std::size_t(tid)];
+      std::vector<std::int32_t> list;  // compact_sweep's contact list
       Slot& slot = slots[std::size_t(tid)];
       part.stats = WallStats{};
       simd::Mask my_bad = 0;
@@ -1121,7 +1165,12 @@ class Simulation {
             my_bad = 1;
           UTUBE_PROF(if (tid == 0) prof_.add(Prof::Update, pu);)
         }
-        for (std::size_t b = portable_sweep<K>() ? b1 : b0; b < b1; ++b) {
+        // One thread, avx2 with records: the in sums scattered (integrator.hpp).
+        const bool scatter = scatter_in<K>() && n_threads == 1;
+        if (compact_pairs<K>() && scatter)
+          compact_sweep<K, Soft>(a, pc, sc, dvx, dvy, last, list, mr, my_bad);
+        for (std::size_t b = portable_sweep<K>() || (compact_pairs<K>() && scatter) ? b1 : b0;
+             b < b1; ++b) {
           const bool tail = n_threads > 1 && nl_.reach[b] >= b1;
           for_packs(b, [&](std::size_t sub) {
             simd::VD ax, ay, at = zero;
@@ -1134,12 +1183,23 @@ class Simulation {
             } else {
               UTUBE_PROF(if (n_threads == 1) prof_.begin_pack(
                   std::min<std::size_t>(simd::P, n_ - (b * simd::W + sub)));)
-              pack_forces<K, Soft>(a, pc, dvx, dvy, dw, b, sub, ax, ay, at, mr);
+              if (scatter)
+                pack_forces<K, Soft, scatter_in<K>()>(a, pc, dvx, dvy, dw, b, sub, ax, ay, at, mr);
+              else
+                pack_forces<K, Soft>(a, pc, dvx, dvy, dw, b, sub, ax, ay, at, mr);
             }
-            if (last)
+            if (scatter) {
+              if (last)
+                finish_pack<K, Phase::Final, scatter_in<K>()>(a, nl_, sc, b, sub, ax, ay, at,
+                                                              my_bad);
+              else
+                finish_pack<K, Phase::Drift, scatter_in<K>()>(a, nl_, sc, b, sub, ax, ay, at,
+                                                              my_bad);
+            } else if (last) {
               finish_pack<K, Phase::Final>(a, nl_, sc, b, sub, ax, ay, at, my_bad);
-            else
+            } else {
               finish_pack<K, Phase::Drift>(a, nl_, sc, b, sub, ax, ay, at, my_bad);
+            }
             UTUBE_PROF(if (n_threads == 1) prof_.end_pack();)
           });
         }
@@ -1339,11 +1399,14 @@ class Simulation {
   std::vector<double> wall_gn_m_, wall_gs_m_;  // soft walls: dashpot coefficients per grain
   std::vector<std::size_t> wall_block_start_;  // soft walls: first candidate of each block
   std::vector<double> pair_fx_, pair_fy_;      // force of each neighbour-list entry
-  std::vector<double> in_f_;  // the portable path's in sums [x..., y...] (integrator.hpp)
+  // The in sums scattered by the sweep (integrator.hpp): the portable path's [x..., y...];
+  // avx2's with records (x, y) side by side, one slot more for the far record's and a
+  // pack's worth for the last pack's lanes past n.
+  std::vector<double> in_f_;
   // rotation: spins (1/t0), torques, predicted spins, 1/I, torque on j of each entry
   std::vector<double> omega_, torque_, pred_w_, inv_inertia_, pair_tq_, last_w_;
   std::vector<double> last_pos_, last_vel_;  // to notice writes through the NumPy views
-  std::vector<double> rec_;  // with records_: the grain records (integrator.hpp, Arrays::rec)
+  AlignedDoubles rec_;  // with records_: the grain records (integrator.hpp, Arrays::rec)
   bool records_ = false;
   bool sort_ = false;
   // With sort_: the grain of each slot and the slot of each grain; the views' arrays

@@ -14,8 +14,8 @@ import utube
 from utube import _core
 
 
-def settled_shaken(scene, seed=3, steps=2000, threads=1):
-    sim = utube.Simulation(scene, seed=seed, threads=threads)
+def settled_shaken(scene, seed=3, steps=2000, threads=1, simd=None):
+    sim = utube.Simulation(scene, seed=seed, threads=threads, simd=simd)
     sim.settle(max_time=1.0)
     sim.step(steps)
     return sim
@@ -48,11 +48,15 @@ def test_threads_give_the_bits_of_one_thread(dashpot):
     assert one.diagnostics().neighbour_builds == two.diagnostics().neighbour_builds
 
 
-def test_thread_count_may_change_mid_run():
+@pytest.mark.parametrize("simd", list(_core.simd_available()))
+def test_thread_count_may_change_mid_run(simd):
+    """On every path: on avx2 one thread takes another sweep (the contacts in full
+    packs, its in sums scattered, list builds without in rows) than two (the pair
+    buffer and the in rows, built when a run with two threads starts)."""
     skip_without_openmp()
     scene = small_utube()
-    a = settled_shaken(scene, steps=0)
-    b = settled_shaken(scene, steps=0)
+    a = settled_shaken(scene, steps=0, simd=simd)
+    b = settled_shaken(scene, steps=0, simd=simd)
     a.step(1500)
     b.threads = 2
     b.step(700)

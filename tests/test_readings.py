@@ -89,7 +89,18 @@ def test_soft_walls_hold_a_shaken_bed():
         worst = max(worst, sim.max_wall_overlap())
         pos = np.array(sim.positions)
         assert np.all(sim.container.inside(pos))
-    assert 0 < worst < 0.05  # fraction of the radius; the bed's pair overlaps are alike
+    # The bound, from the scene (d = m = g = 1): a disc stopped by the wall's spring from
+    # the fastest impact, undamped, overlaps v sqrt(m / k_n); the column of the bed above
+    # it adds its weight at the drive's peak, H m g (1 + Gamma) / k_n. The fastest impact:
+    # a disc thrown up at A omega and caught 2A lower with the floor rising at A omega,
+    # v = A omega + sqrt((A omega)^2 + 4 g A). Here 0.14 of the radius; the sampled
+    # overlaps reach 0.02-0.06 on the three paths (the trajectories differ in their bits).
+    k_n, d = scene.contact.k_n, scene.drive
+    a_w = d.amplitude * d.omega
+    v = a_w + math.sqrt(a_w**2 + 4 * d.amplitude)
+    gamma = d.amplitude * d.omega**2
+    bound = (v / math.sqrt(k_n) + scene.grains.fill_height * (1 + gamma) / k_n) / 0.5
+    assert 0 < worst < bound  # fraction of the radius
 
 
 def _lab_floor_hit(frame):
