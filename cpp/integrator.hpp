@@ -65,7 +65,8 @@ struct Arrays {
   const double *gx, *gy;
   // The in-pair sums scattered by the lower grain of each pair, zero outside a sweep:
   // the portable path's (pair_row, below), and avx2's with records (pair_pack with
-  // Scatter; then in_x holds (x, y) side by side and in_y is unused).
+  // Scatter, list_forces; then in_x holds (x, y) side by side, and in_y the contact
+  // list's out sums, also (x, y) side by side).
   double *in_x, *in_y;
 };
 

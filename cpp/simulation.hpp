@@ -1399,9 +1399,10 @@ class Simulation {
   std::vector<double> wall_gn_m_, wall_gs_m_;  // soft walls: dashpot coefficients per grain
   std::vector<std::size_t> wall_block_start_;  // soft walls: first candidate of each block
   std::vector<double> pair_fx_, pair_fy_;      // force of each neighbour-list entry
-  // The in sums scattered by the sweep (integrator.hpp): the portable path's [x..., y...];
-  // avx2's with records (x, y) side by side, one slot more for the far record's and a
-  // pack's worth for the last pack's lanes past n.
+  // The sums scattered by the sweep (integrator.hpp): the portable path's in sums
+  // [x..., y...]; avx2's with records, (x, y) side by side, the in sums then the out sums
+  // of the contact list (Arrays::in_x, in_y), each with room for the far record's slot
+  // and the last pack's lanes past n.
   std::vector<double> in_f_;
   // rotation: spins (1/t0), torques, predicted spins, 1/I, torque on j of each entry
   std::vector<double> omega_, torque_, pred_w_, inv_inertia_, pair_tq_, last_w_;
