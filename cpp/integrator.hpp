@@ -235,7 +235,7 @@ inline void pair_pack(const Arrays& a, const NeighbourList& nl, const PairCoeffs
     sx = sx + gx;
     sy = sy + gy;
     if constexpr (Scatter) {
-      scatter_sub_pairs(a.in_x, out_rec + e, gx, gy);
+      scatter_pairs<true>(a.in_x, out_rec + e, gx, gy);
     } else if constexpr (uses_records<K>()) {
       store_pair_forces(a.pfx + 2 * e, gx, gy);
     } else {
@@ -323,8 +323,8 @@ inline void list_forces(const Arrays& a, const PairCoeffs& c, ContactList& q, si
                                   Real<R>::from(d), Real<R>::from(d2 - r2), Real<R>::from(gn),
                                   Real<R>::from(gs), all, fx, fy);
     const VD gx = Real<R>::to_double(fx), gy = Real<R>::to_double(fy);
-    scatter_add_pairs(a.in_y, q.ri + k, gx, gy);
-    scatter_sub_pairs(a.in_x, q.rj + k, gx, gy);
+    scatter_pairs<false>(a.in_y, q.ri + k, gx, gy);
+    scatter_pairs<true>(a.in_x, q.rj + k, gx, gy);
   }
   m2 = low;
 }

@@ -470,19 +470,22 @@ inline void load_record_pairs(const double* rec, const std::int32_t* off, VD& a,
   a = {_mm256_unpacklo_pd(p, q)};
   b = {_mm256_unpackhi_pd(p, q)};
 }
-// Scattered in sums (integrator.hpp): lane k's (f_x, f_y) taken from the (x, y) pair at
-// ins + off[k] / 2 (off: record offsets, 4 a grain), lane by lane.
+// Scattered sums (integrator.hpp): lane k's (f_x, f_y) subtracted from (Subtract) or
+// added to the (x, y) pair at sums + off[k] / 2 (off: record offsets, 4 a grain), lane
+// by lane.
 constexpr bool kScatterIn = true;
-inline void scatter_sub_pairs(double* ins, const std::int32_t* off, VD gx, VD gy) {
+template <bool Subtract>
+inline void scatter_pairs(double* sums, const std::int32_t* off, VD gx, VD gy) {
   const __m256d t0 = _mm256_unpacklo_pd(gx.v, gy.v), t1 = _mm256_unpackhi_pd(gx.v, gy.v);
-  const auto sub = [&](int k, __m128d f) {
-    double* p = ins + (off[k] >> 1);
-    _mm_storeu_pd(p, _mm_sub_pd(_mm_loadu_pd(p), f));
+  const auto apply = [&](int k, __m128d f) {
+    double* p = sums + (off[k] >> 1);
+    const __m128d s = _mm_loadu_pd(p);
+    _mm_storeu_pd(p, Subtract ? _mm_sub_pd(s, f) : _mm_add_pd(s, f));
   };
-  sub(0, _mm256_castpd256_pd128(t0));
-  sub(1, _mm256_castpd256_pd128(t1));
-  sub(2, _mm256_extractf128_pd(t0, 1));
-  sub(3, _mm256_extractf128_pd(t1, 1));
+  apply(0, _mm256_castpd256_pd128(t0));
+  apply(1, _mm256_castpd256_pd128(t1));
+  apply(2, _mm256_extractf128_pd(t0, 1));
+  apply(3, _mm256_extractf128_pd(t1, 1));
 }
 // Compaction (integrator.hpp, "contacts in full packs"): the lanes set in m moved to
 // the front of v, in lane order (the rest are the next row's to overwrite).
@@ -516,28 +519,12 @@ inline __m128i iota_plus(std::int32_t a, std::int32_t step) {
   return _mm_add_epi32(_mm_set1_epi32(a), _mm_setr_epi32(0, step, 2 * step, 3 * step));
 }
 inline int popcount(Mask m) { return __builtin_popcount(unsigned(m)); }
-// Lane k's (f_x, f_y) added to the (x, y) pair at acc + off[k] / 2, lane by lane.
-inline void scatter_add_pairs(double* acc, const std::int32_t* off, VD gx, VD gy) {
-  const __m256d t0 = _mm256_unpacklo_pd(gx.v, gy.v), t1 = _mm256_unpackhi_pd(gx.v, gy.v);
-  const auto add = [&](int k, __m128d f) {
-    double* p = acc + (off[k] >> 1);
-    _mm_storeu_pd(p, _mm_add_pd(_mm_loadu_pd(p), f));
-  };
-  add(0, _mm256_castpd256_pd128(t0));
-  add(1, _mm256_castpd256_pd128(t1));
-  add(2, _mm256_extractf128_pd(t0, 1));
-  add(3, _mm256_extractf128_pd(t1, 1));
-}
-// The (x, y) pairs of 4 consecutive grains as two packs, and zero again.
+// The (x, y) pairs of 4 consecutive grains as two packs, and zero again: four 128-bit
+// loads, each the size of the scatter's stores, which may still be in flight (a wider
+// load over two of them could not take their values forwarded).
 inline void take_pairs(double* ins, VD& fx, VD& fy) {
-  // Four 128-bit loads, each the size of the scatter's stores, which may still be in
-  // flight: a wider load over two of them could not take their values forwarded.
-  const __m256d p = _mm256_insertf128_pd(_mm256_castpd128_pd256(_mm_loadu_pd(ins)),
-                                         _mm_loadu_pd(ins + 4), 1);  // grains 0, 2
-  const __m256d q = _mm256_insertf128_pd(_mm256_castpd128_pd256(_mm_loadu_pd(ins + 2)),
-                                         _mm_loadu_pd(ins + 6), 1);  // grains 1, 3
-  fx = {_mm256_unpacklo_pd(p, q)};
-  fy = {_mm256_unpackhi_pd(p, q)};
+  static constexpr std::int32_t kConsecutive[4] = {0, 2, 4, 6};
+  load_record_pairs(ins, kConsecutive, fx, fy);
   _mm256_storeu_pd(ins, _mm256_setzero_pd());
   _mm256_storeu_pd(ins + 4, _mm256_setzero_pd());
 }
@@ -684,7 +671,8 @@ inline void root_and_inverse(VF x, VF& r, VF& inv_r) {
 #if !UTUBE_SIMD_AVX2  // the scattered in sums are avx2's (integrator.hpp)
 constexpr bool kScatterIn = false;
 inline void load_record_pairs(const double*, const std::int32_t*, VD&, VD&) {}
-inline void scatter_sub_pairs(double*, const std::int32_t*, VD, VD) {}
+template <bool Subtract>
+inline void scatter_pairs(double*, const std::int32_t*, VD, VD) {}
 inline void take_pairs(double*, VD&, VD&) {}
 #endif
 
